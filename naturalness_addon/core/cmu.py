@@ -48,7 +48,7 @@ TABLE_4_1: tuple[tuple[int, str, str, str, str], ...] = tuple(
 )
 assert len(TABLE_4_1) == 42
 
-#: Bones every CMU skeleton has (the 31 bones of the ASF files, root excluded).
+#: The 30 bones every CMU ASF defines under :bonedata (with the root: 31 segments).
 CMU_BONES: tuple[str, ...] = (
     "lhipjoint", "lfemur", "ltibia", "lfoot", "ltoes", "rhipjoint", "rfemur", "rtibia", "rfoot", "rtoes",
     "lowerback", "upperback", "thorax", "lowerneck", "upperneck", "head",
