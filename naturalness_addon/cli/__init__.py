@@ -1,0 +1,1 @@
+"""Command-line commands (see naturalness_addon/__main__.py)."""
