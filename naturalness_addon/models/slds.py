@@ -1,0 +1,308 @@
+"""Switching linear dynamics (thesis §3.2.3): second-order autoregressive dynamics in feature space.
+
+Model. A switching state s_t follows a Markov chain (``startprob_``, ``transmat_``). The first two frames
+come from a Gaussian mixture over the pair [x_1, x_2] (component k = the state at frame 2, weights =
+``startprob_``; diagonal covariance). After that, under state k,
+
+    x_t = A_k x_{t-1} + B_k x_{t-2} + c_k + e_t,   e_t ~ N(0, diag(noise_variances_[k])).
+
+There is no hidden continuous state (the thesis models the features directly), so this is an
+autoregressive HMM and EM is exact: the E-step is the HMM forward-backward over the steps (pair, x_3, ...,
+x_T); the M-step is a weighted least-squares fit per state with a ridge that shrinks towards "x_t = x_{t-1}"
+(``ridge``, relative to the state's frame count), and a noise variance floor ``min_covar``.
+
+One deliberate departure: each state's pair Gaussian is estimated from *all* consecutive pairs weighted by
+that state's posterior, not only from the first pair of each training clip. Training clips are few (a few
+hundred starts for 50 states) and their starts are unrepresentative (clips are arbitrary cuts, and windows
+restart mid-motion), so the start-only estimate overfits; this makes that one term a stationary estimate
+rather than the exact maximiser (the rest of EM is exact; convergence is monitored on the true likelihood).
+
+``diagonal=True`` restricts A_k and B_k to diagonal matrices (each feature its own 2nd-order AR, 3
+numbers per feature and state instead of 2D+1): PCA features are decorrelated, and full matrices have
+2D^2 parameters per state (the thesis's full-body SLDS had 333,150 parameters). Both are stored the same
+way (full (2D+1, D) coefficient matrices), so scoring does not care.
+
+Fitting runs EM through hmmlearn's ``BaseHMM`` with these emissions (its forward-backward, our M-step).
+Scoring is NumPy alone; tests check it against the hmmlearn-based computation.
+"""
+from __future__ import annotations
+
+import functools
+
+import numpy as np
+
+from . import serialization as ser
+from .base import MarkovSwitchingModel, ModelInputError, check_sequences
+from .forward import _LOG_2PI, log_diag_gaussian, logsumexp
+from .hmm import chain_from_labels, floor_distribution, kmeans_labels, relative_monitor
+
+#: Rows of the training data processed at once when forming (frames x states x features) residuals.
+_CHUNK = 8192
+
+
+def lift(X: np.ndarray) -> np.ndarray:
+    """(T-1, 3D) rows [x_{r+1}, x_r, x_{r-1}] of one sequence (x_{-1} = 0: row 0 is the initial pair)."""
+    d = X.shape[1]
+    out = np.zeros((X.shape[0] - 1, 3 * d))
+    out[:, :d] = X[1:]
+    out[:, d:2 * d] = X[:-1]
+    out[1:, 2 * d:] = X[:-2]
+    return out
+
+
+def _regressors(rows: np.ndarray, d: int) -> np.ndarray:
+    """(n, 2D+1) [x_{t-1}, x_{t-2}, 1] from lifted rows."""
+    return np.concatenate([rows[:, d:], np.ones((rows.shape[0], 1))], axis=1)
+
+
+def _pairs(rows: np.ndarray, d: int) -> np.ndarray:
+    """(n, 2D) [x_{t-1}, x_t] from lifted rows (the frame pair ending at the row's frame)."""
+    return np.concatenate([rows[:, d:2 * d], rows[:, :d]], axis=1)
+
+
+def ar_log_emissions(current: np.ndarray, regressors: np.ndarray, coefficients: np.ndarray,
+                     noise_variances: np.ndarray) -> np.ndarray:
+    """(n, K) log N(current | regressors @ coefficients[k], diag(noise_variances[k])), as matrix products."""
+    k, p, d = coefficients.shape
+    out = np.empty((current.shape[0], k))
+    precision = 1.0 / noise_variances                                        # (K, D)
+    constant = -0.5 * (d * _LOG_2PI + np.log(noise_variances).sum(axis=1))  # (K,)
+    flat = coefficients.transpose(1, 0, 2).reshape(p, k * d)
+    for lo in range(0, current.shape[0], _CHUNK):
+        hi = lo + _CHUNK
+        residual = current[lo:hi, None, :] - (regressors[lo:hi] @ flat).reshape(-1, k, d)
+        residual *= residual
+        out[lo:hi] = constant - 0.5 * np.einsum("nkd,kd->nk", residual, precision)
+    return out
+
+
+class SLDS(MarkovSwitchingModel):
+    KIND = "slds"
+    MIN_FRAMES = 3
+
+    def __init__(self, *, n_components: int = 5, random_state: int = 0, n_iter: int = 30, tol: float = 1e-4,
+                 min_covar: float = 1e-5, ridge: float = 1e-3, diagonal: bool = False, init_samples: int = 20000):
+        self.n_components = n_components
+        self.random_state = random_state
+        self.n_iter = n_iter
+        self.tol = tol
+        self.min_covar = min_covar
+        self.ridge = ridge
+        self.diagonal = diagonal
+        self.init_samples = init_samples
+
+    # -- fitting ------------------------------------------------------------------------------------------
+    def fit(self, sequences) -> "SLDS":
+        seqs = check_sequences(sequences, self.MIN_FRAMES, "SLDS")
+        k = int(self.n_components)
+        d = seqs[0].shape[1]
+        rows = np.concatenate([lift(s) for s in seqs])
+        lengths = np.array([len(s) - 1 for s in seqs])
+        if k < 1 or rows.shape[0] < k:
+            raise ModelInputError(f"SLDS: expected at least n_components={k} frame pairs in total (and "
+                                  f"n_components >= 1), found {rows.shape[0]}")
+        model = self._hmmlearn_model(d)
+        self._set_initial(model, rows, lengths, d)
+        model.fit(rows, lengths)
+        self.monitor_history_ = list(model.monitor_.history)
+        self._take(model, d)
+        return self
+
+    def _hmmlearn_model(self, d: int):
+        model = _hmmlearn_slds_class()(n_components=int(self.n_components), n_features_per_frame=d,
+                                       n_iter=int(self.n_iter), tol=self.tol, ridge=self.ridge,
+                                       min_covar=self.min_covar, diagonal=bool(self.diagonal))
+        model.monitor_ = relative_monitor(self.tol, int(self.n_iter))
+        return model
+
+    def _set_initial(self, model, rows, lengths, d):
+        """k-means on (pose, velocity) of every frame, then one hard-assignment M-step."""
+        k = int(self.n_components)
+        pose_velocity = np.concatenate([rows[:, :d], rows[:, :d] - rows[:, d:2 * d]], axis=1)
+        _, labels = kmeans_labels(pose_velocity, k, int(self.init_samples), self.random_state)
+        startprob, transmat = chain_from_labels(labels, lengths, k)
+        model.startprob_, model.transmat_ = startprob, transmat
+        posteriors = np.zeros((rows.shape[0], k))
+        posteriors[np.arange(rows.shape[0]), labels] = 1.0
+        stats = model._initialize_sufficient_statistics()
+        begins = np.cumsum(lengths) - lengths
+        model._accumulate_emission_statistics(stats, rows, posteriors, begins)
+        model._emission_mstep(stats)
+
+    def _take(self, model, d):
+        self.startprob_ = floor_distribution(model.startprob_)
+        self.transmat_ = floor_distribution(model.transmat_)
+        self.coefficients_ = np.array(model.coefficients_)
+        self.noise_variances_ = np.array(model.noise_variances_)
+        self.init_means_ = np.array(model.init_means_)
+        self.init_variances_ = np.array(model.init_variances_)
+        self.n_features_ = d
+
+    def to_hmmlearn(self):
+        """This model as the hmmlearn-based estimator (scores lifted rows; for checks against the library)."""
+        model = self._hmmlearn_model(self.n_features_)
+        model.startprob_, model.transmat_ = self.startprob_.copy(), self.transmat_.copy()
+        model.coefficients_ = self.coefficients_.copy()
+        model.noise_variances_ = self.noise_variances_.copy()
+        model.init_means_, model.init_variances_ = self.init_means_.copy(), self.init_variances_.copy()
+        model.n_features = 3 * self.n_features_
+        return model
+
+    # -- scoring ------------------------------------------------------------------------------------------
+    def _step_log_emissions(self, X):
+        d = X.shape[1]
+        pairs = np.concatenate([X[:-1], X[1:]], axis=1)
+        first = log_diag_gaussian(pairs, self.init_means_, self.init_variances_)
+        regressors = np.concatenate([X[1:-1], X[:-2], np.ones((X.shape[0] - 2, 1))], axis=1)
+        rest = ar_log_emissions(X[2:], regressors, self.coefficients_, self.noise_variances_)
+        return first, rest
+
+    def _n_steps(self, length):
+        return length - 1
+
+    def _steps_to_frames(self, X, step_ll):
+        d = X.shape[1]
+        first_frame = logsumexp(np.log(self.startprob_) + log_diag_gaussian(
+            X[:1], self.init_means_[:, :d], self.init_variances_[:, :d]), axis=1)[0]
+        return np.concatenate([[first_frame, step_ll[0] - first_frame], step_ll[1:]])
+
+    @property
+    def n_parameters(self) -> int:
+        k, p, d = self.coefficients_.shape
+        dynamics = 3 * d if self.diagonal else p * d
+        return (k - 1) + k * (k - 1) + k * (dynamics + d) + k * 4 * d
+
+    def _parameter_arrays(self):
+        return {"startprob": self.startprob_, "transmat": self.transmat_, "coefficients": self.coefficients_,
+                "noise_variances": self.noise_variances_, "init_means": self.init_means_,
+                "init_variances": self.init_variances_, "diagonal": np.array(int(bool(self.diagonal)))}
+
+    @classmethod
+    def _from_checked_arrays(cls, arrays):
+        coefficients = ser.array(arrays, "coefficients", (None, None, None))
+        k, p, d = coefficients.shape
+        if k < 1 or d < 1 or p != 2 * d + 1:
+            raise ser.ModelFormatError(f"expected 'coefficients' of shape (K, 2D+1, D), found {coefficients.shape}")
+        diagonal = ser.integer(arrays, "diagonal", minimum=0)
+        model = cls(n_components=k, diagonal=bool(diagonal))
+        model.startprob_ = ser.distribution(arrays, "startprob", (k,))
+        model.transmat_ = ser.distribution(arrays, "transmat", (k, k))
+        model.coefficients_ = coefficients
+        model.noise_variances_ = ser.array(arrays, "noise_variances", (k, d), positive=True)
+        model.init_means_ = ser.array(arrays, "init_means", (k, 2 * d))
+        model.init_variances_ = ser.array(arrays, "init_variances", (k, 2 * d), positive=True)
+        model.n_features_ = d
+        return model
+
+
+@functools.lru_cache(maxsize=None)
+def _hmmlearn_slds_class():
+    from hmmlearn.base import BaseHMM
+    from scipy.stats import norm
+
+    class HmmlearnSLDS(BaseHMM):
+        """The SLDS as an hmmlearn model over lifted rows (see ``lift``); each sequence's row 0 is its pair.
+
+        Its emission code is deliberately plain (a loop over states with scipy's normal log-density) so
+        that it is an independent check of the vectorised scoring in ``SLDS``.
+        """
+
+        def __init__(self, n_components=5, n_features_per_frame=1, n_iter=30, tol=1e-4, ridge=1e-3,
+                     min_covar=1e-5, diagonal=False, implementation="log"):
+            super().__init__(n_components=n_components, n_iter=n_iter, tol=tol, params="sta", init_params="",
+                             implementation=implementation)
+            self.n_features_per_frame = n_features_per_frame
+            self.ridge = ridge
+            self.min_covar = min_covar
+            self.diagonal = diagonal
+
+        def _get_n_fit_scalars_per_param(self):
+            k, d = self.n_components, self.n_features_per_frame
+            return {"s": k - 1, "t": k * (k - 1), "a": k * ((3 if self.diagonal else 2 * d + 1) * d + 5 * d)}
+
+        def _check(self):
+            super()._check()
+
+        def _compute_log_likelihood(self, X):
+            d = self.n_features_per_frame
+            out = np.empty((X.shape[0], self.n_components))
+            pair = _pairs(X[:1], d)
+            regressors = _regressors(X[1:], d)
+            for k in range(self.n_components):
+                out[0, k] = norm.logpdf(pair, self.init_means_[k], np.sqrt(self.init_variances_[k])).sum()
+                out[1:, k] = norm.logpdf(X[1:, :d], regressors @ self.coefficients_[k],
+                                         np.sqrt(self.noise_variances_[k])).sum(axis=1)
+            return out
+
+        def _initialize_sufficient_statistics(self):
+            stats = super()._initialize_sufficient_statistics()
+            k, d = self.n_components, self.n_features_per_frame
+            p = 2 * d + 1
+            stats.update(pair_weight=np.zeros(k), pair_sum=np.zeros((k, 2 * d)), pair_sq=np.zeros((k, 2 * d)),
+                         ar_weight=np.zeros(k), ar_zz=np.zeros((k, p, p)), ar_zy=np.zeros((k, p, d)),
+                         ar_yy=np.zeros((k, d)))
+            return stats
+
+        def _accumulate_sufficient_statistics(self, stats, X, lattice, posteriors, fwdlattice, bwdlattice):
+            super()._accumulate_sufficient_statistics(stats, X, lattice, posteriors, fwdlattice, bwdlattice)
+            self._accumulate_emission_statistics(stats, X, posteriors, np.zeros(1, dtype=np.intp))
+
+        def _accumulate_emission_statistics(self, stats, X, posteriors, begins):
+            """Weighted moments; ``begins`` are the sequences' first rows in X (pair rows, no AR term)."""
+            d = self.n_features_per_frame
+            pair = _pairs(X, d)
+            stats["pair_weight"] += posteriors.sum(axis=0)
+            stats["pair_sum"] += posteriors.T @ pair
+            stats["pair_sq"] += posteriors.T @ (pair * pair)
+            ar = np.ones(X.shape[0], dtype=bool)
+            ar[begins] = False
+            rows, gamma = X[ar], posteriors[ar]
+            z, y = _regressors(rows, d), rows[:, :d]
+            stats["ar_weight"] += gamma.sum(axis=0)
+            stats["ar_yy"] += gamma.T @ (y * y)
+            for k in range(self.n_components):
+                zg = z * gamma[:, k:k + 1]
+                stats["ar_zz"][k] += zg.T @ z
+                stats["ar_zy"][k] += zg.T @ y
+
+        def _do_mstep(self, stats):
+            super()._do_mstep(stats)
+            self.transmat_ = floor_distribution(self.transmat_)
+            self.startprob_ = floor_distribution(self.startprob_)
+            self._emission_mstep(stats)
+
+        def _emission_mstep(self, stats):
+            k, d = self.n_components, self.n_features_per_frame
+            p = 2 * d + 1
+            # Pair Gaussians.
+            w = np.maximum(stats["pair_weight"], 1e-10)[:, None]
+            self.init_means_ = stats["pair_sum"] / w
+            self.init_variances_ = np.maximum(stats["pair_sq"] / w - self.init_means_ ** 2, self.min_covar)
+            # AR dynamics: ridge towards persistence (x_t = x_{t-1}).
+            persistence = np.zeros((p, d))
+            persistence[:d] = np.eye(d)
+            coefficients = np.empty((k, p, d))
+            noise = np.empty((k, d))
+            for j in range(k):
+                n = stats["ar_weight"][j]
+                lam = self.ridge * (n + 1.0)
+                zz, zy = stats["ar_zz"][j], stats["ar_zy"][j]
+                if self.diagonal:
+                    # Feature f's own regressors [x_{t-1,f}, x_{t-2,f}, 1]: a 3x3 block of the full moments.
+                    coef = np.zeros((p, d))
+                    for f in range(d):
+                        idx = [f, d + f, 2 * d]
+                        a = zz[np.ix_(idx, idx)] + lam * np.eye(3)
+                        b = zy[idx, f] + lam * persistence[idx, f]
+                        coef[idx, f] = np.linalg.solve(a, b)
+                else:
+                    coef = np.linalg.solve(zz + lam * np.eye(p), zy + lam * persistence)
+                coefficients[j] = coef
+                # Weighted residual sum of squares from the moments: y'y - 2 w'z'y + w'z'z w.
+                rss = stats["ar_yy"][j] - 2.0 * np.einsum("pd,pd->d", coef, zy) + np.einsum(
+                    "pd,pq,qd->d", coef, zz, coef)
+                noise[j] = np.maximum(rss / max(n, 1e-10), self.min_covar)
+            self.coefficients_ = coefficients
+            self.noise_variances_ = noise
+
+    return HmmlearnSLDS
