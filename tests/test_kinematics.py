@@ -80,6 +80,13 @@ def test_fk_matches_independent_reference_for_a_full_clip():
     assert fk.ends.shape == fk.starts.shape == fk.joint_positions.shape == (motion.n_frames, 31, 3)
 
 
+@pytest.mark.parametrize("trial", ["60_01", "131_01"])
+def test_fk_matches_independent_reference_on_other_subjects(trial):
+    """A dance and a walk-stop from other skeletons: the first 200 frames of each."""
+    skeleton, motion = load_trial(trial)
+    _compare_with_reference(skeleton, motion.take(slice(0, 200)))
+
+
 SYNTHETIC_ASF = """\
 :version 1.10
 :name odd

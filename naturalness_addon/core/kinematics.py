@@ -18,6 +18,7 @@ the end of each of the 30 bones). Lengths are metres unless asked otherwise; ang
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 from typing import NamedTuple
 
 import numpy as np
@@ -55,7 +56,7 @@ class FKResult:
     ends: np.ndarray  # (F, S, 3) where each segment ends (the root's: the root position)
     units: str = "m"
 
-    @property
+    @cached_property
     def starts(self) -> np.ndarray:
         """(F, S, 3) where each segment begins: its parent's end (the root begins where it ends)."""
         return self.ends[:, [max(p, 0) for p in self.parents]]
@@ -141,10 +142,14 @@ def joint_quaternions(skeleton: Skeleton, motion: Motion, bones) -> np.ndarray:
 def axis_matrices(skeleton: Skeleton) -> dict[str, np.ndarray]:
     """``C_b`` (3, 3) of every bone from its ASF ``axis``, and the root's from ``orientation``."""
     to_rad = skeleton.units.to_radians
-    out = {ROOT: euler_to_matrix(np.asarray(skeleton.root.orientation) * to_rad, skeleton.root.axis_order)}
-    for name, bone in skeleton.bones.items():
-        out[name] = euler_to_matrix(np.asarray(bone.axis) * to_rad, bone.axis_order)
-    return out
+    entries = [(ROOT, skeleton.root.orientation, skeleton.root.axis_order)]
+    entries += [(name, bone.axis, bone.axis_order) for name, bone in skeleton.bones.items()]
+    out = {}
+    for order in sorted({e[2] for e in entries}):  # one vectorised call per axis order
+        group = [e for e in entries if e[2] == order]
+        matrices = euler_to_matrix(np.array([e[1] for e in group], dtype=np.float64) * to_rad, order)
+        out.update({e[0]: m for e, m in zip(group, matrices)})
+    return {e[0]: out[e[0]] for e in entries}
 
 
 # ------------------------------------------------------------------------------ forward kinematics
