@@ -19,7 +19,7 @@ from ..core.errors import NaturalnessError
 
 #: (bone, dof) of the 42 pose-vector entries, Table 4.1 order.
 POSE_DOFS: tuple[tuple[str, str], ...] = tuple((bone, dof) for _, _, _, bone, dof in TABLE_4_1)
-#: The 18 joints (CMU bones) of Table 4.1, in order of first appearance.
+#: The 20 joints (CMU bones) of Table 4.1, in order of first appearance.
 POSE_BONES: tuple[str, ...] = tuple(dict.fromkeys(bone for bone, _ in POSE_DOFS))
 
 

@@ -1,0 +1,130 @@
+"""PCA compression in five pose representations, errors in virtual-marker space (thesis Fig. 4.11).
+
+Every representation is made from the same 42 Table 4.1 angles of a frame (other dofs, the root's
+translation and orientation included, are zero: a pose only):
+
+- ``markers``: the three virtual markers (``core.kinematics.virtual_marker_offsets``) of each of the 20
+  Table 4.1 body parts, metres, in the root's frame: 180 numbers;
+- ``euler``: the 42 angles; ``normalized_euler``: each angle minus its mean over its standard deviation;
+- ``expmap``: each joint's log map (|v| <= pi, tangent space at the identity): 60 numbers;
+- ``quaternion``: each joint's unit quaternion on the hemisphere of its mean (Markley's eigenvector
+  mean, as the thesis's [45]): 80 numbers; reconstructions are renormalised.
+
+PCA is fitted in each representation; a pose is reconstructed from its first k components, turned back
+into joint rotations, posed by forward kinematics and compared with the true pose's markers: the error
+is the mean Euclidean distance over the 60 markers and the frames, in metres.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from ..core.asf import Skeleton
+from ..core.kinematics import axis_matrices, virtual_marker_offsets
+from ..core.rotations import (euler_to_matrix, expmap_to_quat, matrix_to_quat, quat_align_hemisphere, quat_mean,
+                              quat_to_expmap, quat_to_matrix)
+from .corpus import POSE_BONES, POSE_DOFS, CorpusError
+from .pca import fit_pca
+
+REPRESENTATIONS = ("markers", "euler", "normalized_euler", "expmap", "quaternion")
+
+
+def joint_matrices(skeleton: Skeleton, poses: np.ndarray) -> dict[str, np.ndarray]:
+    """bone -> (F, 3, 3) local dof rotation M_b of the 20 Table 4.1 joints from (F, 42) angles."""
+    out = {}
+    for bone in POSE_BONES:
+        dofs = [d for d in skeleton.bones[bone].dofs if d in ("rx", "ry", "rz")]
+        cols = [POSE_DOFS.index((bone, d)) if (bone, d) in POSE_DOFS else None for d in dofs]
+        angles = np.stack([poses[:, c] if c is not None else np.zeros(len(poses)) for c in cols], axis=1)
+        out[bone] = euler_to_matrix(angles, "".join(d[1].upper() for d in dofs))
+    return out
+
+
+def pose_markers(skeleton: Skeleton, rotations: dict[str, np.ndarray]) -> np.ndarray:
+    """(F, 20, 3, 3) virtual markers (metres, root frame, root at the origin) of the Table 4.1 body parts.
+
+    Forward kinematics as in ``core.kinematics``: W_b = W_p C_p^-1 C_b M_b, a bone starts at its parent's
+    end and ends at start + W_b C_b^-1 d L; bones with no given rotation keep M_b = I.
+    """
+    n = next(iter(rotations.values())).shape[0]
+    axes = axis_matrices(skeleton)
+    offsets = virtual_marker_offsets(skeleton)
+    names = ["root"] + skeleton.topological_order()
+    to_m = skeleton.units.to_metres
+    world = {"root": np.broadcast_to(axes["root"], (n, 3, 3))}
+    ends = {"root": np.zeros((n, 3))}
+    markers = {}
+    for i, name in enumerate(names[1:], start=1):
+        parent = skeleton.parent[name]
+        w = world[parent] @ (axes[parent].T @ axes[name])
+        if name in rotations:
+            w = w @ rotations[name]
+        world[name] = w
+        bone = skeleton.bones[name]
+        start = ends[parent]
+        ends[name] = start + w @ (axes[name].T @ (np.asarray(bone.direction) * bone.length * to_m))
+        if name in POSE_BONES:
+            markers[name] = start[:, None, :] + np.einsum("fij,mj->fmi", w, offsets[i])
+    return np.stack([markers[b] for b in POSE_BONES], axis=1)
+
+
+def encode(skeleton: Skeleton, poses: np.ndarray, representation: str, reference=None) -> tuple[np.ndarray, dict]:
+    """(F, D) data in ``representation`` and what decoding needs (quaternion hemisphere, z-scores)."""
+    poses = np.asarray(poses, dtype=np.float64)
+    if representation == "euler":
+        return poses, {}
+    if representation == "normalized_euler":
+        mean, std = poses.mean(0), poses.std(0)
+        std = np.where(std > 1e-12, std, 1.0)
+        return (poses - mean) / std, {"mean": mean, "std": std}
+    rotations = joint_matrices(skeleton, poses)
+    if representation == "markers":
+        return pose_markers(skeleton, rotations).reshape(len(poses), -1), {}
+    q = np.stack([matrix_to_quat(rotations[b]) for b in POSE_BONES], axis=1)  # (F, 20, 4)
+    if representation == "expmap":
+        return quat_to_expmap(q).reshape(len(poses), -1), {}
+    if representation == "quaternion":
+        ref = np.stack([quat_mean(q[:, j]) for j in range(q.shape[1])]) if reference is None else reference
+        q = np.stack([quat_align_hemisphere(q[:, j], ref[j]) for j in range(q.shape[1])], axis=1)
+        return q.reshape(len(poses), -1), {"reference": ref}
+    raise CorpusError(f"expected a representation among {', '.join(REPRESENTATIONS)}, found {representation!r}")
+
+
+def decode_markers(skeleton: Skeleton, data: np.ndarray, representation: str, info: dict) -> np.ndarray:
+    """(F, 20, 3, 3) markers of (F, D) data in ``representation`` (the inverse of :func:`encode`)."""
+    n = data.shape[0]
+    if representation == "markers":
+        return data.reshape(n, len(POSE_BONES), 3, 3)
+    if representation in ("euler", "normalized_euler"):
+        poses = data * info["std"] + info["mean"] if representation == "normalized_euler" else data
+        return pose_markers(skeleton, joint_matrices(skeleton, poses))
+    if representation == "expmap":
+        q = expmap_to_quat(data.reshape(n, -1, 3))
+    else:
+        q = data.reshape(n, -1, 4)  # quat_to_matrix renormalises
+    m = quat_to_matrix(q)
+    return pose_markers(skeleton, {b: m[:, j] for j, b in enumerate(POSE_BONES)})
+
+
+def compression_errors(skeleton: Skeleton, poses: np.ndarray, max_components: int = 42,
+                       eval_frames: int = 4000, seed: int = 0, representations=REPRESENTATIONS) -> dict:
+    """representation -> (max_components,) mean marker error (m) with 1..max_components eigenposes.
+
+    PCA is fitted on all ``poses``; errors are measured on a random subset of ``eval_frames`` of them.
+    """
+    poses = np.asarray(poses, dtype=np.float64)
+    if poses.ndim != 2 or poses.shape[1] != len(POSE_DOFS) or poses.shape[0] < 2:
+        raise CorpusError(f"expected poses of shape (frames >= 2, {len(POSE_DOFS)}), found {poses.shape}")
+    rng = np.random.default_rng(seed)
+    pick = np.sort(rng.choice(len(poses), min(eval_frames, len(poses)), replace=False))
+    truth = pose_markers(skeleton, joint_matrices(skeleton, poses[pick]))
+    out = {}
+    for rep in representations:
+        data, info = encode(skeleton, poses, rep)
+        model = fit_pca(data)
+        errors = []
+        for k in range(1, max_components + 1):
+            recon = model.reconstruct(data[pick], min(k, data.shape[1]))
+            markers = decode_markers(skeleton, recon, rep, info)
+            errors.append(float(np.linalg.norm(markers - truth, axis=-1).mean()))
+        out[rep] = np.array(errors)
+    return out
