@@ -87,6 +87,16 @@ def test_fk_matches_independent_reference_on_other_subjects(trial):
     _compare_with_reference(skeleton, motion.take(slice(0, 200)))
 
 
+def test_fk_is_the_same_whatever_the_chunk_size(monkeypatch):
+    skeleton, motion = load_trial("02_01")
+    whole = kin.forward_kinematics(skeleton, motion)
+    assert motion.n_frames < kin.FK_CHUNK_FRAMES
+    monkeypatch.setattr(kin, "FK_CHUNK_FRAMES", 37)  # 343 frames: nine full chunks and a short one
+    chunked = kin.forward_kinematics(skeleton, motion)
+    np.testing.assert_allclose(chunked.rotations, whole.rotations, rtol=0, atol=1e-14)  # BLAS rounding only
+    np.testing.assert_allclose(chunked.ends, whole.ends, rtol=0, atol=1e-14)
+
+
 SYNTHETIC_ASF = """\
 :version 1.10
 :name odd

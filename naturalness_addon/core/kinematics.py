@@ -34,6 +34,8 @@ ROOT = "root"
 MARKER_FRACTION = 0.5
 #: ... and this far (metres) for a zero-length segment such as the root.
 MARKER_OFFSET_ZERO_LENGTH = 0.1
+#: Frames worked on at a time by forward_kinematics (keeps its scratch memory small and in cache).
+FK_CHUNK_FRAMES = 2048
 #: Length units forward_kinematics can report.
 LENGTH_UNITS = ("m", "cm", "asf")
 
@@ -214,28 +216,33 @@ def forward_kinematics(skeleton: Skeleton, motion: Motion, *, units: str = "m") 
     names, parents = _segments(skeleton)
     axes = axis_matrices(skeleton)
     n, s = motion.n_frames, len(names)
-    # Worked out frames-last (segment, row, column, frame): every operation runs over contiguous
-    # frames, and the result is one 2-D transpose away from (frame, segment, row, column).
-    w_all = np.empty((s, 3, 3, n))
-    ends = np.empty((s, 3, n))
-    position, w_all[0] = _root_pose(skeleton, motion, scale, axes[ROOT])
-    ends[0] = position.T
-    for i in range(1, s):
-        name, p = names[i], parents[i]
+    position, w_root = _root_pose(skeleton, motion, scale, axes[ROOT])
+    steps = []  # per bone: K^T with K = C_p^-1 C_b, its dof order and angles, C_b^-1 d L
+    for name in names[1:]:
         bone = skeleton.bones[name]
-        w = w_all[i]
-        # W = W_p @ (C_p^-1 C_b): per row r, W[r] = K^T @ W_p[r] (small GEMMs)
-        np.matmul((axes[names[p]].T @ axes[name]).T, w_all[p], out=w)
         order = _rotation_order(bone.dofs)
-        if order:
-            _rotate_columns(w, order, _motion_angles(motion, name, bone.dofs))
-        local_bone = axes[name].T @ (np.asarray(bone.direction) * bone.length * scale)  # C_b^-1 d L
-        np.add(ends[p], local_bone @ w, out=ends[i])
+        steps.append(((axes[skeleton.parent[name]].T @ axes[name]).T, order,
+                      _motion_angles(motion, name, bone.dofs) if order else None,
+                      axes[name].T @ (np.asarray(bone.direction) * bone.length * scale)))
     rotations = np.empty((n, s, 3, 3))
-    rotations.reshape(n, s * 9)[...] = w_all.reshape(s * 9, n).T
-    ends_fs = np.empty((n, s, 3))
-    ends_fs.reshape(n, s * 3)[...] = ends.reshape(s * 3, n).T
-    return FKResult(names=names, parents=parents, rotations=rotations, ends=ends_fs, units=units)
+    ends = np.empty((n, s, 3))
+    # Worked out frames-last (segment, row, column, frame) so every operation runs over contiguous
+    # frames, in chunks that stay in cache; each chunk is one 2-D transpose from the output layout.
+    size = max(1, min(FK_CHUNK_FRAMES, n))
+    w_chunk, end_chunk = np.empty((s, 3, 3, size)), np.empty((s, 3, size))
+    for a in range(0, n, size):
+        b = min(a + size, n)
+        w_all, end_all = w_chunk[..., : b - a], end_chunk[..., : b - a]
+        w_all[0], end_all[0] = w_root[..., a:b], position[a:b].T
+        for i, (k_t, order, angles, local_bone) in enumerate(steps, start=1):
+            p, w = parents[i], w_all[i]
+            np.matmul(k_t, w_all[p], out=w)  # W_p @ K: per row r, W[r] = K^T @ W_p[r]
+            if order:
+                _rotate_columns(w, order, angles[a:b])  # ... @ M_b
+            np.add(end_all[p], local_bone @ w, out=end_all[i])  # end = start + W C_b^-1 d L
+        rotations[a:b].reshape(b - a, s * 9)[...] = w_all.reshape(s * 9, b - a).T
+        ends[a:b].reshape(b - a, s * 3)[...] = end_all.reshape(s * 3, b - a).T
+    return FKResult(names=names, parents=parents, rotations=rotations, ends=ends, units=units)
 
 
 # --------------------------------------------------------------------------------- virtual markers
