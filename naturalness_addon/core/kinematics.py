@@ -6,8 +6,9 @@ The Acclaim convention, with column vectors and every matrix a rotation:
   orientation of the bone's local frame in the world at rest; the root's comes from ``:root orientation``.
 - ``M_b``: the AMC dof rotation, Euler angles over the bone's rotation dofs in the order the ASF lists
   them ("rx ry rz" means X applied first: ``M = Rz @ Ry @ Rx``), missing axes zero.
-- ``W_root = T(position + translation) C_root M_root``; ``W_b = W_p C_p^-1 C_b M_b`` for a bone ``b``
-  with parent ``p``. ``W_b`` is the world orientation of the bone's local frame.
+- The root sits at ``position + (tx, ty, tz)`` with orientation ``W_root = C_root M_root``;
+  ``W_b = W_p C_p^-1 C_b M_b`` for a bone ``b`` with parent ``p``. ``W_b`` is the world orientation of
+  the bone's local frame (the textbook ``G_b = G_p C_b M_b C_b^-1`` is ``W_b C_b^-1``).
 - A bone starts where its parent ends (the root's children start at the root) and ends at
   ``start + W_b C_b^-1 (direction * length)``: ASF directions are given in world axes at rest.
 
@@ -30,7 +31,7 @@ from .rotations import (euler_to_matrix, euler_to_quat, matrix_to_quat, quat_con
                         quat_mul)
 
 ROOT = "root"
-#: Virtual markers sit this fraction of the segment's length away from its end (see virtual_markers).
+#: Virtual markers sit beside a segment's end, this fraction of its length off the bone (virtual_markers).
 MARKER_FRACTION = 0.5
 #: ... and this far (metres) for a zero-length segment such as the root.
 MARKER_OFFSET_ZERO_LENGTH = 0.1
