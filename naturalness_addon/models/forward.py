@@ -14,12 +14,18 @@ _LOG_2PI = float(np.log(2.0 * np.pi))
 _TINY = np.finfo(np.float64).tiny
 
 
-def log_diag_gaussian(X: np.ndarray, means: np.ndarray, variances: np.ndarray) -> np.ndarray:
-    """(T, K) log N(x_t | means[k], diag(variances[k])), as two matrix products."""
+def log_diag_gaussian(X: np.ndarray, means: np.ndarray, variances: np.ndarray, *, out: np.ndarray | None = None,
+                      X_squared: np.ndarray | None = None) -> np.ndarray:
+    """(T, K) log N(x_t | means[k], diag(variances[k])), as one matrix product of [x, x^2] (written into
+    ``out`` if given; ``X_squared`` = X * X may be passed to save recomputing it)."""
     precision = 1.0 / variances                                     # (K, D)
     constant = -0.5 * (X.shape[1] * _LOG_2PI + np.log(variances).sum(axis=1)
                        + (means * means * precision).sum(axis=1))   # (K,)
-    return constant - 0.5 * ((X * X) @ precision.T) + X @ (means * precision).T
+    x2 = X * X if X_squared is None else X_squared
+    out = np.matmul(x2, -0.5 * precision.T, out=out)
+    out += X @ (means * precision).T
+    out += constant
+    return out
 
 
 def log_spherical_gaussian(X: np.ndarray, means: np.ndarray, variances: np.ndarray) -> np.ndarray:
@@ -80,3 +86,92 @@ def forward_log_normalizers(startprob: np.ndarray, transmat: np.ndarray, first: 
         tops = rest_top[:, starts[None, :] + np.arange(n_steps - 1)[:, None]].transpose(1, 0, 2)
     out[1:] = np.log(scales) + tops
     return out
+
+
+class Posteriors:
+    """What the E-step of EM needs from one forward-backward pass over all training sequences."""
+
+    def __init__(self, log_likelihood: float, gamma: np.ndarray, start: np.ndarray, trans: np.ndarray):
+        self.log_likelihood = log_likelihood   # sum over sequences of log P(sequence)
+        self.gamma = gamma                     # (N, K) p(state at row n | its sequence)
+        self.start = start                     # (K,) sum over sequences of gamma at their first row
+        self.trans = trans                     # (K, K) expected transition counts
+
+
+class Workspace:
+    """Reusable (N, K) buffers for EM: fresh large arrays cost page faults on every iteration otherwise."""
+
+    def __init__(self, n: int, k: int):
+        self.emission = np.empty((n, k))
+        self.alpha = np.empty((n, k))
+        self.beta = np.empty((n, k))
+        self.gamma = np.empty((n, k))
+        self.scale = np.empty(n)
+
+
+def forward_backward(startprob: np.ndarray, transmat: np.ndarray, log_emission: np.ndarray,
+                     lengths: np.ndarray, workspace: Workspace | None = None) -> Posteriors:
+    """Scaled forward-backward over sequences concatenated in ``log_emission`` (N, K) (lengths sum to N).
+
+    All sequences advance together: sorted by length, the ones still running at step t are a prefix, and
+    each step is one (n_running, K) @ (K, K) product, so the Python loop runs max(lengths) times rather
+    than N. Per-row maxima are taken out of the emissions before exponentiating (no underflow).
+    ``log_emission`` is overwritten (it becomes the scaled emissions); with a ``workspace`` the returned
+    ``gamma`` is its buffer, valid until the next call.
+    """
+    n, k = log_emission.shape
+    ws = workspace if workspace is not None else Workspace.__new__(Workspace)
+    if workspace is None:
+        ws.alpha, ws.beta, ws.gamma, ws.scale = (np.empty((n, k)), np.empty((n, k)), np.empty((n, k)),
+                                                 np.empty(n))
+    alpha, beta, scale = ws.alpha, ws.beta, ws.scale
+    lengths = np.asarray(lengths, dtype=np.intp)
+    begins = np.concatenate([[0], np.cumsum(lengths)[:-1]]).astype(np.intp)
+    order = np.argsort(-lengths, kind="stable")
+    sorted_lengths, sorted_begins = lengths[order], begins[order]
+    # running[t] = how many (sorted) sequences have more than t rows.
+    running = np.searchsorted(-sorted_lengths, -np.arange(sorted_lengths[0]), side="left")
+    top = log_emission.max(axis=1)
+    b = log_emission
+    b -= top[:, None]
+    np.exp(b, out=b)
+    rows = sorted_begins
+    a = startprob * b[rows]
+    c = a.sum(axis=1)
+    a /= c[:, None]
+    alpha[rows], scale[rows] = a, c
+    for t in range(1, sorted_lengths[0]):
+        m = running[t]
+        rows = sorted_begins[:m] + t
+        a = a[:m] @ transmat
+        a *= b[rows]
+        c = a.sum(axis=1)
+        np.maximum(c, _TINY, out=c)
+        a /= c[:, None]
+        alpha[rows], scale[rows] = a, c
+    bb = np.empty((0, k))   # beta * b / scale of the running sequences at step t + 1
+    transmat_t = np.ascontiguousarray(transmat.T)
+    for t in range(sorted_lengths[0] - 1, -1, -1):
+        m = running[t]
+        rows = sorted_begins[:m] + t
+        current = np.empty((m, k))
+        done = bb.shape[0]
+        np.matmul(bb, transmat_t, out=current[:done])
+        current[done:] = 1.0            # sequences whose last row is t
+        beta[rows] = current
+        current *= b[rows]
+        current /= scale[rows][:, None]
+        bb = current
+    gamma = ws.gamma
+    np.multiply(alpha, beta, out=gamma)
+    gamma /= gamma.sum(axis=1, keepdims=True)
+    # Expected transitions: sum over consecutive rows (n, n+1) inside a sequence of
+    # alpha_n[i] A[i, j] b_{n+1}[j] beta_{n+1}[j] / c_{n+1}; rows that begin a sequence are zeroed so
+    # that the pairs across sequence boundaries drop out of one (K, N) @ (N, K) product.
+    weighted = beta
+    weighted *= b
+    weighted /= scale[:, None]
+    weighted[begins] = 0.0
+    trans = transmat * (alpha[:-1].T @ weighted[1:])
+    log_likelihood = float(np.log(scale).sum() + top.sum())
+    return Posteriors(log_likelihood, gamma, gamma[begins].sum(axis=0), trans)

@@ -1,10 +1,15 @@
 """Hidden Markov model with diagonal Gaussian states (thesis §3.2.2: 180 states full body, 60 per group).
 
-Fitting uses hmmlearn's ``GaussianHMM(covariance_type="diag")`` EM, started from a k-means initialisation on
-a subsample (means, per-cluster variances, and transition counts of the k-means labels, so EM starts near a
-good solution instead of at hmmlearn's random transition matrix), with a variance floor ``min_covar``
-applied after every M-step and EM stopped when the log-likelihood gain falls below ``tol`` relative to
-the log-likelihood. Scoring is NumPy alone (``forward.py``); tests check it against hmmlearn's ``score``.
+EM starts from a k-means initialisation on a subsample (means, per-cluster variances, and transition counts
+of the k-means labels, so EM starts near a good solution instead of at hmmlearn's random transition
+matrix); a variance floor ``min_covar`` is applied after every M-step, and EM stops when the log-likelihood
+gain falls below ``tol`` relative to the log-likelihood.
+
+Two engines run the same EM (hmmlearn's M-step formulas, its default priors: ``covars_prior`` 1e-2):
+``engine="hmmlearn"`` is hmmlearn's ``GaussianHMM(covariance_type="diag")`` fit; ``engine="numpy"`` (the
+default) is ``forward.forward_backward``, which advances all training sequences together with one matrix
+product per time step and never underflows. Tests check that one EM iteration of each gives the same
+parameters. Scoring is NumPy alone (``forward.py``); tests check it against hmmlearn's ``score``.
 """
 from __future__ import annotations
 
@@ -14,7 +19,7 @@ import numpy as np
 
 from . import serialization as ser
 from .base import MarkovSwitchingModel, ModelInputError, check_sequences
-from .forward import log_diag_gaussian
+from .forward import _TINY, Workspace, forward_backward, log_diag_gaussian
 
 #: Transition and start probabilities are kept at least this large, so that no frame is impossible.
 PROBABILITY_FLOOR = 1e-10
@@ -90,13 +95,16 @@ class GaussianHMM(MarkovSwitchingModel):
     KIND = "hmm"
 
     def __init__(self, *, n_components: int = 60, random_state: int = 0, n_iter: int = 30, tol: float = 1e-4,
-                 min_covar: float = 1e-3, init_samples: int = 20000, implementation: str = "scaling"):
+                 min_covar: float = 1e-3, covars_prior: float = 1e-2, init_samples: int = 20000,
+                 engine: str = "numpy", implementation: str = "scaling"):
         self.n_components = n_components
         self.random_state = random_state
         self.n_iter = n_iter
         self.tol = tol
         self.min_covar = min_covar
+        self.covars_prior = covars_prior
         self.init_samples = init_samples
+        self.engine = engine
         self.implementation = implementation
 
     # -- fitting ------------------------------------------------------------------------------------------
@@ -108,7 +116,11 @@ class GaussianHMM(MarkovSwitchingModel):
         if k < 1 or X.shape[0] < k:
             raise ModelInputError(f"GaussianHMM: expected at least n_components={k} frames in total (and "
                                   f"n_components >= 1), found {X.shape[0]}")
+        if self.engine not in ("numpy", "hmmlearn"):
+            raise ModelInputError(f"GaussianHMM: expected engine 'numpy' or 'hmmlearn', found {self.engine!r}")
         initial = self.initial_parameters(X, lengths)
+        if self.engine == "numpy":
+            return self._fit_numpy(X, lengths, initial)
         model = self._hmmlearn_model(X, lengths, initial=initial)
         try:
             model.fit(X, lengths)
@@ -123,6 +135,31 @@ class GaussianHMM(MarkovSwitchingModel):
         self.transmat_ = floor_distribution(model.transmat_)
         self.means_ = np.array(model.means_)
         self.variances_ = np.maximum(np.array(model._covars_), self.min_covar)
+        self.n_features_ = X.shape[1]
+        return self
+
+    def _fit_numpy(self, X, lengths, initial: dict) -> "GaussianHMM":
+        startprob, transmat = initial["startprob"], initial["transmat"]
+        means, variances = initial["means"], initial["variances"]
+        history: list[float] = []
+        x2 = X * X
+        ws = Workspace(X.shape[0], means.shape[0])
+        for _ in range(int(self.n_iter)):
+            emission = log_diag_gaussian(X, means, variances, out=ws.emission, X_squared=x2)
+            post = forward_backward(startprob, transmat, emission, lengths, ws)
+            history.append(post.log_likelihood)
+            startprob = floor_distribution(post.start / post.start.sum())
+            transmat = floor_distribution(post.trans / np.maximum(post.trans.sum(axis=1, keepdims=True), _TINY))
+            weight = post.gamma.sum(axis=0)[:, None]
+            obs = post.gamma.T @ X
+            means = obs / np.maximum(weight, _TINY)
+            spread = post.gamma.T @ x2 - 2.0 * means * obs + means * means * weight
+            variances = np.maximum((self.covars_prior + spread) / np.maximum(weight, 1e-5), self.min_covar)
+            if len(history) >= 2 and history[-1] - history[-2] < self.tol * abs(history[-2]):
+                break
+        self.monitor_history_ = history
+        self.startprob_, self.transmat_ = startprob, transmat
+        self.means_, self.variances_ = means, variances
         self.n_features_ = X.shape[1]
         return self
 
@@ -151,6 +188,7 @@ class GaussianHMM(MarkovSwitchingModel):
         model = _floored_hmmlearn_class()(
             n_components=int(self.n_components), covariance_type="diag", min_covar=self.min_covar,
             n_iter=int(self.n_iter), tol=self.tol, random_state=self.random_state, init_params="",
+            covars_prior=self.covars_prior,
             implementation=implementation or self.implementation)
         model.monitor_ = relative_monitor(self.tol, int(self.n_iter))
         model.startprob_ = init["startprob"]

@@ -22,8 +22,10 @@ numbers per feature and state instead of 2D+1): PCA features are decorrelated, a
 2D^2 parameters per state (the thesis's full-body SLDS had 333,150 parameters). Both are stored the same
 way (full (2D+1, D) coefficient matrices), so scoring does not care.
 
-Fitting runs EM through hmmlearn's ``BaseHMM`` with these emissions (its forward-backward, our M-step).
-Scoring is NumPy alone; tests check it against the hmmlearn-based computation.
+Two engines run the same EM: ``engine="hmmlearn"`` subclasses hmmlearn's ``BaseHMM`` with these emissions
+(its forward-backward in log space, our M-step); ``engine="numpy"`` (the default, several times faster)
+uses ``forward.forward_backward``. Scoring is NumPy alone; tests check it, and one EM iteration of each
+engine, against the hmmlearn-based computation.
 """
 from __future__ import annotations
 
@@ -33,7 +35,7 @@ import numpy as np
 
 from . import serialization as ser
 from .base import MarkovSwitchingModel, ModelInputError, check_sequences
-from .forward import _LOG_2PI, log_diag_gaussian, logsumexp
+from .forward import _LOG_2PI, Workspace, forward_backward, log_diag_gaussian, logsumexp
 from .hmm import chain_from_labels, floor_distribution, kmeans_labels, relative_monitor
 
 #: Rows of the training data processed at once when forming (frames x states x features) residuals.
@@ -61,10 +63,10 @@ def _pairs(rows: np.ndarray, d: int) -> np.ndarray:
 
 
 def ar_log_emissions(current: np.ndarray, regressors: np.ndarray, coefficients: np.ndarray,
-                     noise_variances: np.ndarray) -> np.ndarray:
+                     noise_variances: np.ndarray, *, out: np.ndarray | None = None) -> np.ndarray:
     """(n, K) log N(current | regressors @ coefficients[k], diag(noise_variances[k])), as matrix products."""
     k, p, d = coefficients.shape
-    out = np.empty((current.shape[0], k))
+    out = np.empty((current.shape[0], k)) if out is None else out
     precision = 1.0 / noise_variances                                        # (K, D)
     constant = -0.5 * (d * _LOG_2PI + np.log(noise_variances).sum(axis=1))  # (K,)
     flat = coefficients.transpose(1, 0, 2).reshape(p, k * d)
@@ -76,12 +78,101 @@ def ar_log_emissions(current: np.ndarray, regressors: np.ndarray, coefficients: 
     return out
 
 
+def new_statistics(k: int, d: int, diagonal: bool) -> dict[str, np.ndarray]:
+    p = 2 * d + 1
+    stats = {"pair_weight": np.zeros(k), "pair_sum": np.zeros((k, 2 * d)), "pair_sq": np.zeros((k, 2 * d)),
+             "ar_weight": np.zeros(k), "ar_yy": np.zeros((k, d))}
+    if diagonal:
+        # Per state and feature f, the moments of [x_{t-1,f}, x_{t-2,f}, 1] and of their products with y_f.
+        stats.update(diag_zz=np.zeros((k, d, 3, 3)), diag_zy=np.zeros((k, d, 3)))
+    else:
+        stats.update(ar_zz=np.zeros((k, p, p)), ar_zy=np.zeros((k, p, d)))
+    return stats
+
+
+def accumulate_statistics(stats: dict, rows: np.ndarray, gamma: np.ndarray, begins: np.ndarray, d: int) -> None:
+    """Add the posterior-weighted moments of lifted ``rows`` to ``stats``; ``begins`` are the rows that
+    start a sequence (their pair enters the pair Gaussians; they have no AR term)."""
+    pair = _pairs(rows, d)
+    stats["pair_weight"] += gamma.sum(axis=0)
+    stats["pair_sum"] += gamma.T @ pair
+    stats["pair_sq"] += gamma.T @ (pair * pair)
+    gamma = gamma.copy()
+    gamma[begins] = 0.0                          # the AR moments skip each sequence's pair row
+    y = rows[:, :d]
+    stats["ar_weight"] += gamma.sum(axis=0)
+    stats["ar_yy"] += gamma.T @ (y * y)
+    if "diag_zz" in stats:
+        x1, x2 = rows[:, d:2 * d], rows[:, 2 * d:]
+        parts = {(0, 0): x1 * x1, (0, 1): x1 * x2, (1, 1): x2 * x2, (0, 2): x1, (1, 2): x2}
+        for (i, j), v in parts.items():
+            m = gamma.T @ v
+            stats["diag_zz"][:, :, i, j] += m
+            if i != j:
+                stats["diag_zz"][:, :, j, i] += m
+        stats["diag_zz"][:, :, 2, 2] += gamma.sum(axis=0)[:, None]
+        stats["diag_zy"][:, :, 0] += gamma.T @ (x1 * y)
+        stats["diag_zy"][:, :, 1] += gamma.T @ (x2 * y)
+        stats["diag_zy"][:, :, 2] += gamma.T @ y
+    else:
+        z = _regressors(rows, d)
+        for j in range(gamma.shape[1]):
+            zg = z * gamma[:, j:j + 1]
+            stats["ar_zz"][j] += zg.T @ z
+            stats["ar_zy"][j] += zg.T @ y
+
+
+def maximise(stats: dict, d: int, ridge: float, min_covar: float) -> dict[str, np.ndarray]:
+    """The M-step for the emissions: pair Gaussians, ridge-regularised AR coefficients, noise variances."""
+    k = stats["pair_weight"].shape[0]
+    p = 2 * d + 1
+    w = np.maximum(stats["pair_weight"], 1e-10)[:, None]
+    init_means = stats["pair_sum"] / w
+    init_variances = np.maximum(stats["pair_sq"] / w - init_means ** 2, min_covar)
+    coefficients = np.zeros((k, p, d))
+    noise = np.empty((k, d))
+    for j in range(k):
+        n = stats["ar_weight"][j]
+        lam = ridge * (n + 1.0)                  # ridge towards persistence, x_t = x_{t-1}
+        if "diag_zz" in stats:
+            zz, zy = stats["diag_zz"][j], stats["diag_zy"][j]           # (D, 3, 3), (D, 3)
+            target = np.zeros((d, 3))
+            target[:, 0] = 1.0
+            coef = np.linalg.solve(zz + lam * np.eye(3), (zy + lam * target)[..., None])[..., 0]  # (D, 3)
+            rss = (stats["ar_yy"][j] - 2.0 * np.einsum("fi,fi->f", coef, zy)
+                   + np.einsum("fi,fij,fj->f", coef, zz, coef))
+            idx = np.arange(d)
+            coefficients[j, idx, idx] = coef[:, 0]
+            coefficients[j, d + idx, idx] = coef[:, 1]
+            coefficients[j, 2 * d] = coef[:, 2]
+        else:
+            zz, zy = stats["ar_zz"][j], stats["ar_zy"][j]
+            persistence = np.zeros((p, d))
+            persistence[:d] = np.eye(d)
+            coef = np.linalg.solve(zz + lam * np.eye(p), zy + lam * persistence)
+            # Weighted residual sum of squares from the moments: y'y - 2 w'z'y + w'z'z w.
+            rss = stats["ar_yy"][j] - 2.0 * np.einsum("pd,pd->d", coef, zy) + np.einsum("pd,pq,qd->d", coef, zz, coef)
+            coefficients[j] = coef
+        noise[j] = np.maximum(rss / max(n, 1e-10), min_covar)
+    return {"coefficients": coefficients, "noise_variances": noise, "init_means": init_means,
+            "init_variances": init_variances}
+
+
+def log_emissions(rows: np.ndarray, begins: np.ndarray, d: int, params: dict, *, out=None) -> np.ndarray:
+    """(N, K) log emission of every lifted row: the pair Gaussian at ``begins``, the AR density elsewhere."""
+    out = ar_log_emissions(rows[:, :d], _regressors(rows, d), params["coefficients"], params["noise_variances"],
+                           out=out)
+    out[begins] = log_diag_gaussian(_pairs(rows[begins], d), params["init_means"], params["init_variances"])
+    return out
+
+
 class SLDS(MarkovSwitchingModel):
     KIND = "slds"
     MIN_FRAMES = 3
 
     def __init__(self, *, n_components: int = 5, random_state: int = 0, n_iter: int = 30, tol: float = 1e-4,
-                 min_covar: float = 1e-5, ridge: float = 1e-3, diagonal: bool = False, init_samples: int = 20000):
+                 min_covar: float = 1e-5, ridge: float = 1e-3, diagonal: bool = False, init_samples: int = 20000,
+                 engine: str = "numpy"):
         self.n_components = n_components
         self.random_state = random_state
         self.n_iter = n_iter
@@ -90,6 +181,7 @@ class SLDS(MarkovSwitchingModel):
         self.ridge = ridge
         self.diagonal = diagonal
         self.init_samples = init_samples
+        self.engine = engine
 
     # -- fitting ------------------------------------------------------------------------------------------
     def fit(self, sequences) -> "SLDS":
@@ -101,11 +193,42 @@ class SLDS(MarkovSwitchingModel):
         if k < 1 or rows.shape[0] < k:
             raise ModelInputError(f"SLDS: expected at least n_components={k} frame pairs in total (and "
                                   f"n_components >= 1), found {rows.shape[0]}")
+        if self.engine not in ("numpy", "hmmlearn"):
+            raise ModelInputError(f"SLDS: expected engine 'numpy' or 'hmmlearn', found {self.engine!r}")
+        initial = self.initial_parameters(rows, lengths, d)
+        if self.engine == "numpy":
+            return self._fit_numpy(rows, lengths, d, initial)
         model = self._hmmlearn_model(d)
-        self._set_initial(model, rows, lengths, d)
+        for name, value in initial.items():
+            setattr(model, name + "_", value)
         model.fit(rows, lengths)
         self.monitor_history_ = list(model.monitor_.history)
         self._take(model, d)
+        return self
+
+    def _fit_numpy(self, rows, lengths, d, initial) -> "SLDS":
+        k = int(self.n_components)
+        begins = (np.cumsum(lengths) - lengths).astype(np.intp)
+        params = dict(initial)
+        ws = Workspace(rows.shape[0], k)
+        history: list[float] = []
+        for _ in range(int(self.n_iter)):
+            emission = log_emissions(rows, begins, d, params, out=ws.emission)
+            post = forward_backward(params["startprob"], params["transmat"], emission, lengths, ws)
+            history.append(post.log_likelihood)
+            stats = new_statistics(k, d, bool(self.diagonal))
+            accumulate_statistics(stats, rows, post.gamma, begins, d)
+            params.update(maximise(stats, d, self.ridge, self.min_covar))
+            params["startprob"] = floor_distribution(post.start / post.start.sum())
+            params["transmat"] = floor_distribution(post.trans / np.maximum(post.trans.sum(axis=1, keepdims=True),
+                                                                            1e-300))
+            if len(history) >= 2 and history[-1] - history[-2] < self.tol * abs(history[-2]):
+                break
+        self.monitor_history_ = history
+        self.startprob_, self.transmat_ = params["startprob"], params["transmat"]
+        self.coefficients_, self.noise_variances_ = params["coefficients"], params["noise_variances"]
+        self.init_means_, self.init_variances_ = params["init_means"], params["init_variances"]
+        self.n_features_ = d
         return self
 
     def _hmmlearn_model(self, d: int):
@@ -115,19 +238,19 @@ class SLDS(MarkovSwitchingModel):
         model.monitor_ = relative_monitor(self.tol, int(self.n_iter))
         return model
 
-    def _set_initial(self, model, rows, lengths, d):
+    def initial_parameters(self, rows, lengths, d) -> dict[str, np.ndarray]:
         """k-means on (pose, velocity) of every frame, then one hard-assignment M-step."""
         k = int(self.n_components)
         pose_velocity = np.concatenate([rows[:, :d], rows[:, :d] - rows[:, d:2 * d]], axis=1)
         _, labels = kmeans_labels(pose_velocity, k, int(self.init_samples), self.random_state)
         startprob, transmat = chain_from_labels(labels, lengths, k)
-        model.startprob_, model.transmat_ = startprob, transmat
         posteriors = np.zeros((rows.shape[0], k))
         posteriors[np.arange(rows.shape[0]), labels] = 1.0
-        stats = model._initialize_sufficient_statistics()
-        begins = np.cumsum(lengths) - lengths
-        model._accumulate_emission_statistics(stats, rows, posteriors, begins)
-        model._emission_mstep(stats)
+        stats = new_statistics(k, d, bool(self.diagonal))
+        accumulate_statistics(stats, rows, posteriors, (np.cumsum(lengths) - lengths).astype(np.intp), d)
+        params = maximise(stats, d, self.ridge, self.min_covar)
+        params.update(startprob=startprob, transmat=transmat)
+        return params
 
     def _take(self, model, d):
         self.startprob_ = floor_distribution(model.startprob_)
@@ -220,9 +343,6 @@ def _hmmlearn_slds_class():
             k, d = self.n_components, self.n_features_per_frame
             return {"s": k - 1, "t": k * (k - 1), "a": k * ((3 if self.diagonal else 2 * d + 1) * d + 5 * d)}
 
-        def _check(self):
-            super()._check()
-
         def _compute_log_likelihood(self, X):
             d = self.n_features_per_frame
             out = np.empty((X.shape[0], self.n_components))
@@ -236,73 +356,18 @@ def _hmmlearn_slds_class():
 
         def _initialize_sufficient_statistics(self):
             stats = super()._initialize_sufficient_statistics()
-            k, d = self.n_components, self.n_features_per_frame
-            p = 2 * d + 1
-            stats.update(pair_weight=np.zeros(k), pair_sum=np.zeros((k, 2 * d)), pair_sq=np.zeros((k, 2 * d)),
-                         ar_weight=np.zeros(k), ar_zz=np.zeros((k, p, p)), ar_zy=np.zeros((k, p, d)),
-                         ar_yy=np.zeros((k, d)))
+            stats.update(new_statistics(self.n_components, self.n_features_per_frame, self.diagonal))
             return stats
 
         def _accumulate_sufficient_statistics(self, stats, X, lattice, posteriors, fwdlattice, bwdlattice):
             super()._accumulate_sufficient_statistics(stats, X, lattice, posteriors, fwdlattice, bwdlattice)
-            self._accumulate_emission_statistics(stats, X, posteriors, np.zeros(1, dtype=np.intp))
-
-        def _accumulate_emission_statistics(self, stats, X, posteriors, begins):
-            """Weighted moments; ``begins`` are the sequences' first rows in X (pair rows, no AR term)."""
-            d = self.n_features_per_frame
-            pair = _pairs(X, d)
-            stats["pair_weight"] += posteriors.sum(axis=0)
-            stats["pair_sum"] += posteriors.T @ pair
-            stats["pair_sq"] += posteriors.T @ (pair * pair)
-            ar = np.ones(X.shape[0], dtype=bool)
-            ar[begins] = False
-            rows, gamma = X[ar], posteriors[ar]
-            z, y = _regressors(rows, d), rows[:, :d]
-            stats["ar_weight"] += gamma.sum(axis=0)
-            stats["ar_yy"] += gamma.T @ (y * y)
-            for k in range(self.n_components):
-                zg = z * gamma[:, k:k + 1]
-                stats["ar_zz"][k] += zg.T @ z
-                stats["ar_zy"][k] += zg.T @ y
+            accumulate_statistics(stats, X, posteriors, np.zeros(1, dtype=np.intp), self.n_features_per_frame)
 
         def _do_mstep(self, stats):
             super()._do_mstep(stats)
             self.transmat_ = floor_distribution(self.transmat_)
             self.startprob_ = floor_distribution(self.startprob_)
-            self._emission_mstep(stats)
-
-        def _emission_mstep(self, stats):
-            k, d = self.n_components, self.n_features_per_frame
-            p = 2 * d + 1
-            # Pair Gaussians.
-            w = np.maximum(stats["pair_weight"], 1e-10)[:, None]
-            self.init_means_ = stats["pair_sum"] / w
-            self.init_variances_ = np.maximum(stats["pair_sq"] / w - self.init_means_ ** 2, self.min_covar)
-            # AR dynamics: ridge towards persistence (x_t = x_{t-1}).
-            persistence = np.zeros((p, d))
-            persistence[:d] = np.eye(d)
-            coefficients = np.empty((k, p, d))
-            noise = np.empty((k, d))
-            for j in range(k):
-                n = stats["ar_weight"][j]
-                lam = self.ridge * (n + 1.0)
-                zz, zy = stats["ar_zz"][j], stats["ar_zy"][j]
-                if self.diagonal:
-                    # Feature f's own regressors [x_{t-1,f}, x_{t-2,f}, 1]: a 3x3 block of the full moments.
-                    coef = np.zeros((p, d))
-                    for f in range(d):
-                        idx = [f, d + f, 2 * d]
-                        a = zz[np.ix_(idx, idx)] + lam * np.eye(3)
-                        b = zy[idx, f] + lam * persistence[idx, f]
-                        coef[idx, f] = np.linalg.solve(a, b)
-                else:
-                    coef = np.linalg.solve(zz + lam * np.eye(p), zy + lam * persistence)
-                coefficients[j] = coef
-                # Weighted residual sum of squares from the moments: y'y - 2 w'z'y + w'z'z w.
-                rss = stats["ar_yy"][j] - 2.0 * np.einsum("pd,pd->d", coef, zy) + np.einsum(
-                    "pd,pq,qd->d", coef, zz, coef)
-                noise[j] = np.maximum(rss / max(n, 1e-10), self.min_covar)
-            self.coefficients_ = coefficients
-            self.noise_variances_ = noise
+            for name, value in maximise(stats, self.n_features_per_frame, self.ridge, self.min_covar).items():
+                setattr(self, name + "_", value)
 
     return HmmlearnSLDS
