@@ -7,6 +7,9 @@ raises a :class:`ParseError` naming the file, the line, what was expected and wh
 """
 from __future__ import annotations
 
+import math
+import os
+import re
 import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -14,8 +17,8 @@ from pathlib import Path
 import numpy as np
 
 from .asf import Skeleton
-from .errors import ParseError, SkeletonMismatchError, shorten
-from .fileio import atomic_write_bytes, read_maybe_compressed
+from .errors import InvalidDataError, ParseError, SkeletonMismatchError, shorten
+from .fileio import atomic_write_bytes, compress_for, read_maybe_compressed
 
 CMU_FRAME_RATE = 120.0
 
@@ -65,249 +68,313 @@ class Motion:
         return self.take(slice(None))
 
 
+
 # --------------------------------------------------------------------------------------------- parse
-def _decode(data: bytes, path) -> str:
-    if b"\x00" in data[:65536] or b"\x00" in data:
-        raise ParseError(path, None, "a text AMC file", "binary data (NUL bytes)")
-    try:
-        return data.decode("ascii")
-    except UnicodeDecodeError:
-        pass
-    try:
-        return data.decode("utf-8")
-    except UnicodeDecodeError:
-        at = data.find(next(bytes([b]) for b in data if b > 127))
-        line = data.count(b"\n", 0, at) + 1
-        raise ParseError(path, line, "ASCII text", f"a non-text byte at offset {at}") from None
+#: frame numbers are whole numbers well inside int64 (and exact as float64, which the fast path uses)
+MAX_FRAME_DIGITS = 15
+_WHOLE_NUMBER = re.compile(rb"[+-]?[0-9]+")
 
 
-def _is_int(token: str) -> bool:
-    return token.isdigit() or (token[:1] in "+-" and token[1:].isdigit())
+def _source_bytes(source, path):
+    """(bytes, path) of a path to ``.amc``/``.amc.gz``/``.amc.xz``, AMC text (a str with a newline) or bytes."""
+    if isinstance(source, (bytes, bytearray, memoryview)):
+        return bytes(source), path
+    if isinstance(source, str) and ("\n" in source or "\r" in source):
+        return source.encode("utf-8"), path
+    if isinstance(source, (str, os.PathLike)):
+        path = Path(source)
+        return read_maybe_compressed(path), path
+    raise TypeError(f"expected a path, AMC text or bytes, found {type(source).__name__}")
 
 
-def _header(lines: list[str], path):
-    comments, angle_unit, fully, start = [], "deg", False, 0
+def _line_of(data: bytes, offset: int) -> int:
+    """1-based line of byte ``offset``, counting \\n, \\r\\n and \\r as bytes.splitlines does."""
+    head = data[:offset]
+    return head.count(b"\n") + head.count(b"\r") - head.count(b"\r\n") + 1
+
+
+def _check_text(data: bytes, path) -> None:
+    nul = data.find(b"\x00")
+    if nul >= 0:
+        raise ParseError(path, _line_of(data, nul), "a text AMC file", f"binary data (a NUL byte at offset {nul})")
+    if not data.isascii():
+        try:
+            data.decode("utf-8")
+        except UnicodeDecodeError as exc:
+            raise ParseError(path, _line_of(data, exc.start), "ASCII or UTF-8 text",
+                             f"the byte 0x{data[exc.start]:02x} at offset {exc.start}, which is not text") from None
+
+
+def _frame_number(token: bytes):
+    """The frame number ``token`` spells, None if it is not a whole number, -1 if it has too many digits."""
+    if not _WHOLE_NUMBER.fullmatch(token):
+        return None
+    if len(token.lstrip(b"+-")) > MAX_FRAME_DIGITS:
+        return -1
+    return int(token)
+
+
+def _header(lines: list[bytes], path, default_angle: str):
+    comments, units, fully = [], {}, False
     for i, raw in enumerate(lines):
         line = raw.strip()
         if not line:
             continue
-        if line.startswith("#"):
-            comments.append(raw.rstrip())
+        if line.startswith(b"#"):
+            comments.append(raw.decode("utf-8").rstrip())
             continue
-        if line.startswith(":"):
+        if line.startswith(b":"):
             key = line.split()[0].upper()
-            if key == ":FULLY-SPECIFIED":
+            if key == b":FULLY-SPECIFIED":
                 fully = True
-            elif key == ":DEGREES":
-                angle_unit = "deg"
-            elif key == ":RADIANS":
-                angle_unit = "rad"
+            elif key in (b":DEGREES", b":RADIANS"):
+                units[key.decode()] = i + 1
+                if len(units) == 2:
+                    raise ParseError(path, i + 1, "one of :DEGREES and :RADIANS",
+                                     f"both (:DEGREES at line {units[':DEGREES']}, :RADIANS at line {units[':RADIANS']})")
             else:
                 raise ParseError(path, i + 1, ":FULLY-SPECIFIED, :DEGREES or :RADIANS", shorten(line))
             continue
-        if not _is_int(line):
+        if _frame_number(line) in (None, -1):
             raise ParseError(path, i + 1, "a frame number (a whole number) to begin the first frame", shorten(line))
-        start = i
-        break
-    else:
-        raise ParseError(path, max(len(lines), 1), "at least one frame", "no frames")
-    return comments, angle_unit, fully, start
+        angle = "rad" if ":RADIANS" in units else "deg" if ":DEGREES" in units else default_angle
+        return comments, angle, fully, i
+    raise ParseError(path, max(len(lines), 1), "at least one frame (a frame number, then a line per bone)",
+                     "the end of the file after the header")
 
 
 def parse_amc(source, skeleton: Skeleton, *, path=None, frame_rate: float = CMU_FRAME_RATE) -> Motion:
-    """Parse an AMC clip (a path to ``.amc``/``.amc.gz``/``.amc.xz``, or bytes/str) against its skeleton."""
-    if isinstance(source, (str, Path)) and not (isinstance(source, str) and "\n" in source):
-        path = Path(source)
-        data = read_maybe_compressed(path)
-    else:
-        data = source.encode() if isinstance(source, str) else bytes(source)
+    """Parse an AMC clip (a path to ``.amc``/``.amc.gz``/``.amc.xz``, or bytes/str) against its skeleton.
+
+    Every frame must carry one line for the root and for every bone with dofs, with exactly that bone's
+    number of finite values; frame numbers must increase. Without :DEGREES or :RADIANS the angles are in
+    the skeleton's unit. Anything else raises :class:`ParseError` naming the file, the line, what was
+    expected and what was found.
+    """
+    data, path = _source_bytes(source, path)
+    if data.startswith(b"\xef\xbb\xbf"):
+        data = data[3:]  # a UTF-8 byte order mark
     if not data.strip():
-        raise ParseError(path, 1, "an AMC clip", "an empty file")
-    text = _decode(data, path)
-    lines = text.splitlines()
-    comments, angle_unit, fully, start = _header(lines, path)
-    layout = dict(skeleton.channel_layout())
-    motion = _parse_regular(lines, start, layout, path) or _parse_line_by_line(lines, start, layout, path)
-    channels, frame_numbers = motion
-    _check_finite(channels, frame_numbers, lines, start, path)
-    missing = [b for b, d in layout.items() if d and b not in channels]
-    if missing:
-        raise SkeletonMismatchError(
-            f"{path or '<data>'}: expected every bone with dofs in the skeleton to have values, "
-            f"found none for {', '.join(missing[:8])}{' ...' if len(missing) > 8 else ''}")
+        raise ParseError(path, 1, "an AMC clip", "an empty file" if not data else "only white space")
+    _check_text(data, path)
+    lines = data.splitlines()  # breaks at \n, \r\n and \r only: line numbers match an editor's
+    comments, angle_unit, fully, start = _header(lines, path, skeleton.units.angle)
+    layout = {bone: dofs for bone, dofs in skeleton.channel_layout() if dofs}
+    parsed = _parse_regular(lines, start, layout)
+    if parsed is None:
+        parsed = _parse_line_by_line(lines, start, layout, skeleton, path)
+    channels, frame_numbers = parsed
     return Motion(channels=channels, dofs={b: layout[b] for b in channels}, frame_numbers=frame_numbers,
                   angle_unit=angle_unit, fully_specified=fully, comments=comments, frame_rate=frame_rate,
                   path=str(path) if path else None)
 
 
-def _parse_regular(lines, start, layout, path):
-    """The vectorised path. Returns None where the layout is not regular (the slow path decides)."""
+def _parse_regular(lines: list[bytes], start: int, layout: dict[str, tuple[str, ...]]):
+    """The vectorised path: one NumPy conversion per bone column.
+
+    Returns None unless the layout is regular (every frame the same bone lines in the same order, single
+    spaces after the names, every value finite); the line-by-line reader then either copes or reports.
+    """
     body = lines[start:]
     while body and not body[-1].strip():
         body.pop()
     k = 1
-    while k < len(body) and not _is_int(body[k].strip()):
+    while k < len(body) and _frame_number(body[k].strip()) is None:
         k += 1
-    if k == 1 or len(body) % k:
+    if k == 1 or len(body) % k or k - 1 != len(layout):
         return None
     n_frames = len(body) // k
-    try:
-        frame_numbers = np.array(body[0::k], dtype=np.int64)
-    except ValueError:
+    frame_lines = body[0::k]
+    if max(map(len, frame_lines)) > MAX_FRAME_DIGITS:
+        return None
+    joined = b"\n".join(frame_lines)
+    if not joined.replace(b"\n", b"").isdigit():  # only digits: no signs, blanks, dots or exponents
+        return None
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # np.fromstring warns where it stops early; the size check sees it
+        frame_values = np.fromstring(joined, sep=" ")
+    if frame_values.size != n_frames:  # an empty frame line
+        return None
+    frame_numbers = frame_values.astype(np.int64)
+    if n_frames > 1 and np.any(np.diff(frame_numbers) <= 0):
         return None
     channels = {}
     for j in range(1, k):
         column = body[j::k]
-        name = column[0].partition(" ")[0]
+        name_bytes = column[0].partition(b" ")[0]
+        try:
+            name = name_bytes.decode("utf-8")
+        except UnicodeDecodeError:
+            return None
         dofs = layout.get(name)
         if dofs is None or name in channels:
             return None
-        prefix = name + " "
-        if not all(line.startswith(prefix) for line in column):
+        prefix = name_bytes + b" "
+        joined = b"\n".join(column)
+        if not joined.startswith(prefix) or joined.count(b"\n" + prefix) != n_frames - 1:
             return None
-        cut = len(prefix)
+        # a NaN after each line's values: where a line has one value too many or too few, a NaN lands
+        # among the values (or a number among the NaNs), so a miscount cannot be hidden by another line
+        text = joined[len(prefix):].replace(b"\n" + prefix, b" nan ") + b" nan"
         with warnings.catch_warnings():
-            warnings.simplefilter("ignore")  # a short read is detected by the size check below
-            values = np.fromstring(" ".join([line[cut:] for line in column]), sep=" ")
-        if values.size != n_frames * len(dofs):
+            warnings.simplefilter("ignore")
+            values = np.fromstring(text, sep=" ")
+        width = len(dofs) + 1
+        if values.size != n_frames * width:
             return None
-        channels[name] = values.reshape(n_frames, len(dofs))
-    if np.any(np.diff(frame_numbers) <= 0):
-        return None
+        values = values.reshape(n_frames, width)
+        if not np.isnan(values[:, -1]).all() or not np.isfinite(values[:, :-1]).all():
+            return None
+        channels[name] = np.ascontiguousarray(values[:, :-1])
     return channels, frame_numbers
 
 
-def _parse_line_by_line(lines, start, layout, path):
-    """Slow but exact: copes with irregular layouts and reports the first problem precisely."""
-    rows: dict[str, list] = {}
+def _parse_line_by_line(lines: list[bytes], start: int, layout: dict[str, tuple[str, ...]], skeleton: Skeleton, path):
+    """Slow but exact: copes with irregular layouts (bones in another order, blank lines, tabs, comments)
+    and raises a ParseError at the first problem."""
+    rows: dict[str, list[list[float]]] = {}
     frame_numbers: list[int] = []
+    frame_line = 0
     current: set[str] | None = None
-    frame_line = None
 
-    def close_frame(at_line):
+    def close_frame(at_line: int, found: str):
         if current is None:
             return
-        absent = [b for b in (rows or layout) if layout.get(b) and b not in current]
-        if frame_numbers and len(frame_numbers) > 1 and absent:
-            raise ParseError(path, at_line, f"values for {absent[0]} in frame {frame_numbers[-1]} (begun at line {frame_line})",
-                             "the frame ended without them" if at_line <= len(lines) else "the end of the file")
+        for bone in layout:
+            if bone not in current:
+                raise ParseError(path, at_line, f"a line for {bone} in frame {frame_numbers[-1]} (begun at line {frame_line})",
+                                 found)
 
     for i in range(start, len(lines)):
-        line = lines[i].strip()
         number = i + 1
-        if not line:
+        text = lines[i].strip()
+        if not text or text.startswith(b"#"):
             continue
-        tokens = line.split()
-        if len(tokens) == 1 and _is_int(tokens[0]):
-            close_frame(number)
-            value = int(tokens[0])
-            if frame_numbers and value <= frame_numbers[-1]:
-                raise ParseError(path, number, f"a frame number above {frame_numbers[-1]}", str(value))
-            if len(frame_numbers) == 1:
-                # the first frame fixes which bones every frame must carry
-                for b in layout:
-                    if layout[b] and b not in current:
-                        raise ParseError(path, number, f"values for {b} in frame {frame_numbers[0]} (begun at line {frame_line})", "the frame ended without them")
-            frame_numbers.append(value)
-            frame_line = number
-            current = set()
-            continue
-        if current is None:
-            raise ParseError(path, number, "a frame number", shorten(line))
-        name = tokens[0]
-        if name not in layout:
-            raise ParseError(path, number, "a bone of the skeleton", f"unknown bone {shorten(name)}")
+        tokens = text.split()
+        if len(tokens) == 1:
+            value = _frame_number(tokens[0])
+            if value == -1:
+                raise ParseError(path, number, f"a frame number of at most {MAX_FRAME_DIGITS} digits",
+                                 f"{len(tokens[0])} characters: {shorten(tokens[0])}")
+            if value is not None:
+                close_frame(number, f"the next frame number, {value}")
+                if frame_numbers and value <= frame_numbers[-1]:
+                    raise ParseError(path, number, f"a frame number above {frame_numbers[-1]} (frame numbers increase)",
+                                     str(value))
+                frame_numbers.append(value)
+                frame_line = number
+                current = set()
+                continue
+        name = tokens[0].decode("utf-8")
+        dofs = layout.get(name)
+        if dofs is None:
+            if name in skeleton.bones:
+                raise ParseError(path, number, "a line for a bone with dofs (or a frame number)",
+                                 f"{shorten(name)}, which has no dofs in the skeleton")
+            raise ParseError(path, number, f"a bone of skeleton {skeleton.name or '(unnamed)'} or a frame number",
+                             f"unknown bone {shorten(name)}")
         if name in current:
-            raise ParseError(path, number, f"one line for {name} in frame {frame_numbers[-1]}", "a second one")
-        dofs = layout[name]
+            raise ParseError(path, number, f"one line for {name} in frame {frame_numbers[-1]} (begun at line {frame_line})",
+                             "a second one")
         if len(tokens) - 1 != len(dofs):
-            raise ParseError(path, number, f"{len(dofs)} values for {name} ({' '.join(dofs) or 'no dofs'})",
-                             f"{len(tokens) - 1}: {shorten(line)}")
-        try:
-            values = [float(t) for t in tokens[1:]]
-        except ValueError:
-            bad = next(t for t in tokens[1:] if not _float_ok(t))
-            raise ParseError(path, number, f"numbers for {name}", f"{shorten(bad)}") from None
-        rows.setdefault(name, [None] * (len(frame_numbers) - 1)).append(values)
-        if len(rows[name]) != len(frame_numbers):
-            raise ParseError(path, number, f"{name} in every frame", f"it missing before frame {frame_numbers[-1]}")
+            raise ParseError(path, number, f"{len(dofs)} value{'s' * (len(dofs) > 1)} for {name} ({' '.join(dofs)})",
+                             f"{len(tokens) - 1}: {shorten(text)}")
+        values = []
+        for token in tokens[1:]:
+            value = _number(token)
+            if value is None:
+                raise ParseError(path, number, f"numbers for {name}", f"not a number: {shorten(token)}")
+            if not math.isfinite(value):
+                kind = "a NaN" if math.isnan(value) else "an infinite or too large value"
+                raise ParseError(path, number, f"finite values for {name}", f"{kind}: {shorten(token)}")
+            values.append(value)
+        rows.setdefault(name, []).append(values)
         current.add(name)
-    close_frame(len(lines) + 1)
-    if not frame_numbers:
-        raise ParseError(path, len(lines), "at least one frame", "no frames")
-    n = len(frame_numbers)
-    channels = {}
-    for name, vals in rows.items():
-        if len(vals) != n:
-            raise ParseError(path, len(lines), f"values for {name} in all {n} frames", f"{len(vals)}")
-        channels[name] = np.asarray(vals, dtype=np.float64).reshape(n, len(layout[name]))
+    close_frame(len(lines), "the end of the file (is it truncated?)")
+    channels = {name: np.asarray(vals, dtype=np.float64).reshape(len(frame_numbers), len(layout[name]))
+                for name, vals in rows.items()}
     return channels, np.asarray(frame_numbers, dtype=np.int64)
 
 
-def _float_ok(token: str) -> bool:
+def _number(token: bytes):
+    """``float(token)`` for plain ASCII numbers, None otherwise (float() would also take b'1_0')."""
+    if not token.isascii() or b"_" in token:
+        return None
     try:
-        float(token)
-        return True
+        return float(token)
     except ValueError:
-        return False
-
-
-def _check_finite(channels, frame_numbers, lines, start, path):
-    for name, values in channels.items():
-        bad = ~np.isfinite(values)
-        if bad.any():
-            frame = int(np.argwhere(bad)[0][0])
-            number = _find_line(lines, start, int(frame_numbers[frame]), name)
-            raise ParseError(path, number, f"finite values for {name}",
-                             f"{values[frame].tolist()} in frame {int(frame_numbers[frame])}")
-
-
-def _find_line(lines, start, frame_number, bone):
-    in_frame = False
-    for i in range(start, len(lines)):
-        tokens = lines[i].split()
-        if len(tokens) == 1 and _is_int(tokens[0]):
-            in_frame = int(tokens[0]) == frame_number
-        elif in_frame and tokens and tokens[0] == bone:
-            return i + 1
-    return None
+        return None
 
 
 # --------------------------------------------------------------------------------------------- write
+def _check_writable(motion: Motion) -> None:
+    """Refuse, before anything is written, a motion that would not parse back the same (InvalidDataError)."""
+    where = motion.path or "motion"
+
+    def bad(expected, found):
+        raise InvalidDataError(f"{where}: expected {expected}, found {found}")
+
+    if motion.angle_unit not in ("deg", "rad"):
+        bad("angle_unit 'deg' or 'rad'", repr(motion.angle_unit))
+    frames = np.asarray(motion.frame_numbers)
+    if frames.ndim != 1 or frames.size == 0:
+        bad("at least one frame number in a 1-D array", f"shape {frames.shape}")
+    if not np.issubdtype(frames.dtype, np.integer):
+        if not np.all(np.isfinite(frames)) or not np.all(frames == np.round(frames)):
+            bad("whole frame numbers", frames.dtype)
+    if np.any(np.abs(frames) >= 10.0 ** MAX_FRAME_DIGITS):
+        bad(f"frame numbers of at most {MAX_FRAME_DIGITS} digits", int(np.max(np.abs(frames))))
+    if frames.size > 1 and np.any(np.diff(frames) <= 0):
+        at = int(np.argmax(np.diff(frames) <= 0))
+        bad("increasing frame numbers", f"{frames[at]} then {frames[at + 1]}")
+    if not motion.channels:
+        bad("at least one bone", "none")
+    for bone, values in motion.channels.items():
+        if not isinstance(bone, str) or not bone or len(bone.split()) != 1 or bone != bone.strip() \
+                or bone[0] in "#:" or _frame_number(bone.encode("utf-8")) is not None:
+            bad("bone names of one word, not beginning with '#' or ':' and not a whole number", repr(bone))
+        values = np.asarray(values)
+        if values.ndim != 2 or values.shape[0] != frames.size or values.shape[1] == 0:
+            bad(f"({frames.size} frames, dofs) values for {bone}", f"shape {values.shape}")
+        dofs = motion.dofs.get(bone)
+        if dofs is not None and len(dofs) != values.shape[1]:
+            bad(f"{len(dofs)} values per frame for {bone} ({' '.join(dofs)})", values.shape[1])
+        if not np.isfinite(values).all():
+            frame = int(np.argwhere(~np.isfinite(values))[0][0])
+            bad(f"finite values for {bone}", f"{values[frame].tolist()} in frame {frames[frame]}")
+
+
 def format_amc(motion: Motion, *, precision: int = 12) -> bytes:
-    """AMC text for ``motion``. ``precision`` significant digits (12 reproduces CMU's values exactly)."""
-    header = list(motion.comments) or ["# AMC file written by Naturalness"]
+    """AMC text for ``motion``. ``precision`` significant digits (12 reproduces CMU's values exactly).
+
+    Raises :class:`InvalidDataError` for a motion that could not be read back (a NaN, no frames, ...).
+    """
+    _check_writable(motion)
+    header = []
+    for comment in motion.comments or ["# AMC file written by Naturalness"]:
+        for line in str(comment).splitlines() or [""]:
+            header.append(line if line.startswith("#") else "# " + line)  # never let a comment become data
     header.append(":FULLY-SPECIFIED")
     header.append(":RADIANS" if motion.angle_unit == "rad" else ":DEGREES")
-    fmt = f"%.{precision}g"
+    fmt = f"%.{int(precision)}g"
     template_lines = ["%d"]
-    columns = [motion.frame_numbers[:, None].astype(np.float64)]
+    columns = [np.asarray(motion.frame_numbers, dtype=np.float64)[:, None]]
     for bone, values in motion.channels.items():
-        template_lines.append(bone + "".join(" " + fmt for _ in range(values.shape[1])))
-        columns.append(values)
+        template_lines.append(bone.replace("%", "%%") + "".join(" " + fmt for _ in range(values.shape[1])))
+        columns.append(np.asarray(values, dtype=np.float64))
     template = "\n".join(template_lines) + "\n"
-    table = np.concatenate(columns, axis=1)
-    frame_numbers = motion.frame_numbers.tolist()
-    rows = table.tolist()
+    rows = np.concatenate(columns, axis=1).tolist()
     parts = []
-    for number, row in zip(frame_numbers, rows):
+    for number, row in zip(np.asarray(motion.frame_numbers).astype(np.int64).tolist(), rows):
         row[0] = number
         parts.append(template % tuple(row))
-    return ("\n".join(header) + "\n" + "".join(parts)).encode("ascii")
+    return ("\n".join(header) + "\n" + "".join(parts)).encode("utf-8")
 
 
 def write_amc(path, motion: Motion, *, precision: int = 12) -> None:
     """Write atomically (``.gz``/``.xz`` suffixes compress): a failure leaves no partial file."""
-    import gzip
-    import lzma
-
-    path = Path(path)
     data = format_amc(motion, precision=precision)
-    if path.suffix.lower() == ".gz":
-        data = gzip.compress(data)
-    elif path.suffix.lower() == ".xz":
-        data = lzma.compress(data)
-    atomic_write_bytes(path, data)
+    atomic_write_bytes(path, compress_for(path, data))
 
 
 def check_motion_fits(motion: Motion, skeleton: Skeleton) -> None:

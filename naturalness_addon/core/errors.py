@@ -11,7 +11,10 @@ class NaturalnessError(Exception):
 
 
 class ParseError(NaturalnessError, ValueError):
-    """A file could not be read as the format it claims to be."""
+    """A file could not be read as the format it claims to be.
+
+    The message reads ``FILE:LINE: expected EXPECTED, found FOUND`` (``FILE: ...`` where no line applies).
+    """
 
     def __init__(self, path, line, expected: str, found: str):
         self.path = str(path) if path is not None else "<data>"
@@ -21,14 +24,26 @@ class ParseError(NaturalnessError, ValueError):
         where = f"{self.path}:{line}" if line is not None else self.path
         super().__init__(f"{where}: expected {expected}, found {found}")
 
+    def __reduce__(self):
+        # the default reduce calls cls(message), which does not fit __init__: keep the fields instead,
+        # so the error survives a trip through multiprocessing
+        return (type(self), (self.path, self.line, self.expected, self.found))
+
 
 class SkeletonMismatchError(NaturalnessError, ValueError):
     """A motion does not fit the skeleton it is paired with, or the skeleton is not the expected one."""
 
 
-def shorten(text: str, limit: int = 60) -> str:
+class InvalidDataError(NaturalnessError, ValueError):
+    """In-memory data cannot be written as the format asked for (a NaN, a name with a space, ...)."""
+
+
+def shorten(text, limit: int = 60) -> str:
     """Quote a piece of input for an error message without flooding the log."""
-    text = text.replace("\r", "\\r").replace("\x00", "\\x00")
+    if isinstance(text, (bytes, bytearray)):
+        text = bytes(text).decode("utf-8", "backslashreplace")
+    text = str(text)
     if len(text) > limit:
         text = text[: limit - 3] + "..."
+    # repr escapes control characters (\r, \x00, ...) so that the message stays on one line
     return repr(text)

@@ -5,6 +5,7 @@ import gzip
 import lzma
 import os
 import tempfile
+import zlib
 from pathlib import Path
 
 from .errors import ParseError
@@ -12,46 +13,67 @@ from .errors import ParseError
 #: Larger inputs are refused before they are read: a one-hour 120 Hz CMU clip is about 60 MB.
 MAX_MOTION_BYTES = 512 * 1024 * 1024
 
+GZIP_MAGIC = b"\x1f\x8b"
+XZ_MAGIC = b"\xfd7zXZ\x00"
 
-def read_maybe_compressed(path) -> bytes:
-    """Bytes of ``path``, decompressing ``.gz``/``.xz`` (recognised by content, not only by name)."""
+
+def read_maybe_compressed(path, *, max_bytes: int = MAX_MOTION_BYTES) -> bytes:
+    """Bytes of ``path``, decompressing ``.gz``/``.xz`` (recognised by content, not only by name).
+
+    Raises :class:`ParseError` for a missing or unreadable file, a damaged compressed stream, a name that
+    promises compression the content does not have, and anything larger than ``max_bytes`` (before or
+    after decompression).
+    """
     path = Path(path)
+    limit = f"under {max_bytes // 2**20} MB" if max_bytes >= 2**20 else f"of at most {max_bytes} bytes"
     try:
+        if not path.is_file():
+            found = "a folder" if path.is_dir() else "no such file"
+            raise ParseError(path, None, "an existing file", found)
         size = path.stat().st_size
-    except FileNotFoundError:
-        raise ParseError(path, None, "an existing file", "no such file") from None
-    if size > MAX_MOTION_BYTES:
-        raise ParseError(path, None, f"a file under {MAX_MOTION_BYTES // 2**20} MB", f"{size} bytes")
-    with open(path, "rb") as fh:
-        head = fh.read(6)
+        if size > max_bytes:
+            raise ParseError(path, None, f"a file {limit}", f"{size} bytes")
+        with open(path, "rb") as fh:
+            head = fh.read(6)
+            if head.startswith(GZIP_MAGIC):
+                opener = gzip.open
+            elif head.startswith(XZ_MAGIC):
+                opener = lzma.open
+            else:
+                fh.seek(0)
+                if path.suffix.lower() in (".gz", ".xz"):
+                    raise ParseError(path, None, f"{path.suffix} compressed data",
+                                     "data without that format's signature (not compressed?)")
+                return fh.read()
+    except ParseError:
+        raise
+    except OSError as exc:  # permissions, a name too long, an I/O error
+        raise ParseError(path, None, "a readable file", f"{type(exc).__name__}: {exc.strerror or exc}") from None
     try:
-        if head.startswith(b"\x1f\x8b"):
-            with gzip.open(path, "rb") as fh:
-                return _bounded(fh, path)
-        if head.startswith(b"\xfd7zXZ\x00"):
-            with lzma.open(path, "rb") as fh:
-                return _bounded(fh, path)
-    except (OSError, EOFError, lzma.LZMAError) as exc:
-        raise ParseError(path, None, "a complete compressed stream", f"a damaged one ({exc})") from None
-    if path.suffix.lower() in (".gz", ".xz"):
-        raise ParseError(path, None, f"{path.suffix} compressed data", "data without that format's signature")
-    return path.read_bytes()
-
-
-def _bounded(fh, path) -> bytes:
-    data = fh.read(MAX_MOTION_BYTES + 1)
-    if len(data) > MAX_MOTION_BYTES:
-        raise ParseError(path, None, f"decompressed data under {MAX_MOTION_BYTES // 2**20} MB", "more")
+        with opener(path, "rb") as fh:
+            data = fh.read(max_bytes + 1)
+    except (OSError, EOFError, lzma.LZMAError, zlib.error) as exc:
+        # gzip reports a bad CRC as OSError and a damaged deflate stream as zlib.error; lzma truncation is EOFError
+        raise ParseError(path, None, "a complete, undamaged compressed stream", f"a damaged one ({exc})") from None
+    if len(data) > max_bytes:
+        raise ParseError(path, None, f"decompressed data {limit}", "more")
     return data
 
 
 def atomic_write_bytes(path, data: bytes) -> None:
-    """Write to a temporary file beside ``path`` and rename it over: never a half-written file."""
+    """Write to a temporary file beside ``path`` and rename it over: never a half-written file.
+
+    A failure (full disk, an exception, Ctrl-C) leaves any previous file at ``path`` untouched and no
+    temporary file behind. The new file gets the usual permissions (0666 less the umask), not mkstemp's 0600.
+    """
     path = Path(path)
-    fd, tmp = tempfile.mkstemp(prefix="." + path.name + ".", suffix=".tmp", dir=path.parent or ".")
+    fd, tmp = tempfile.mkstemp(prefix="." + path.name + ".", suffix=".tmp", dir=path.parent)
     try:
         with os.fdopen(fd, "wb") as fh:
             fh.write(data)
+            fh.flush()
+            os.fsync(fh.fileno())  # the data is on disk before the rename makes it visible
+        os.chmod(tmp, 0o666 & ~_UMASK)
         os.replace(tmp, path)
     except BaseException:
         if os.path.exists(tmp):
@@ -60,10 +82,24 @@ def atomic_write_bytes(path, data: bytes) -> None:
 
 
 def atomic_write_text(path, text: str) -> None:
-    path = Path(path)
-    data = text.encode("utf-8")
-    if path.suffix.lower() == ".gz":
-        data = gzip.compress(data)
-    elif path.suffix.lower() == ".xz":
-        data = lzma.compress(data)
-    atomic_write_bytes(path, data)
+    """UTF-8 text, gzip- or xz-compressed when ``path`` ends in ``.gz``/``.xz``; written atomically."""
+    atomic_write_bytes(path, compress_for(path, text.encode("utf-8")))
+
+
+def compress_for(path, data: bytes) -> bytes:
+    """``data`` compressed as ``path``'s suffix asks (``.gz``, ``.xz``), unchanged otherwise."""
+    suffix = Path(path).suffix.lower()
+    if suffix == ".gz":
+        return gzip.compress(data, mtime=0)  # mtime 0: the same input gives the same bytes
+    if suffix == ".xz":
+        return lzma.compress(data)
+    return data
+
+
+def _read_umask() -> int:
+    mask = os.umask(0)  # the only way to read it; done once, at import, not while other threads write
+    os.umask(mask)
+    return mask
+
+
+_UMASK = _read_umask()
