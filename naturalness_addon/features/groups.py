@@ -1,0 +1,73 @@
+"""The 26 feature groups of thesis Fig. 3.1 as column indices into the 151-D feature vector.
+
+Layout of the vector (see :mod:`.quaternion_features`): joint ``j`` of ``core.cmu.JOINTS`` owns columns
+``8j .. 8j+3`` (its orientation quaternion) and ``8j+4 .. 8j+7`` (its velocity quaternion); the root owns
+``144 .. 146`` (linear velocity in the root frame) and ``147 .. 150`` (angular velocity quaternion).
+
+Besides the 26 ensemble groups there is ``"all"``: the whole 151-D vector, used by the single models.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from ..core.cmu import GROUPS, JOINTS, LIMBS
+from ..core.errors import NaturalnessError
+
+N_FEATURES = 151
+ROOT_COLUMNS = tuple(range(144, 151))
+ALL = "all"
+
+
+def joint_columns(joint: str, *, velocity: bool = True) -> tuple[int, ...]:
+    j = JOINTS.index(joint)
+    return tuple(range(8 * j, 8 * j + (8 if velocity else 4)))
+
+
+def _build() -> dict[str, tuple[int, ...]]:
+    columns: dict[str, tuple[int, ...]] = {joint: joint_columns(joint) for joint in JOINTS}
+    columns["root"] = ROOT_COLUMNS
+    for limb, joints in LIMBS.items():
+        cols = tuple(c for joint in joints for c in joint_columns(joint))
+        columns[limb] = cols + (ROOT_COLUMNS if limb == "torso_root" else ())
+    columns["full_body"] = tuple(c for joint in JOINTS for c in joint_columns(joint, velocity=False))
+    columns[ALL] = tuple(range(N_FEATURES))
+    return columns
+
+
+COLUMNS: dict[str, tuple[int, ...]] = _build()
+assert tuple(COLUMNS)[:26] == GROUPS
+
+
+def _bones() -> dict[str, tuple[str, ...]]:
+    bones: dict[str, tuple[str, ...]] = {joint: (joint,) for joint in JOINTS}
+    bones["root"] = ("root",)
+    for limb, joints in LIMBS.items():
+        bones[limb] = tuple(joints) + (("root",) if limb == "torso_root" else ())
+    bones["full_body"] = JOINTS
+    bones[ALL] = JOINTS + ("root",)
+    return bones
+
+
+#: ASF bone names each group describes ("root" is the AMC root segment).
+BONES: dict[str, tuple[str, ...]] = _bones()
+
+
+def group_level(group: str) -> int:
+    """0 for a joint or the root, 1 for a limb, 2 for the full body (or all 151 features)."""
+    if group in JOINTS or group == "root":
+        return 0
+    if group in LIMBS:
+        return 1
+    return 2
+
+
+def columns(group: str) -> np.ndarray:
+    try:
+        return np.asarray(COLUMNS[group], dtype=np.intp)
+    except KeyError:
+        raise NaturalnessError(f"expected a feature group among {', '.join(COLUMNS)}, found {group!r}") from None
+
+
+def select(features: np.ndarray, group: str) -> np.ndarray:
+    """The group's columns of ``features`` (..., 151)."""
+    return np.asarray(features)[..., columns(group)]
