@@ -1,0 +1,54 @@
+"""`python -m naturalness_addon score [--method M] [--models DIR] [--asf FILE] [--json] CLIP...`
+
+Exit status: 0 when every clip is natural, 1 when any is not, 2 when any clip (or the method) could not be
+scored (each error on stderr; the other clips are still scored and reported).
+"""
+from __future__ import annotations
+
+HELP = "score clips (.amc, .amc.gz, .amc.xz) for naturalness: which bones and which frames look wrong"
+
+
+def add_arguments(parser) -> None:
+    parser.add_argument("clips", nargs="+", metavar="CLIP", help="AMC clips; the ASF beside each (NN.asf for NN_TT.amc)")
+    parser.add_argument("--method", default="ens-hmm",
+                        help="naive_bayes, mog, ens-mog, hmm, ens-hmm, slds or ens-slds (default ens-hmm)")
+    parser.add_argument("--models", default=None, metavar="DIR", help="folder of trained model files (default: models/)")
+    parser.add_argument("--asf", default=None, metavar="FILE", help="skeleton for every clip (default: found beside it)")
+    parser.add_argument("--json", action="store_true", help="one JSON object per clip per line")
+
+
+def _table_line(result) -> str:
+    verdict = "natural" if result.natural else "UNNATURAL"
+    bones = ", ".join(b["bone"] for b in result.flagged_bones[:6]) or "-"
+    frames = ", ".join(f"{w['start']}-{w['end']}" for w in result.windows[:6]) or "-"
+    return f"{result.clip}: {verdict} score {result.score:.2f} (threshold {result.threshold:.2f}); bones: {bones}; frames: {frames}"
+
+
+def run(args) -> int:
+    import json
+    import sys
+
+    from ..core.errors import NaturalnessError
+    from ..scoring import load_method, score_file
+
+    try:
+        method = load_method(args.method, args.models)
+    except NaturalnessError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    status = 0
+    for clip in args.clips:
+        try:
+            result = score_file(method, clip, args.asf)
+        except (NaturalnessError, OSError) as exc:
+            message = str(exc) if str(clip) in str(exc) else f"{clip}: {exc}"
+            print(f"error: {message}", file=sys.stderr)
+            status = 2
+            continue
+        if args.json:
+            print(json.dumps(result.to_json()), flush=True)
+        else:
+            print(_table_line(result), flush=True)
+        if not result.natural and status == 0:
+            status = 1
+    return status

@@ -1,0 +1,46 @@
+"""`python -m naturalness_addon train [--data DIR] [--methods M ...] [--out DIR] [--jobs N] [--quick]`
+
+Trains on natural ASF/AMC clips (default: the shared CMU corpus), split by subject with a fixed seed;
+writes one model file per method and a progress bar on stderr.
+"""
+from __future__ import annotations
+
+HELP = "train the naturalness methods on a folder of natural ASF/AMC clips"
+
+
+def add_arguments(parser) -> None:
+    from pathlib import Path
+
+    here = Path(__file__).resolve().parents[2]
+    parser.add_argument("--data", default=str(here.parent / "shared" / "data" / "cmu"), metavar="DIR",
+                        help="folder of ASF/AMC clips (searched recursively; default ../shared/data/cmu)")
+    parser.add_argument("--methods", nargs="+", default=["naive_bayes", "mog", "ens-mog", "hmm", "ens-hmm", "slds", "ens-slds"],
+                        help="methods to train (default: all seven)")
+    parser.add_argument("--out", default=str(here / "models"), metavar="DIR", help="where model files go (default models/)")
+    parser.add_argument("--jobs", type=int, default=-1, help="parallel fits (default: all cores)")
+    parser.add_argument("--profile", default=None, choices=["thesis", "default", "quick"],
+                        help="model sizes: thesis (§3.2), default (reduced to fit this machine), quick (tests)")
+    parser.add_argument("--quick", action="store_true", help="tiny models on 2 clips per subject (a smoke test)")
+    parser.add_argument("--seed", type=int, default=None, help="split and model seed (default 20061)")
+    parser.add_argument("--model-card", action="store_true", help="rewrite MODEL_CARD.md in --out afterwards")
+
+
+def run(args) -> int:
+    import sys
+
+    from ..core.errors import NaturalnessError
+    from .. import training
+
+    profile = args.profile or ("quick" if args.quick else "default")
+    try:
+        training.train(args.data, args.methods, args.out, jobs=args.jobs, profile=profile,
+                       seed=training.DEFAULT_SEED if args.seed is None else args.seed,
+                       max_clips_per_subject=2 if args.quick else None)
+        if args.model_card:
+            from ..model_card import write_model_card
+
+            write_model_card(args.out)
+    except NaturalnessError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    return 0

@@ -1,0 +1,441 @@
+"""A naturalness method: a set of (feature group, PCA, model) members, their normalisation, and its file.
+
+Scoring follows thesis eq. 3.1-3.2. Each member ``i`` scores a clip ``D`` of ``T`` feature rows as
+``s_i = log P(D | theta_i) / T`` (the sum over the clip's continuous segments), normalised with the trimmed
+mean and standard deviation of the same score over the training clips: ``z_i = (s_i - mu_i) / sigma_i``.
+The clip's score is ``min_i z_i``; the clip is natural when that is at least the method's threshold (set at
+the equal error rate on validation data).
+
+Beyond the thesis (its §3.4 suggestion), sliding windows of ``window_length`` rows (``window_step`` apart,
+plus one window flush with the end of each segment) are scored the same way, each as an independent
+sequence, and normalised per member with training statistics of windows of the same length. A window's
+score is the minimum over members; windows below ``window_threshold`` are the flagged frame ranges, and the
+per-frame curve is, for every frame of the clip, the minimum over the windows covering it.
+
+Which bones a result names (``flag_bones``): every member scoring below the threshold describes some bones.
+- a joint model (or the root model) names its joint;
+- a limb model names its joints (the torso limb also the root) only when none of that limb's own joint
+  models (nor, for the torso, the root model) is already below the threshold: otherwise those explain it;
+- the full-body model (and the single 151-D model of the non-ensemble methods) names all its joints only
+  when no smaller model is below the threshold.
+A bone's score is the lowest score among the members that name it; bones are listed worst first.
+
+A method file is one ``.npz`` written atomically and read with ``allow_pickle=False``: a ``header`` array
+holding UTF-8 JSON (schema name and version, method, members and their statistics, thresholds, windows,
+training split and sizes), ``reference`` (18, 4) joint reference quaternions, and each member's PCA and model
+arrays under ``m<i>.pca.*`` and ``m<i>.model.*``. Anything else gives a :class:`MethodFileError`.
+"""
+from __future__ import annotations
+
+import io
+import json
+import zipfile
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from .core.cmu import GROUPS, JOINTS
+from .core.errors import NaturalnessError
+from .core.fileio import atomic_write_bytes
+from .features import groups as fgroups
+from .features.pca import PCA
+from .features.quaternion_features import ClipFeatures
+
+SCHEMA = "naturalness.method"
+SCHEMA_VERSION = 1
+MAX_METHOD_FILE_BYTES = 256 * 2**20
+
+#: The seven methods of Table 3.1: model kind and feature groups.
+METHODS: dict[str, tuple[str, tuple[str, ...]]] = {
+    "naive_bayes": ("naive_bayes", (fgroups.ALL,)),
+    "mog": ("mog", (fgroups.ALL,)),
+    "ens-mog": ("mog", GROUPS),
+    "hmm": ("hmm", (fgroups.ALL,)),
+    "ens-hmm": ("hmm", GROUPS),
+    "slds": ("slds", (fgroups.ALL,)),
+    "ens-slds": ("slds", GROUPS),
+}
+#: Model kinds whose groups are reduced with PCA first (thesis §3.2).
+PCA_KINDS = ("hmm", "slds")
+DEFAULT_WINDOW_LENGTH = 60  # rows at 30 Hz: 2 s
+DEFAULT_WINDOW_STEP = 15
+TRIM = 0.05
+
+
+class MethodFileError(NaturalnessError, ValueError):
+    """A method file that is corrupted, truncated, foreign or of another schema version."""
+
+
+class ClipTooShortError(NaturalnessError, ValueError):
+    """A clip with fewer feature rows than the method's window."""
+
+
+# ------------------------------------------------------------------------------------------ statistics
+def trimmed_mean_std(values, trim: float = TRIM) -> tuple[float, float]:
+    """Mean and standard deviation after dropping ``trim`` of the values at each end (thesis §3.2)."""
+    v = np.sort(np.asarray(values, dtype=np.float64).ravel())
+    if v.size == 0:
+        raise NaturalnessError("expected at least one training score to normalise with, found none")
+    cut = int(np.floor(trim * v.size))
+    if v.size - 2 * cut >= 2:
+        v = v[cut: v.size - cut]
+    std = float(v.std())
+    return float(v.mean()), max(std, 1e-9)
+
+
+def roc_auc(positive, negative) -> float:
+    """Area under the ROC curve with higher = positive (ties count half): the Mann-Whitney statistic."""
+    pos, neg = np.asarray(positive, float).ravel(), np.asarray(negative, float).ravel()
+    if pos.size == 0 or neg.size == 0:
+        return float("nan")
+    ranks = _ranks(np.concatenate([pos, neg]))
+    return float((ranks[: pos.size].sum() - pos.size * (pos.size + 1) / 2) / (pos.size * neg.size))
+
+
+def _ranks(x):
+    order = np.argsort(x, kind="mergesort")
+    ranks = np.empty(x.size)
+    sorted_x = x[order]
+    i = 0
+    while i < x.size:
+        j = i
+        while j + 1 < x.size and sorted_x[j + 1] == sorted_x[i]:
+            j += 1
+        ranks[order[i: j + 1]] = (i + j) / 2.0 + 1.0
+        i = j + 1
+    return ranks
+
+
+def equal_error_threshold(positive, negative) -> tuple[float, float]:
+    """(threshold, accuracy at it): scores >= threshold are called natural, where the share of natural
+    clips rejected is closest to the share of unnatural ones accepted (the equal error rate)."""
+    pos, neg = np.sort(np.asarray(positive, float).ravel()), np.sort(np.asarray(negative, float).ravel())
+    if pos.size == 0 or neg.size == 0:
+        raise NaturalnessError(f"expected natural and unnatural validation scores, found {pos.size} and {neg.size}")
+    candidates = np.unique(np.concatenate([pos, neg, [np.inf]]))
+    false_reject = np.searchsorted(pos, candidates, side="left") / pos.size      # pos < t
+    false_accept = 1.0 - np.searchsorted(neg, candidates, side="left") / neg.size  # neg >= t
+    best = int(np.argmin(np.abs(false_reject - false_accept) + 1e-9 * candidates.clip(-1e9, 1e9)))
+    t = candidates[best]
+    # halfway to the next lower score, so that the threshold does not sit on a validation clip
+    below = candidates[best - 1] if best > 0 else t - 1.0
+    threshold = float((t + below) / 2.0) if np.isfinite(t) else float(below + 1.0)
+    accuracy = 1.0 - (false_reject[best] + false_accept[best]) / 2.0
+    return threshold, float(accuracy)
+
+
+# ----------------------------------------------------------------------------------------------- members
+@dataclass
+class Member:
+    """One model of a method: its feature group, optional PCA, the estimator and its training statistics."""
+
+    group: str
+    model: object  # a models.base.SequenceModel
+    pca: PCA | None = None
+    clip_mean: float = 0.0
+    clip_std: float = 1.0
+    window_mean: float = 0.0
+    window_std: float = 1.0
+
+    def project(self, rows: np.ndarray) -> np.ndarray:
+        x = fgroups.select(rows, self.group)
+        return self.pca.transform(x) if self.pca is not None else x
+
+    @property
+    def min_frames(self) -> int:
+        return int(getattr(self.model, "MIN_FRAMES", 1))
+
+
+@dataclass
+class RawScores:
+    """Unnormalised member scores of one clip: clip-level (n_members,) and windows (n_members, n_windows)."""
+
+    clip: np.ndarray
+    windows: np.ndarray
+    window_spans: np.ndarray  # (n_windows, 2) first and last clip frame number of each window
+    n_rows: int
+
+
+def window_layout(segment_lengths, length: int, step: int) -> list[tuple[int, int]]:
+    """(segment, start row) of every window: every ``step`` rows, plus one flush with the segment's end."""
+    out = []
+    for s, n in enumerate(segment_lengths):
+        if n < length:
+            continue
+        starts = list(range(0, n - length + 1, step))
+        if starts[-1] != n - length:
+            starts.append(n - length)
+        out += [(s, a) for a in starts]
+    return out
+
+
+@dataclass
+class Method:
+    """A trained naturalness method (see the module docstring)."""
+
+    name: str
+    members: list[Member]
+    reference: np.ndarray  # (18, 4) joint reference orientations of the training data
+    threshold: float = 0.0
+    window_threshold: float = 0.0
+    window_length: int = DEFAULT_WINDOW_LENGTH
+    window_step: int = DEFAULT_WINDOW_STEP
+    info: dict = field(default_factory=dict)  # training split, sizes, configuration, validation results
+
+    @property
+    def groups(self) -> list[str]:
+        return [m.group for m in self.members]
+
+    @property
+    def n_parameters(self) -> int:
+        total = 0
+        for m in self.members:
+            total += int(m.model.n_parameters)
+            if m.pca is not None:
+                total += m.pca.components.size + m.pca.mean.size
+        return total
+
+    # -------------------------------------------------------------------------------------- scoring
+    def raw_scores(self, features: ClipFeatures, *, windows: bool = True) -> RawScores:
+        """Each member's eq. 3.1 score of the whole clip and of each window (before normalisation)."""
+        length, step = self.window_length, self.window_step
+        usable = [i for i, seg in enumerate(features.segments)
+                  if len(seg) >= max(m.min_frames for m in self.members)]
+        n_rows = int(sum(len(features.segments[i]) for i in usable))
+        if n_rows < length:
+            f = features.factor
+            raise ClipTooShortError(
+                f"expected a clip of at least {length / 30.0:g} s ({(length + 2) * f} frames at {30 * f:g} Hz) "
+                f"for method {self.name!r}, found {len(features.clip_frames)} frames "
+                f"({n_rows} usable feature rows of the {length} needed at 30 Hz)")
+        layout = window_layout([len(s) for s in features.segments], length, step) if windows else []
+        spans = np.array([[features.spans[s][a, 0], features.spans[s][a + length - 1, 1]] for s, a in layout],
+                         dtype=np.int64).reshape(-1, 2)
+        clip = np.empty(len(self.members))
+        win = np.empty((len(self.members), len(layout)))
+        for i, member in enumerate(self.members):
+            total = 0.0
+            column = 0
+            for s in usable:
+                x = member.project(features.segments[s])
+                total += float(member.model.frame_log_likelihood(x).sum())
+                if windows and len(x) >= length:
+                    starts = [a for seg, a in layout if seg == s]
+                    regular = member.model.score_windows(x, length, step)
+                    # score_windows covers every step; the flush-with-the-end window, if any, is extra
+                    values = list(regular)
+                    if len(starts) > len(regular):
+                        values.append(member.model.score(x[starts[-1]: starts[-1] + length]))
+                    win[i, column: column + len(values)] = values
+                    column += len(values)
+            clip[i] = total / n_rows
+        return RawScores(clip=clip, windows=win, window_spans=spans, n_rows=n_rows)
+
+    def normalise(self, raw: RawScores) -> tuple[np.ndarray, np.ndarray]:
+        """(z clip (n_members,), z windows (n_members, n_windows))."""
+        cm = np.array([m.clip_mean for m in self.members])
+        cs = np.array([m.clip_std for m in self.members])
+        wm = np.array([m.window_mean for m in self.members])[:, None]
+        ws = np.array([m.window_std for m in self.members])[:, None]
+        return (raw.clip - cm) / cs, (raw.windows - wm) / ws
+
+    def set_statistics(self, raws: list[RawScores], trim: float = TRIM) -> None:
+        """Normalisation statistics from the raw scores of the training clips."""
+        for i, member in enumerate(self.members):
+            member.clip_mean, member.clip_std = trimmed_mean_std([r.clip[i] for r in raws], trim)
+            windows = np.concatenate([r.windows[i] for r in raws])
+            if windows.size == 0:
+                windows = np.array([r.clip[i] for r in raws])
+            member.window_mean, member.window_std = trimmed_mean_std(windows, trim)
+
+    # ---------------------------------------------------------------------------------------- files
+    def header(self) -> dict:
+        return {
+            "schema": SCHEMA, "schema_version": SCHEMA_VERSION, "method": self.name,
+            "groups": self.groups, "threshold": self.threshold, "window_threshold": self.window_threshold,
+            "window_length": self.window_length, "window_step": self.window_step, "feature_rate": 30.0,
+            "members": [{"group": m.group, "kind": str(np.asarray(m.model.to_arrays()["kind"])),
+                         "pca_components": None if m.pca is None else m.pca.n_components,
+                         "n_parameters": int(m.model.n_parameters),
+                         "clip_mean": m.clip_mean, "clip_std": m.clip_std,
+                         "window_mean": m.window_mean, "window_std": m.window_std} for m in self.members],
+            "n_parameters": self.n_parameters,
+            "info": self.info,
+        }
+
+    def to_bytes(self) -> bytes:
+        arrays = {"header": np.frombuffer(json.dumps(self.header(), sort_keys=True).encode(), dtype=np.uint8),
+                  "reference": np.asarray(self.reference, dtype=np.float64)}
+        for i, m in enumerate(self.members):
+            for k, v in m.model.to_arrays().items():
+                arrays[f"m{i}.model.{k}"] = np.asarray(v)
+            if m.pca is not None:
+                for k, v in m.pca.to_arrays().items():
+                    arrays[f"m{i}.pca.{k}"] = np.asarray(v)
+        for k, v in arrays.items():
+            if v.dtype.kind == "O":
+                raise NaturalnessError(f"refusing to write an object array ({k}) into a method file")
+        buffer = io.BytesIO()
+        np.savez_compressed(buffer, **arrays)
+        return buffer.getvalue()
+
+    def save(self, path) -> Path:
+        path = Path(path)
+        atomic_write_bytes(path, self.to_bytes())
+        return path
+
+
+def method_path(models_dir, name: str) -> Path:
+    return Path(models_dir) / f"{name}.npz"
+
+
+def load(path) -> Method:
+    """Read a method file (see the module docstring); never unpickles, never executes anything."""
+    from .models import load_model
+
+    path = Path(path)
+    if not path.is_file():
+        raise MethodFileError(f"expected a method file at {path}, found none")
+    if path.stat().st_size > MAX_METHOD_FILE_BYTES:
+        raise MethodFileError(f"{path}: expected a method file under {MAX_METHOD_FILE_BYTES >> 20} MB, "
+                              f"found {path.stat().st_size} bytes")
+    try:
+        with np.load(path, allow_pickle=False) as npz:
+            if not isinstance(npz, np.lib.npyio.NpzFile):
+                raise MethodFileError(f"{path}: expected an .npz archive of arrays, found a single array")
+            arrays = {k: npz[k] for k in npz.files}
+    except MethodFileError:
+        raise
+    except (ValueError, OSError, EOFError, zipfile.BadZipFile, KeyError, RuntimeError) as exc:
+        raise MethodFileError(f"{path}: expected a Naturalness method file (.npz of plain arrays), "
+                              f"found unreadable data ({type(exc).__name__}: {exc})") from None
+    try:
+        return method_from_arrays(arrays, source=str(path))
+    except MethodFileError:
+        raise
+    except NaturalnessError as exc:
+        raise MethodFileError(f"{path}: {exc}") from None
+    except (KeyError, TypeError, ValueError, IndexError) as exc:
+        raise MethodFileError(f"{path}: expected a consistent method file, found a problem "
+                              f"({type(exc).__name__}: {exc})") from None
+
+
+def _read_header(arrays, source) -> dict:
+    if "header" not in arrays:
+        raise MethodFileError(f"{source}: expected a 'header' array, found only {sorted(arrays)[:8]}")
+    raw = arrays["header"]
+    if raw.dtype != np.uint8 or raw.ndim != 1:
+        raise MethodFileError(f"{source}: expected the header as a 1-D uint8 array, found {raw.dtype} {raw.shape}")
+    try:
+        header = json.loads(raw.tobytes().decode("utf-8"))
+    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise MethodFileError(f"{source}: expected a JSON header, found undecodable bytes ({exc})") from None
+    if not isinstance(header, dict) or header.get("schema") != SCHEMA:
+        found = header.get("schema") if isinstance(header, dict) else type(header).__name__
+        raise MethodFileError(f"{source}: expected schema {SCHEMA!r}, found {found!r}")
+    if header.get("schema_version") != SCHEMA_VERSION:
+        raise MethodFileError(f"{source}: expected schema_version {SCHEMA_VERSION}, "
+                              f"found {header.get('schema_version')!r}")
+    return header
+
+
+def method_from_arrays(arrays: dict, source: str = "<arrays>") -> Method:
+    from .models import load_model
+
+    header = _read_header(arrays, source)
+    for k, v in arrays.items():
+        if v.dtype.kind not in "fiuUb":
+            raise MethodFileError(f"{source}: expected plain numeric or string arrays, found {k} of dtype {v.dtype}")
+    reference = np.asarray(arrays.get("reference"), dtype=np.float64)
+    if reference.shape != (len(JOINTS), 4) or not np.all(np.isfinite(reference)):
+        raise MethodFileError(f"{source}: expected 'reference' of shape (18, 4), finite, found {reference.shape}")
+    members = []
+    entries = header.get("members")
+    if not isinstance(entries, list) or not entries:
+        raise MethodFileError(f"{source}: expected a non-empty list of members in the header, found {entries!r}")
+    for i, entry in enumerate(entries):
+        group = entry.get("group")
+        if group not in fgroups.COLUMNS:
+            raise MethodFileError(f"{source}: expected member {i}'s group among the feature groups, found {group!r}")
+        model_arrays = {k[len(f"m{i}.model."):]: v for k, v in arrays.items() if k.startswith(f"m{i}.model.")}
+        pca_arrays = {k[len(f"m{i}.pca."):]: v for k, v in arrays.items() if k.startswith(f"m{i}.pca.")}
+        if not model_arrays:
+            raise MethodFileError(f"{source}: expected arrays m{i}.model.* for member {i} ({group}), found none")
+        model = load_model(model_arrays)
+        pca = PCA.from_arrays(pca_arrays) if pca_arrays else None
+        width = len(fgroups.COLUMNS[group])
+        if pca is not None and pca.mean.shape[0] != width:
+            raise MethodFileError(f"{source}: expected member {i}'s PCA over {width} features, found {pca.mean.shape[0]}")
+        expected = pca.n_components if pca is not None else width
+        if getattr(model, "n_features_", expected) != expected:
+            raise MethodFileError(f"{source}: expected member {i}'s model over {expected} features, "
+                                  f"found {model.n_features_}")
+        stats = [float(entry[k]) for k in ("clip_mean", "clip_std", "window_mean", "window_std")]
+        if not all(np.isfinite(stats)) or stats[1] <= 0 or stats[3] <= 0:
+            raise MethodFileError(f"{source}: expected finite statistics with positive spreads for member {i}, "
+                                  f"found {stats}")
+        members.append(Member(group=group, model=model, pca=pca, clip_mean=stats[0], clip_std=stats[1],
+                              window_mean=stats[2], window_std=stats[3]))
+    length, step = int(header["window_length"]), int(header["window_step"])
+    if length < 1 or step < 1:
+        raise MethodFileError(f"{source}: expected a positive window length and step, found {length}, {step}")
+    return Method(name=str(header["method"]), members=members, reference=reference,
+                  threshold=float(header["threshold"]), window_threshold=float(header["window_threshold"]),
+                  window_length=length, window_step=step, info=dict(header.get("info") or {}))
+
+
+# ------------------------------------------------------------------------------------------ flagging
+def flag_bones(z_by_group: dict[str, float], threshold: float) -> list[tuple[str, float]]:
+    """(bone, score) named by the members below ``threshold``, worst first (rule: module docstring)."""
+    below = {g: float(s) for g, s in z_by_group.items() if s < threshold}
+    named: dict[str, float] = {}
+
+    def name(bones, score):
+        for b in bones:
+            named[b] = min(score, named.get(b, np.inf))
+
+    for g, s in below.items():
+        if fgroups.group_level(g) == 0:
+            name(fgroups.BONES[g], s)
+    small_below = {g for g in below if fgroups.group_level(g) == 0}
+    for g, s in below.items():
+        if fgroups.group_level(g) == 1 and not (set(fgroups.BONES[g]) & small_below):
+            name(fgroups.BONES[g], s)
+    if not any(fgroups.group_level(g) < 2 for g in below):
+        for g, s in below.items():
+            if fgroups.group_level(g) == 2:
+                name(fgroups.BONES[g], s)
+    order = {b: i for i, b in enumerate(("root",) + JOINTS)}
+    return sorted(named.items(), key=lambda item: (item[1], order.get(item[0], 99)))
+
+
+def merge_windows(spans: np.ndarray, scores: np.ndarray, flagged: np.ndarray, bones: list[list[tuple[str, float]]]):
+    """Adjacent or overlapping flagged windows merged into ranges: list of {start, end, score, bones}."""
+    out: list[dict] = []
+    for i in np.argsort(spans[:, 0], kind="stable"):
+        if not flagged[i]:
+            continue
+        start, end, score = int(spans[i, 0]), int(spans[i, 1]), float(scores[i])
+        if out and start <= out[-1]["end"] + 1:
+            last = out[-1]
+            last["end"] = max(last["end"], end)
+            last["score"] = min(last["score"], score)
+            for b, s in bones[i]:
+                last["_bones"][b] = min(s, last["_bones"].get(b, np.inf))
+        else:
+            out.append({"start": start, "end": end, "score": score, "_bones": dict(bones[i])})
+    for item in out:
+        item["bones"] = [b for b, _ in sorted(item.pop("_bones").items(), key=lambda kv: kv[1])]
+    return out
+
+
+def frame_curve(clip_frames: np.ndarray, spans: np.ndarray, scores: np.ndarray) -> np.ndarray:
+    """Per clip frame: the minimum score of the windows covering it (NaN where no window does)."""
+    curve = np.full(len(clip_frames), np.inf)
+    frames = np.asarray(clip_frames)
+    for (a, b), s in zip(spans, scores):
+        lo, hi = np.searchsorted(frames, a, "left"), np.searchsorted(frames, b, "right")
+        curve[lo:hi] = np.minimum(curve[lo:hi], s)
+    curve[np.isinf(curve)] = np.nan
+    return curve

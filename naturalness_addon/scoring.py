@@ -1,0 +1,141 @@
+"""Scoring clips with a trained method: the pure Python API the CLI and the Blender layer share.
+
+    method = load_method("ens-hmm")                     # models/ens-hmm.npz beside the add-on
+    result = score_motion(method, skeleton, motion)     # a ScoreResult
+    result.natural, result.flagged_bones, result.windows, result.curve
+
+Needs NumPy only (no scikit-learn, no hmmlearn).
+"""
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from . import ensemble
+from .core.errors import NaturalnessError
+from .features.quaternion_features import check_cmu_motion, clip_features
+
+DEFAULT_METHOD = "ens-hmm"
+#: Where the shipped model files live: <repository or extension root>/models, unless overridden.
+MODELS_ENV = "NATURALNESS_MODELS"
+
+
+def default_models_dir() -> Path:
+    if os.environ.get(MODELS_ENV):
+        return Path(os.environ[MODELS_ENV])
+    here = Path(__file__).resolve().parent
+    for candidate in (here.parent / "models", here / "models_data"):
+        if candidate.is_dir():
+            return candidate
+    return here.parent / "models"
+
+
+_CACHE: dict[tuple[str, float], ensemble.Method] = {}
+
+
+def load_method(name: str = DEFAULT_METHOD, models_dir=None) -> ensemble.Method:
+    """The trained method ``name`` (one of ``ensemble.METHODS``) from ``models_dir`` (cached per file)."""
+    if name not in ensemble.METHODS:
+        raise NaturalnessError(f"expected a method among {', '.join(ensemble.METHODS)}, found {name!r}")
+    path = ensemble.method_path(Path(models_dir) if models_dir else default_models_dir(), name)
+    if not path.is_file():
+        raise ensemble.MethodFileError(f"expected a trained model file for method {name!r} at {path}, found none "
+                                       f"(train one with `python -m naturalness_addon train --methods {name}`)")
+    key = (str(path.resolve()), path.stat().st_mtime)
+    if key not in _CACHE:
+        _CACHE[key] = ensemble.load(path)
+    return _CACHE[key]
+
+
+@dataclass
+class ScoreResult:
+    """The verdict on one clip. Frame numbers are the clip's own (1-based, as in its AMC file)."""
+
+    clip: str
+    method: str
+    score: float  # thesis eq. 3.2: min over models of the normalised clip scores; higher is more natural
+    threshold: float
+    natural: bool
+    models: dict[str, float]  # group -> normalised clip score
+    flagged_bones: list[dict]  # {bone, score}, ASF bone names, worst first
+    windows: list[dict]  # flagged frame ranges {start, end, score, bones}, adjacent windows merged
+    window_threshold: float
+    window_score: float  # the worst window's score (NaN when the clip has no full window)
+    frame_numbers: np.ndarray = field(repr=False)  # (n,) the clip's frames
+    curve: np.ndarray = field(repr=False)  # (n,) per frame: min over models and covering windows (NaN: none)
+    window_spans: np.ndarray = field(repr=False)  # (n_windows, 2) first and last frame of every window
+    window_scores: dict[str, np.ndarray] = field(repr=False)  # group -> (n_windows,) normalised
+    split_frames: list[int] = field(default_factory=list)  # frames where a hemisphere split begins a segment
+
+    def to_json(self) -> dict:
+        """The CLI's JSON object (plain types only)."""
+        return {"clip": self.clip, "method": self.method, "score": _finite(self.score),
+                "threshold": self.threshold, "natural": bool(self.natural),
+                "window_score": _finite(self.window_score) if np.isfinite(self.window_score) else None,
+                "window_threshold": self.window_threshold,
+                "models": {g: _finite(s) for g, s in self.models.items()},
+                "flagged_bones": [{"bone": b["bone"], "score": _finite(b["score"])} for b in self.flagged_bones],
+                "windows": [{"start": w["start"], "end": w["end"], "score": _finite(w["score"]),
+                             "bones": list(w["bones"])} for w in self.windows]}
+
+
+def _finite(x: float) -> float:
+    x = float(x)
+    return x if np.isfinite(x) else (-1e300 if x < 0 else 1e300)
+
+
+def score_motion(method: ensemble.Method, skeleton, motion, *, clip: str | None = None) -> ScoreResult:
+    """Score ``motion`` (a ``core.amc.Motion`` on ``skeleton``) with ``method``."""
+    check_cmu_motion(skeleton, motion)
+    features = clip_features(skeleton, motion, method.reference)
+    raw = method.raw_scores(features)
+    z_clip, z_windows = method.normalise(raw)
+    groups = method.groups
+    score = float(np.min(z_clip))
+    models = dict(zip(groups, map(float, z_clip)))
+    bones = [{"bone": b, "score": s} for b, s in ensemble.flag_bones(models, method.threshold)]
+    window_score = z_windows.min(axis=0) if z_windows.size else np.zeros(0)
+    flagged = window_score < method.window_threshold
+    window_bones = [ensemble.flag_bones(dict(zip(groups, z_windows[:, w])), method.window_threshold)
+                    if flagged[w] else [] for w in range(z_windows.shape[1])]
+    windows = ensemble.merge_windows(raw.window_spans, window_score, flagged, window_bones)
+    return ScoreResult(
+        clip=clip or (motion.path or "<motion>"), method=method.name, score=score, threshold=method.threshold,
+        natural=bool(score >= method.threshold), models=models, flagged_bones=bones, windows=windows,
+        window_threshold=method.window_threshold,
+        window_score=float(window_score.min()) if window_score.size else float("nan"), frame_numbers=np.asarray(features.clip_frames),
+        curve=ensemble.frame_curve(features.clip_frames, raw.window_spans, window_score),
+        window_spans=raw.window_spans, window_scores={g: z_windows[i] for i, g in enumerate(groups)},
+        split_frames=list(features.split_frames))
+
+
+def find_asf(clip) -> Path:
+    """The skeleton beside a clip: ``NN.asf`` for ``NN_TT.amc[.gz|.xz]``, else the only ``.asf`` there."""
+    clip = Path(clip)
+    name = clip.name
+    for suffix in (".gz", ".xz"):
+        if name.lower().endswith(suffix):
+            name = name[: -len(suffix)]
+    stem = name[:-4] if name.lower().endswith(".amc") else name
+    subject = stem.split("_")[0]
+    candidate = clip.parent / f"{subject}.asf"
+    if candidate.is_file():
+        return candidate
+    others = sorted(clip.parent.glob("*.asf"))
+    if len(others) == 1:
+        return others[0]
+    raise NaturalnessError(f"{clip}: expected its skeleton {candidate.name} beside it (or pass --asf), "
+                           f"found {len(others)} other .asf files there")
+
+
+def score_file(method: ensemble.Method, clip, asf=None) -> ScoreResult:
+    """Parse ``clip`` (``.amc``, ``.amc.gz``, ``.amc.xz``) with its skeleton and score it."""
+    from .core.amc import parse_amc
+    from .core.asf import parse_asf
+
+    skeleton = parse_asf(Path(asf) if asf else find_asf(clip))
+    motion = parse_amc(Path(clip), skeleton)
+    return score_motion(method, skeleton, motion, clip=str(clip))

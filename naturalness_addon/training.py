@@ -1,0 +1,393 @@
+"""Training the seven methods on a folder of natural ASF/AMC clips, and their validation thresholds.
+
+The data split is by subject (a person's clips never straddle two parts), with a fixed seed: the subjects
+(sorted by name) are shuffled with ``numpy.random.default_rng(seed)``; the first ``round(0.2 * n)`` are the
+TEST subjects (never used here: kept for the accuracy benchmark), the next ``round(0.1 * n)`` (at least
+one) the VALIDATION subjects (thresholds), the rest the TRAINING subjects (model parameters, reference
+orientations, normalisation statistics). A subject is the ASF's stem (``NN`` for ``NN.asf``).
+
+Thresholds are set at the equal error rate between the natural validation clips and simple synthetic
+corruptions of them (``corrupt``: noise on a limb, a frozen limb, a time warp), seeded per clip, so the
+threshold is reproducible and can be recomputed (``set_thresholds``) once a better defect suite exists.
+"""
+from __future__ import annotations
+
+import sys
+import time
+import zlib
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from . import ensemble
+from .core.cmu import JOINTS, LIMBS
+from .core.errors import NaturalnessError
+from .features import groups as fgroups
+from .features import quaternion_features as qf
+from .features.pca import FULL_BODY_VARIANCE, GROUP_VARIANCE, PCA
+
+DEFAULT_SEED = 20061
+TEST_SHARE = 0.2
+VALIDATION_SHARE = 0.1
+CORRUPTIONS = ("noise", "frozen", "time_warp")
+EXCERPT_SECONDS = 8.0
+
+#: Model sizes: (single full-body model, each ensemble member). "thesis" is §3.2's configuration.
+PROFILES: dict[str, dict[str, tuple[int, int]]] = {
+    "thesis": {"naive_bayes": (300, 300), "mog": (500, 500), "hmm": (180, 60), "slds": (50, 5)},
+    # what this 2-core machine trains in reasonable time (see models/MODEL_CARD.md)
+    "default": {"naive_bayes": (300, 300), "mog": (500, 100), "hmm": (180, 60), "slds": (20, 5)},
+    "quick": {"naive_bayes": (50, 50), "mog": (4, 3), "hmm": (4, 3), "slds": (2, 2)},
+}
+
+
+# ------------------------------------------------------------------------------------------------ data
+@dataclass(frozen=True)
+class Clip:
+    subject: str
+    asf: Path
+    amc: Path
+
+    @property
+    def name(self) -> str:
+        n = self.amc.name
+        for suffix in (".xz", ".gz", ".amc"):
+            if n.lower().endswith(suffix):
+                n = n[: -len(suffix)]
+        return n
+
+
+def discover(data_dir) -> list[Clip]:
+    """Every ``.amc``/``.amc.gz``/``.amc.xz`` under ``data_dir`` paired with the ASF beside it."""
+    from .scoring import find_asf
+
+    data_dir = Path(data_dir)
+    if not data_dir.is_dir():
+        raise NaturalnessError(f"expected a folder of ASF/AMC clips at {data_dir}, found none")
+    clips = []
+    for amc in sorted(p for pattern in ("*.amc", "*.amc.gz", "*.amc.xz") for p in data_dir.rglob(pattern)):
+        asf = find_asf(amc)
+        clips.append(Clip(subject=asf.stem, asf=asf, amc=amc))
+    if not clips:
+        raise NaturalnessError(f"expected .amc, .amc.gz or .amc.xz clips under {data_dir}, found none")
+    return clips
+
+
+def split_subjects(subjects, seed: int = DEFAULT_SEED) -> dict[str, list[str]]:
+    """{"train", "validation", "test"} -> sorted subject lists (see the module docstring)."""
+    subjects = sorted(set(subjects))
+    if len(subjects) < 3:
+        raise NaturalnessError(f"expected clips of at least 3 subjects to split by subject, found {len(subjects)}")
+    order = [subjects[i] for i in np.random.default_rng(seed).permutation(len(subjects))]
+    n_test = max(1, int(round(TEST_SHARE * len(subjects))))
+    n_val = max(1, int(round(VALIDATION_SHARE * len(subjects))))
+    return {"test": sorted(order[:n_test]), "validation": sorted(order[n_test:n_test + n_val]),
+            "train": sorted(order[n_test + n_val:])}
+
+
+@dataclass
+class LoadedClip:
+    clip: Clip
+    skeleton: object
+    motion: object
+
+
+def load_clips(clips: list[Clip], progress=None) -> list[LoadedClip]:
+    from .core.amc import parse_amc
+    from .core.asf import parse_asf
+
+    skeletons: dict[Path, object] = {}
+    out = []
+    for i, clip in enumerate(clips):
+        if clip.asf not in skeletons:
+            skeletons[clip.asf] = parse_asf(clip.asf)
+        out.append(LoadedClip(clip, skeletons[clip.asf], parse_amc(clip.amc, skeletons[clip.asf])))
+        if progress:
+            progress(i + 1, len(clips), "reading clips")
+    return out
+
+
+def fit_reference(loaded: list[LoadedClip]) -> np.ndarray:
+    quats = []
+    for item in loaded:
+        qf.check_cmu_motion(item.skeleton, item.motion)
+        low, _ = qf.to_feature_rate(item.motion)
+        quats.append(qf.joint_quaternions(item.skeleton, low))
+    return qf.reference_orientations(quats)
+
+
+# ---------------------------------------------------------------------------------------- corruptions
+def corrupt(skeleton, motion, kind: str, rng: np.random.Generator):
+    """A corrupted copy of ``motion``: (motion, altered ASF bones, (first, last) altered frame numbers).
+
+    - ``noise``: Gaussian noise (6 degrees) on every rotation dof of one limb's joints, over 1.5-3 s;
+    - ``frozen``: one limb's joints held at their pose of the first frame of a 1.5-3 s range;
+    - ``time_warp``: the whole body retimed over a 1.5-3 s range, fast then slow (the range keeps its ends).
+    """
+    out = motion.copy()
+    n = motion.n_frames
+    rate = motion.frame_rate
+    length = min(n, int(rng.uniform(1.5, 3.0) * rate))
+    start = int(rng.integers(0, n - length + 1))
+    stop = start + length
+    frames = (int(motion.frame_numbers[start]), int(motion.frame_numbers[stop - 1]))
+    if kind in ("noise", "frozen"):
+        limb = list(LIMBS)[int(rng.integers(len(LIMBS)))]
+        bones = list(LIMBS[limb])
+        for bone in bones:
+            values = out.channels[bone]
+            rotation = [k for k, d in enumerate(motion.dofs[bone]) if d.startswith("r")]
+            if kind == "noise":
+                scale = 6.0 if motion.angle_unit == "deg" else np.radians(6.0)
+                values[start:stop, rotation] += rng.normal(0.0, scale, (length, len(rotation)))
+            else:
+                values[start:stop, rotation] = values[start, rotation]
+        return out, bones, frames
+    if kind == "time_warp":
+        u = np.linspace(0.0, 1.0, length)
+        warped = u + 0.25 * np.sin(2 * np.pi * u) / (2 * np.pi) * 2.5  # monotone: derivative >= 0.375
+        source = start + warped * (length - 1)
+        lo = np.clip(np.floor(source).astype(int), start, stop - 1)
+        hi = np.clip(lo + 1, start, stop - 1)
+        w = (source - lo)[:, None]
+        for bone, values in out.channels.items():
+            original = motion.channels[bone]
+            values[start:stop] = original[lo] * (1 - w) + original[hi] * w
+        return out, ["root", *JOINTS], frames
+    raise NaturalnessError(f"expected a corruption among {', '.join(CORRUPTIONS)}, found {kind!r}")
+
+
+def clip_rng(seed: int, name: str, kind: str) -> np.random.Generator:
+    return np.random.default_rng([seed, zlib.crc32(f"{name}/{kind}".encode())])
+
+
+@dataclass
+class ValidationItem:
+    name: str
+    kind: str  # "natural" or a corruption
+    features: qf.ClipFeatures
+    altered_bones: list[str] = field(default_factory=list)
+    altered_frames: tuple[int, int] | None = None
+
+
+def excerpts(motion, seconds: float = EXCERPT_SECONDS, minimum: float = 2.5):
+    """(start frame number, excerpt) pieces of ``seconds`` each, one after the other; a clip shorter than
+    that but at least ``minimum`` seconds long is one piece. The thesis's test clips were 5-12 s long: a
+    few seconds of defect inside a minute of good motion hardly moves a whole-clip score."""
+    n, size = motion.n_frames, int(round(seconds * motion.frame_rate))
+    if n < size:
+        return [(int(motion.frame_numbers[0]), motion)] if n >= minimum * motion.frame_rate else []
+    return [(int(motion.frame_numbers[a]), motion.take(slice(a, a + size))) for a in range(0, n - size + 1, size)]
+
+
+def validation_items(loaded: list[LoadedClip], reference, seed: int) -> list[ValidationItem]:
+    """Natural excerpts of the validation clips and one corrupted copy of each per corruption kind."""
+    items = []
+    for item in loaded:
+        for start, motion in excerpts(item.motion):
+            name = f"{item.clip.name}@{start}"
+            items.append(ValidationItem(name, "natural", qf.clip_features(item.skeleton, motion, reference)))
+            for kind in CORRUPTIONS:
+                bad, bones, frames = corrupt(item.skeleton, motion, kind, clip_rng(seed, name, kind))
+                items.append(ValidationItem(name, kind, qf.clip_features(item.skeleton, bad, reference),
+                                            bones, frames))
+    return items
+
+
+# ------------------------------------------------------------------------------------------ fitting
+def make_estimator(kind: str, n_components: int, seed: int):
+    if kind == "naive_bayes":
+        from .models.naive_bayes import NaiveBayes
+
+        return NaiveBayes(n_buckets=n_components)
+    if kind == "mog":
+        from .models.mixture import MixtureOfGaussians
+
+        return MixtureOfGaussians(n_components=n_components, random_state=seed)
+    if kind == "hmm":
+        from .models.hmm import GaussianHMM
+
+        return GaussianHMM(n_components=n_components, random_state=seed)
+    if kind == "slds":
+        from .models.slds import SLDS
+
+        return SLDS(n_components=n_components, random_state=seed)
+    raise NaturalnessError(f"expected a model kind among naive_bayes, mog, hmm, slds; found {kind!r}")
+
+
+def stderr_progress(done: int, total: int, label: str = "") -> None:
+    """A one-line progress bar on stderr."""
+    width = 30
+    filled = int(width * done / max(total, 1))
+    end = "\n" if done >= total else ""
+    sys.stderr.write(f"\r{label[:40]:40s} [{'#' * filled}{'.' * (width - filled)}] {done}/{total}{end}")
+    sys.stderr.flush()
+
+
+def fit_method(name: str, train_features: list[qf.ClipFeatures], reference, *, profile: str = "default",
+               seed: int = DEFAULT_SEED, jobs: int = -1, progress=None, window_length=ensemble.DEFAULT_WINDOW_LENGTH,
+               window_step=ensemble.DEFAULT_WINDOW_STEP) -> ensemble.Method:
+    """Fit every member of ``name`` on the training clips' segments and set its normalisation statistics."""
+    from .models.parallel import fit_many
+
+    kind, method_groups = ensemble.METHODS[name]
+    single, per_group = PROFILES[profile][kind]
+    segments = [seg for f in train_features for seg in f.segments]
+    estimators, datasets, pcas = [], [], []
+    for i, group in enumerate(method_groups):
+        x = [fgroups.select(seg, group) for seg in segments]
+        pca = None
+        if kind in ensemble.PCA_KINDS:
+            variance = FULL_BODY_VARIANCE if fgroups.group_level(group) == 2 else GROUP_VARIANCE
+            pca = PCA.fit(np.concatenate(x), variance)
+            x = [pca.transform(s) for s in x]
+        estimator = make_estimator(kind, single if len(method_groups) == 1 else per_group, seed + i)
+        min_frames = int(getattr(estimator, "MIN_FRAMES", 1))
+        datasets.append([s for s in x if len(s) >= min_frames])
+        estimators.append(estimator)
+        pcas.append(pca)
+    fitted = fit_many(estimators, datasets, n_jobs=jobs,
+                      progress=(lambda d, t: progress(d, t, f"fitting {name}")) if progress else None)
+    members = [ensemble.Member(group=g, model=m, pca=p) for g, m, p in zip(method_groups, fitted, pcas)]
+    method = ensemble.Method(name=name, members=members, reference=np.asarray(reference),
+                             window_length=window_length, window_step=window_step)
+    raws = []
+    for i, features in enumerate(train_features):
+        try:
+            raws.append(method.raw_scores(features))
+        except ensemble.ClipTooShortError:
+            pass
+        if progress:
+            progress(i + 1, len(train_features), f"normalising {name}")
+    method.set_statistics(raws)
+    method.info.update({"profile": profile, "seed": seed, "kind": kind,
+                        "n_components": {"single": single, "per_group": per_group},
+                        "pca_variance": {"full_body": FULL_BODY_VARIANCE, "groups": GROUP_VARIANCE}
+                        if kind in ensemble.PCA_KINDS else None,
+                        "trim": ensemble.TRIM, "normalisation_clips": len(raws)})
+    return method
+
+
+def set_thresholds(method: ensemble.Method, items: list[ValidationItem]) -> dict:
+    """Set ``method.threshold`` and ``window_threshold`` at the equal error rate on ``items``; return results.
+
+    Clip level: natural items against every corrupted item. Window level: every window of the natural items
+    against the windows of corrupted items that lie at least half inside the altered frames.
+    """
+    clip_scores: dict[str, list[float]] = {}
+    window_min: dict[str, list[float]] = {}
+    natural_windows, bad_windows = [], []
+    for item in items:
+        try:
+            raw = method.raw_scores(item.features)
+        except ensemble.ClipTooShortError:
+            continue
+        z_clip, z_win = method.normalise(raw)
+        clip_scores.setdefault(item.kind, []).append(float(z_clip.min()))
+        if z_win.size == 0:
+            continue
+        w = z_win.min(axis=0)
+        window_min.setdefault(item.kind, []).append(float(w.min()))
+        if item.kind == "natural":
+            natural_windows.extend(w.tolist())
+        else:
+            a, b = item.altered_frames
+            overlap = np.clip(np.minimum(raw.window_spans[:, 1], b) - np.maximum(raw.window_spans[:, 0], a) + 1, 0, None)
+            inside = overlap >= 0.5 * (raw.window_spans[:, 1] - raw.window_spans[:, 0] + 1)
+            bad_windows.extend(w[inside].tolist())
+    natural = clip_scores.get("natural", [])
+    unnatural = [s for k, v in clip_scores.items() if k != "natural" for s in v]
+    method.threshold, accuracy = ensemble.equal_error_threshold(natural, unnatural)
+    method.window_threshold, window_accuracy = ensemble.equal_error_threshold(natural_windows, bad_windows)
+    results = {
+        "excerpts": {k: len(v) for k, v in clip_scores.items()},
+        "excerpt_seconds": EXCERPT_SECONDS,
+        "auc": ensemble.roc_auc(natural, unnatural),
+        "auc_by_corruption": {k: ensemble.roc_auc(natural, v) for k, v in clip_scores.items() if k != "natural"},
+        "eer_accuracy": accuracy,
+        "natural_accepted": float(np.mean(np.asarray(natural) >= method.threshold)),
+        "window_auc": ensemble.roc_auc(natural_windows, bad_windows),
+        # the clip scored by its worst window instead of as a whole (thesis §3.4's suggestion)
+        "worst_window_auc": ensemble.roc_auc(window_min.get("natural", []),
+                                             [s for k, v in window_min.items() if k != "natural" for s in v]),
+        "window_eer_accuracy": window_accuracy,
+        "windows": {"natural": len(natural_windows), "corrupted": len(bad_windows)},
+    }
+    method.info["validation"] = results
+    return results
+
+
+# --------------------------------------------------------------------------------------------- train
+def train(data_dir, methods, out_dir, *, jobs: int = -1, profile: str = "default", seed: int = DEFAULT_SEED,
+          max_clips_per_subject: int | None = None, progress=stderr_progress, log=None) -> dict[str, Path]:
+    """Train ``methods`` on the clips under ``data_dir``; write ``<out_dir>/<method>.npz``; return the paths."""
+    log = log or (lambda message: print(message, file=sys.stderr, flush=True))
+    unknown = [m for m in methods if m not in ensemble.METHODS]
+    if unknown:
+        raise NaturalnessError(f"expected methods among {', '.join(ensemble.METHODS)}, found {', '.join(unknown)}")
+    if profile not in PROFILES:
+        raise NaturalnessError(f"expected a profile among {', '.join(PROFILES)}, found {profile!r}")
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    clips = discover(data_dir)
+    split = split_subjects([c.subject for c in clips], seed)
+    parts = {}
+    for part, subjects in split.items():
+        chosen = [c for c in clips if c.subject in subjects]
+        if max_clips_per_subject:
+            chosen = [c for s in subjects for c in [c for c in chosen if c.subject == s][:max_clips_per_subject]]
+        parts[part] = chosen
+    log(f"split by subject (seed {seed}): train {split['train']}, validation {split['validation']}, "
+        f"test {split['test']} (test clips are not read)")
+    started = time.time()
+    train_loaded = load_clips(parts["train"], progress)
+    reference = fit_reference(train_loaded)
+    train_features = [qf.clip_features(c.skeleton, c.motion, reference) for c in train_loaded]
+    val_items = validation_items(load_clips(parts["validation"], progress), reference, seed)
+    sizes = {"train_clips": len(train_loaded), "train_frames_30hz": int(sum(f.n_rows for f in train_features)),
+             "validation_clips": len(parts["validation"]),
+             "validation_frames_30hz": int(sum(i.features.n_rows for i in val_items if i.kind == "natural")),
+             "test_clips": len(parts["test"])}
+    written = {}
+    for name in methods:
+        t0 = time.time()
+        method = fit_method(name, train_features, reference, profile=profile, seed=seed, jobs=jobs,
+                            progress=progress)
+        results = set_thresholds(method, val_items)
+        method.info.update({"split": split, "split_seed": seed, "sizes": sizes,
+                            "training_seconds": round(time.time() - t0, 1),
+                            "train_clips": [c.name for c in parts["train"]],
+                            "data": Path(data_dir).name})
+        path = method.save(ensemble.method_path(out_dir, name))
+        written[name] = path
+        log(f"{name}: threshold {method.threshold:.3f}, validation AUC {results['auc']:.3f} "
+            f"(window AUC {results['window_auc']:.3f}), {method.n_parameters} parameters, "
+            f"{time.time() - t0:.0f} s -> {path} ({path.stat().st_size / 1e6:.2f} MB)")
+    log(f"done in {time.time() - started:.0f} s")
+    return written
+
+
+def rethreshold(models_dir, data_dir, methods, *, seed: int | None = None, log=None) -> dict[str, dict]:
+    """Recompute the thresholds of trained method files on their own validation subjects (same split as at
+    training, read from the file), e.g. after the corruptions changed; rewrites the files atomically."""
+    log = log or (lambda message: print(message, file=sys.stderr, flush=True))
+    out = {}
+    clips = discover(data_dir)
+    cache: dict[tuple, list[ValidationItem]] = {}
+    for name in methods:
+        path = ensemble.method_path(models_dir, name)
+        method = ensemble.load(path)
+        subjects = tuple(method.info.get("split", {}).get("validation", ()))
+        if not subjects:
+            raise NaturalnessError(f"{path}: expected the training split in the file's header, found none")
+        use_seed = int(method.info.get("split_seed", DEFAULT_SEED) if seed is None else seed)
+        key = (subjects, use_seed, method.reference.tobytes())
+        if key not in cache:
+            loaded = load_clips([c for c in clips if c.subject in subjects])
+            cache[key] = validation_items(loaded, method.reference, use_seed)
+        out[name] = set_thresholds(method, cache[key])
+        method.save(path)
+        log(f"{name}: threshold {method.threshold:.3f} (AUC {out[name]['auc']:.3f}), window threshold "
+            f"{method.window_threshold:.3f} (AUC {out[name]['window_auc']:.3f})")
+    return out
