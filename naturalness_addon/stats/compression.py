@@ -39,6 +39,28 @@ def joint_matrices(skeleton: Skeleton, poses: np.ndarray) -> dict[str, np.ndarra
     return out
 
 
+_CHAINS: dict[int, tuple[Skeleton, tuple]] = {}  # id -> (skeleton, chain): Skeleton is not hashable
+
+
+def _chain(skeleton: Skeleton):
+    """Per bone, in topological order: (name, parent, C_p^-1 C_b, C_b^-1 d L in metres, marker offsets or None)."""
+    cached = _CHAINS.get(id(skeleton))
+    if cached is not None and cached[0] is skeleton:
+        return cached[1]
+    if len(_CHAINS) > 64:
+        _CHAINS.clear()
+    axes = axis_matrices(skeleton)
+    offsets = virtual_marker_offsets(skeleton)
+    to_m = skeleton.units.to_metres
+    out = []
+    for i, name in enumerate(skeleton.topological_order(), start=1):
+        parent, bone = skeleton.parent[name], skeleton.bones[name]
+        local = axes[name].T @ (np.asarray(bone.direction) * bone.length * to_m)
+        out.append((name, parent, axes[parent].T @ axes[name], local, offsets[i].T if name in POSE_BONES else None))
+    _CHAINS[id(skeleton)] = (skeleton, (axes["root"], tuple(out)))
+    return axes["root"], tuple(out)
+
+
 def pose_markers(skeleton: Skeleton, rotations: dict[str, np.ndarray]) -> np.ndarray:
     """(F, 20, 3, 3) virtual markers (metres, root frame, root at the origin) of the Table 4.1 body parts.
 
@@ -46,24 +68,19 @@ def pose_markers(skeleton: Skeleton, rotations: dict[str, np.ndarray]) -> np.nda
     end and ends at start + W_b C_b^-1 d L; bones with no given rotation keep M_b = I.
     """
     n = next(iter(rotations.values())).shape[0]
-    axes = axis_matrices(skeleton)
-    offsets = virtual_marker_offsets(skeleton)
-    names = ["root"] + skeleton.topological_order()
-    to_m = skeleton.units.to_metres
-    world = {"root": np.broadcast_to(axes["root"], (n, 3, 3))}
+    root_axes, chain = _chain(skeleton)
+    world = {"root": np.broadcast_to(root_axes, (n, 3, 3))}
     ends = {"root": np.zeros((n, 3))}
     markers = {}
-    for i, name in enumerate(names[1:], start=1):
-        parent = skeleton.parent[name]
-        w = world[parent] @ (axes[parent].T @ axes[name])
+    for name, parent, k, local, offsets in chain:
+        w = world[parent] @ k
         if name in rotations:
             w = w @ rotations[name]
         world[name] = w
-        bone = skeleton.bones[name]
         start = ends[parent]
-        ends[name] = start + w @ (axes[name].T @ (np.asarray(bone.direction) * bone.length * to_m))
-        if name in POSE_BONES:
-            markers[name] = start[:, None, :] + np.einsum("fij,mj->fmi", w, offsets[i])
+        ends[name] = start + w @ local
+        if offsets is not None:
+            markers[name] = start[:, None, :] + np.swapaxes(w @ offsets, 1, 2)
     return np.stack([markers[b] for b in POSE_BONES], axis=1)
 
 
@@ -106,7 +123,7 @@ def decode_markers(skeleton: Skeleton, data: np.ndarray, representation: str, in
 
 
 def compression_errors(skeleton: Skeleton, poses: np.ndarray, max_components: int = 42,
-                       eval_frames: int = 4000, seed: int = 0, representations=REPRESENTATIONS) -> dict:
+                       eval_frames: int = 1000, seed: int = 0, representations=REPRESENTATIONS) -> dict:
     """representation -> (max_components,) mean marker error (m) with 1..max_components eigenposes.
 
     PCA is fitted on all ``poses``; errors are measured on a random subset of ``eval_frames`` of them.

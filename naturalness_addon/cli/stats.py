@@ -1,0 +1,69 @@
+"""`python -m naturalness_addon stats`: the statistics of thesis chapter 4 on a motion corpus."""
+from __future__ import annotations
+
+import sys
+import time
+from pathlib import Path
+
+HELP = "statistics of natural human motion (thesis chapter 4): tables, PNG figures and a Markdown report"
+DEFAULT_DATA = Path(__file__).resolve().parents[2].parent / "shared" / "data" / "cmu"
+
+
+def add_arguments(parser) -> None:
+    from ..stats.behaviours import BEHAVIOURS
+
+    parser.add_argument("--data", type=Path, default=DEFAULT_DATA,
+                        help=f"corpus folder with subjects/NN/NN.asf and NN_TT.amc[.xz] (default {DEFAULT_DATA})")
+    parser.add_argument("--subset", choices=sorted(BEHAVIOURS), help="only the trials of one behaviour")
+    parser.add_argument("--trials", help="comma-separated trials (e.g. 02_01,02_03) instead of a subset")
+    parser.add_argument("--out", type=Path, help="write tables, figures and report.md here")
+    parser.add_argument("--json", action="store_true",
+                        help="print the per-DOF table as JSON lines (one per Table 4.1 DOF) on stdout")
+    parser.add_argument("--estimator", choices=("binned", "ksg"), default="binned",
+                        help="mutual-information estimator for the synergies (default binned)")
+    parser.add_argument("--no-comparisons", action="store_true",
+                        help="skip the behaviour comparisons and the compression study (faster)")
+
+
+def _joint_only(args, trials):
+    from ..stats import behaviours, joint_stats
+    from ..stats.corpus import iter_clips, pose_vectors, trial_files
+
+    if trials is None:
+        available = trial_files(args.data)
+        trials = (behaviours.select(args.subset, behaviours.read_descriptions(args.data), available)
+                  if args.subset else sorted(available))
+    acc = joint_stats.JointStatsAccumulator()
+    for clip in iter_clips(args.data, trials):
+        acc.add(pose_vectors(clip.skeleton, clip.motion), clip.motion.frame_rate)
+    return acc.finish()
+
+
+def run(args) -> int:
+    from ..core.errors import NaturalnessError
+    from ..stats import joint_stats
+
+    trials = [t.strip() for t in args.trials.split(",") if t.strip()] if args.trials else None
+    log = lambda message: print(message, file=sys.stderr)  # noqa: E731 - progress goes to stderr, JSON to stdout
+    try:
+        if args.out is None and args.json:
+            stats = _joint_only(args, trials)  # the table alone: no figures, no report
+        else:
+            from ..stats.analysis import run_analysis, write_outputs
+
+            out = args.out or Path("naturalness-stats")
+            start = time.perf_counter()
+            results = run_analysis(args.data, args.subset, trials, estimator=args.estimator,
+                                   comparisons=not args.no_comparisons, log=log)
+            written = write_outputs(results, out)
+            m = results.pca
+            log(f"{results.frames} frames, {len(results.trials)} clips: 95% in {m.dims_for(0.95)} dims, "
+                f"99% in {m.dims_for(0.99)}, six eigenposes {100 * m.cumulative[5]:.0f}%; "
+                f"{len(written)} files in {out} ({time.perf_counter() - start:.1f} s)")
+            stats = results.joint
+    except NaturalnessError as exc:
+        print(f"stats: {exc}", file=sys.stderr)
+        return 1
+    if args.json:
+        sys.stdout.write(joint_stats.json_lines(stats))
+    return 0

@@ -1,0 +1,44 @@
+"""`python -m naturalness_addon stats`: the JSON-lines contract and the files of a small real run."""
+import json
+
+import numpy as np
+
+from naturalness_addon.__main__ import main
+from naturalness_addon.core.cmu import TABLE_4_1
+
+
+def test_json_lines_on_real_clips(cmu_dir, capsys):
+    assert main(["stats", "--data", str(cmu_dir), "--trials", "02_01,02_03", "--json"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert len(lines) == 42
+    records = [json.loads(line) for line in lines]
+    assert [(r["id"], r["bone"], r["dof"]) for r in records] == [(t[0], t[3], t[4]) for t in TABLE_4_1]
+    knee = records[33]
+    assert knee["bone"] == "rtibia" and -1e-9 <= knee["angle"]["min"] <= knee["angle"]["p1"] <= knee["angle"]["max"] <= 3
+    assert all(set(r[q]) == {"min", "max", "p1", "p99", "mean", "sigma"} for r in records
+               for q in ("angle", "velocity", "acceleration"))
+
+
+def test_report_and_tables_of_a_small_run(cmu_dir, tmp_path, capsys):
+    out = tmp_path / "report"
+    assert main(["stats", "--data", str(cmu_dir), "--trials", "02_01,02_02,02_03", "--out", str(out),
+                 "--no-comparisons"]) == 0
+    report = (out / "report.md").read_text()
+    assert "| dimensions for 95% of the variance |" in report and "| 22 |" in report and "| 28 |" in report
+    assert "Table 4.4" in report and "Shoulder" in report
+    pca = json.loads((out / "pca.json").read_text())
+    assert len(pca["mean_pose"]) == 42 and np.array(pca["eigenposes"]["poses"]).shape == (6, 5, 42)
+    assert 1 <= pca["dims_95"] <= pca["dims_99"] <= 42
+    rom = json.loads((out / "range_of_motion.json").read_text())
+    assert len(rom["joints"]) == 20
+    synergies = json.loads((out / "synergies.json").read_text())
+    assert len(synergies["all"]["labels"]) == 42 and len(set(synergies["all"]["labels"])) == 6
+    for name in ("hist_angle.png", "swing.png", "synergies_all.png", "pca_bases.png"):
+        assert (out / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    with np.load(out / "joint_histograms.npz", allow_pickle=False) as h:
+        assert h["angle_counts"].shape[1] == 42
+
+
+def test_missing_corpus_is_a_clear_error(tmp_path, capsys):
+    assert main(["stats", "--data", str(tmp_path), "--json"]) == 1
+    assert "expected a corpus folder" in capsys.readouterr().err
