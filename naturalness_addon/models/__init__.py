@@ -6,6 +6,8 @@ Every estimator shares ``base.SequenceModel``'s interface::
     model.frame_log_likelihood(X)         # (T,) log p(x_t | x_<t), sums to log P(X)
     model.score(X)                        # eq. 3.1: log P(X) / T
     model.score_windows(X, length, step)  # each window scored as an independent clip
+    frame_log_likelihood_many(models, inputs), score_windows_many(models, inputs, length, step)
+                                          # the same for a whole ensemble, recursions batched across models
     arrays = model.to_arrays(); load_model(arrays)   # plain arrays, no pickles
 
 Fitting needs scikit-learn / hmmlearn (imported inside ``fit``); scoring needs NumPy alone.
@@ -17,6 +19,7 @@ from typing import Mapping
 import numpy as np
 
 from .base import ModelInputError, NotFittedModelError, SequenceModel
+from .forward import frame_log_likelihood_many, score_windows_many
 from .hmm import GaussianHMM
 from .mixture import MixtureOfGaussians
 from .naive_bayes import NaiveBayes
@@ -38,4 +41,5 @@ def load_model(arrays: Mapping[str, np.ndarray]) -> SequenceModel:
 
 
 __all__ = ["MODEL_KINDS", "SCHEMA_VERSION", "GaussianHMM", "MixtureOfGaussians", "ModelFormatError",
-           "ModelInputError", "NaiveBayes", "NotFittedModelError", "SLDS", "SequenceModel", "load_model"]
+           "ModelInputError", "NaiveBayes", "NotFittedModelError", "SLDS", "SequenceModel", "frame_log_likelihood_many",
+           "load_model", "score_windows_many"]

@@ -175,3 +175,63 @@ def forward_backward(startprob: np.ndarray, transmat: np.ndarray, log_emission: 
     trans = transmat * (alpha[:-1].T @ weighted[1:])
     log_likelihood = float(np.log(scale).sum() + top.sum())
     return Posteriors(log_likelihood, gamma, gamma[begins].sum(axis=0), trans)
+
+
+def _markov_groups(models, inputs, window: tuple[int, int] | None):
+    """Group the Markov-chain models whose recursions can run as one batch (same K, same step layout)."""
+    from .base import MarkovSwitchingModel
+
+    groups: dict[tuple, list] = {}
+    singles = []
+    for i, (model, X) in enumerate(zip(models, inputs)):
+        X = model.check_input(X)
+        if not isinstance(model, MarkovSwitchingModel):
+            singles.append((i, model, X))
+            continue
+        if window is None:
+            starts, n_steps = np.zeros(1, dtype=np.intp), model._n_steps(X.shape[0])
+        else:
+            starts = model.window_starts(X.shape[0], *window)
+            n_steps = model._n_steps(window[0])
+        first, rest = model._step_log_emissions(X)
+        key = (model.startprob_.shape[0], first.shape[0], rest.shape[0], n_steps, starts.tobytes())
+        groups.setdefault(key, []).append((i, model, X, first, rest, starts, n_steps))
+    return groups, singles
+
+
+def _run_group(members):
+    starts, n_steps = members[0][5], members[0][6]
+    startprob = np.stack([m.startprob_ for _, m, *_ in members])
+    transmat = np.stack([m.transmat_ for _, m, *_ in members])
+    first = np.stack([f[starts] for _, _, _, f, *_ in members])
+    rest = np.stack([r for *_, r, _, _ in members])
+    return forward_log_normalizers(startprob, transmat, first, rest, starts, n_steps)   # (steps, M, W)
+
+
+def frame_log_likelihood_many(models, inputs) -> list[np.ndarray]:
+    """``[m.frame_log_likelihood(X) for m, X in zip(models, inputs)]``, with the forward recursions of
+    models that share a state count (and input length) run as one batch: an ensemble's 25 group HMMs
+    take one step loop instead of 25."""
+    groups, singles = _markov_groups(models, inputs, None)
+    out: list = [None] * len(models)
+    for i, model, X in singles:
+        out[i] = model._frame_log_likelihood(X)
+    for members in groups.values():
+        step_ll = _run_group(members)[:, :, 0]
+        for j, (i, model, X, *_) in enumerate(members):
+            out[i] = model._steps_to_frames(X, step_ll[:, j])
+    return out
+
+
+def score_windows_many(models, inputs, length: int, step: int) -> list[np.ndarray]:
+    """``[m.score_windows(X, length, step) for ...]``, batched over models as ``frame_log_likelihood_many``
+    (and, as in ``score_windows``, over windows)."""
+    groups, singles = _markov_groups(models, inputs, (length, step))
+    out: list = [None] * len(models)
+    for i, model, X in singles:
+        out[i] = model._window_log_likelihood(X, model.window_starts(X.shape[0], length, step), length) / length
+    for members in groups.values():
+        totals = _run_group(members).sum(axis=0)       # (M, W)
+        for j, (i, *_) in enumerate(members):
+            out[i] = totals[j] / length
+    return out

@@ -7,6 +7,8 @@ log-sum-exp by hand; tests check it against ``GaussianMixture.score_samples``.
 """
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 
 from . import serialization as ser
@@ -28,6 +30,7 @@ class MixtureOfGaussians(FrameIndependentModel):
 
     def fit(self, sequences) -> "MixtureOfGaussians":
         from sklearn.cluster import KMeans
+        from sklearn.exceptions import ConvergenceWarning
         from sklearn.mixture import GaussianMixture
 
         X = np.concatenate(check_sequences(sequences, self.MIN_FRAMES, "MixtureOfGaussians"))
@@ -42,7 +45,10 @@ class MixtureOfGaussians(FrameIndependentModel):
         gm = GaussianMixture(n_components=k, covariance_type="spherical", max_iter=int(self.n_iter), tol=self.tol,
                              reg_covar=self.reg_covar, means_init=centres.cluster_centers_,
                              random_state=self.random_state)
-        gm.fit(X)
+        with warnings.catch_warnings():
+            # Non-convergence within n_iter is recorded in ``converged_`` rather than warned about.
+            warnings.filterwarnings("ignore", category=ConvergenceWarning)
+            gm.fit(X)
         self.converged_ = bool(gm.converged_)
         self.weights_ = np.array(gm.weights_)
         self.means_ = np.array(gm.means_)
