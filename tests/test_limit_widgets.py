@@ -129,10 +129,9 @@ def test_limits_from_real_clips_round_trip_and_make_sense(tmp_path):
     assert -0.05 <= lo < hi < math.pi  # the knee bends one way only
     # about 1 - exp(-2) = 13.5% of Gaussian swings lie beyond 2 sigma; real swings are close to that
     from naturalness_addon.stats.twist_swing import joint_quaternions
-    skeleton, motion = clips[0]
-    where = lw.locate(joints["lhumerus"], joint_quaternions(skeleton, motion, "lhumerus"))
-    share = float(np.mean(where["swing_distance"] > 2.0))
-    assert 0.0 < share < 0.4
+    pooled = np.concatenate([joint_quaternions(s, m, "lhumerus") for s, m in clips])
+    share = float(np.mean(lw.locate(joints["lhumerus"], pooled)["swing_distance"] > 2.0))
+    assert 0.02 < share < 0.4
     path = lw.write_limits(tmp_path / "joint_limits.json", limits)
     assert lw.load_limits(path)["dofs"] == json.loads(json.dumps(limits["dofs"]))
     (tmp_path / "bad.json").write_text('{"schema": "something.else"}')
