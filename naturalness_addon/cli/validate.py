@@ -1,0 +1,39 @@
+"""`python -m naturalness_addon validate [--method M] [--models DIR] [--asf FILE] [--report FILE] [--json] INPUT...`
+
+INPUT: folders (every clip under them), clips (.amc, .amc.gz, .amc.xz) or .blend files (every action of an
+armature, read with the bpy module; the file is never saved). A short table on stdout (or, with --json, the
+JSON report), progress on stderr. Exit status: 0 all natural, 1 some unnatural, 2 any error.
+"""
+from __future__ import annotations
+
+HELP = "score every clip in folders (or every action in .blend files): one JSON report and a short table"
+
+
+def add_arguments(parser) -> None:
+    parser.add_argument("inputs", nargs="+", metavar="INPUT", help="folders, clips or .blend files")
+    parser.add_argument("--method", default="ens-hmm",
+                        help="naive_bayes, mog, ens-mog, hmm, ens-hmm, slds or ens-slds (default ens-hmm)")
+    parser.add_argument("--models", default=None, metavar="DIR", help="folder of trained model files (default: models/)")
+    parser.add_argument("--asf", default=None, metavar="FILE", help="skeleton for every clip (default: found beside it)")
+    parser.add_argument("--report", default=None, metavar="FILE", help="write the JSON report here")
+    parser.add_argument("--json", action="store_true", help="print the JSON report on stdout instead of the table")
+
+
+def _blend_items():
+    """The .blend reader, only when the bpy module is there (a plain Python without Blender refuses .blend)."""
+    try:
+        import bpy  # noqa: F401
+    except ImportError:
+        return None
+    from ..blender.cli_command import blend_items
+
+    return blend_items
+
+
+def run(args) -> int:
+    from .. import validation
+
+    needs_blend = any(str(p).lower().endswith(".blend") for p in args.inputs)
+    return validation.run(args.inputs, method_name=args.method, models_dir=args.models, asf=args.asf,
+                          report_path=args.report, as_json=args.json,
+                          blend_items=_blend_items() if needs_blend else None)

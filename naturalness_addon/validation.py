@@ -1,0 +1,201 @@
+"""Batch validation: score every clip in a folder (or every action of a .blend) into one JSON report.
+
+The report (schema ``naturalness.validation`` version 1)::
+
+    {"schema", "version", "method", "threshold", "inputs": [...],
+     "items": [{"name", "source", "kind": "clip" | "action", "natural", "score", "threshold", "models",
+                "flagged_bones", "windows", "error"}],   # error: null, or the message (then no score)
+     "summary": {"items", "natural", "unnatural", "errors"}}
+
+``exit_status``: 0 when every item is natural, 1 when some item is not, 2 when any input could not be scored
+(one bad input never stops the others). Inputs are only read. Pure Python: the Blender layer supplies the
+items of a .blend (``blend_items``) as :class:`Item` loaders like the ones made here for files.
+"""
+from __future__ import annotations
+
+import json
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable, Iterable
+
+from .core.errors import NaturalnessError
+from .core.fileio import atomic_write_text
+
+SCHEMA = "naturalness.validation"
+SCHEMA_VERSION = 1
+CLIP_SUFFIXES = (".amc", ".amc.gz", ".amc.xz")
+
+
+class ValidationError(NaturalnessError, ValueError):
+    """An input that cannot be validated at all (no such path, nothing to score in it)."""
+
+
+@dataclass
+class Item:
+    """One thing to score: ``load()`` gives ``(skeleton, motion)`` (errors are reported per item)."""
+
+    name: str
+    source: str
+    kind: str  # "clip" or "action"
+    load: Callable[[], tuple]
+
+
+def is_clip(path) -> bool:
+    return str(path).lower().endswith(CLIP_SUFFIXES)
+
+
+def clip_item(path, asf=None) -> Item:
+    path = Path(path)
+
+    def load():
+        from .core.amc import parse_amc
+        from .core.asf import parse_asf
+        from .scoring import find_asf
+
+        skeleton = parse_asf(Path(asf) if asf else find_asf(path))
+        return skeleton, parse_amc(path, skeleton)
+
+    name = path.name
+    for suffix in sorted(CLIP_SUFFIXES, key=len, reverse=True):
+        if name.lower().endswith(suffix):
+            name = name[: -len(suffix)]
+            break
+    return Item(name=name, source=str(path), kind="clip", load=load)
+
+
+def folder_items(folder, asf=None) -> list[Item]:
+    """Every clip under ``folder`` (recursively, sorted), each with the ASF beside it unless ``asf``."""
+    folder = Path(folder)
+    clips = sorted(p for p in folder.rglob("*") if p.is_file() and is_clip(p))
+    if not clips:
+        raise ValidationError(f"expected .amc, .amc.gz or .amc.xz clips under {folder}, found none")
+    return [clip_item(p, asf) for p in clips]
+
+
+def input_items(paths, *, asf=None, blend_items=None) -> tuple[list[Item], list[dict]]:
+    """(items, errors) for command-line inputs: folders, clips and (with ``blend_items``) .blend files."""
+    items, errors = [], []
+    for raw in paths:
+        path = Path(raw)
+        try:
+            if path.is_dir():
+                items.extend(folder_items(path, asf))
+            elif path.suffix.lower() == ".blend":
+                if not path.is_file():
+                    raise ValidationError(f"expected a .blend file at {path}, found none")
+                if blend_items is None:
+                    raise ValidationError(f"{path}: scoring the actions of a .blend needs Blender's bpy module, "
+                                          "found none (run it inside Blender: blender -b FILE -c naturalness validate)")
+                items.extend(blend_items(path))
+            elif is_clip(path):
+                if not path.is_file():
+                    raise ValidationError(f"expected a clip at {path}, found no such file")
+                items.append(clip_item(path, asf))
+            else:
+                raise ValidationError(f"expected a folder, a clip (.amc, .amc.gz, .amc.xz) or a .blend file, "
+                                      f"found {path}" + ("" if path.exists() else " (no such path)"))
+        except (NaturalnessError, OSError) as exc:
+            errors.append(_error_entry(path.name, str(path), "input", exc))
+    return items, errors
+
+
+def _error_entry(name, source, kind, exc) -> dict:
+    message = str(exc) or type(exc).__name__
+    return {"name": name, "source": source, "kind": kind, "natural": None, "score": None, "threshold": None,
+            "models": {}, "flagged_bones": [], "windows": [], "error": message}
+
+
+def score_items(method, items: Iterable[Item], *, progress=None, errors=(), inputs=()) -> dict:
+    """Score every item with ``method`` (a loaded ``ensemble.Method``); the report (see the module doc)."""
+    from .scoring import score_motion
+
+    items = list(items)
+    entries = list(errors)
+    for i, item in enumerate(items):
+        if progress:
+            progress(i, len(items), item.name)
+        try:
+            skeleton, motion = item.load()
+            result = score_motion(method, skeleton, motion, clip=item.source).to_json()
+            entries.append({"name": item.name, "source": item.source, "kind": item.kind,
+                            "natural": result["natural"], "score": result["score"],
+                            "threshold": result["threshold"], "models": result["models"],
+                            "flagged_bones": result["flagged_bones"], "windows": result["windows"], "error": None})
+        except (NaturalnessError, OSError) as exc:
+            entries.append(_error_entry(item.name, item.source, item.kind, exc))
+    if progress:
+        progress(len(items), len(items), "done")
+    return make_report(method.name, method.threshold, entries, inputs)
+
+
+def make_report(method_name: str, threshold, entries: list[dict], inputs=()) -> dict:
+    summary = {"items": len(entries), "natural": sum(e["natural"] is True for e in entries),
+               "unnatural": sum(e["natural"] is False for e in entries),
+               "errors": sum(e["error"] is not None for e in entries)}
+    return {"schema": SCHEMA, "version": SCHEMA_VERSION, "method": method_name, "threshold": threshold,
+            "inputs": [str(p) for p in inputs], "items": entries, "summary": summary}
+
+
+def exit_status(report: dict) -> int:
+    """0 all natural, 1 some unnatural, 2 any error (or nothing scored at all)."""
+    s = report["summary"]
+    if s["errors"] or s["items"] == 0:
+        return 2
+    return 1 if s["unnatural"] else 0
+
+
+def format_table(report: dict, *, width: int = 28) -> str:
+    """A short table: one line per item (verdict, score, name, worst bones, flagged frames) and a total."""
+    lines = [f"{'verdict':9s} {'score':>7s}  {'name':{width}s} {'bones':24s} frames"]
+    for e in report["items"]:
+        name = e["name"] if len(e["name"]) <= width else e["name"][: width - 3] + "..."
+        if e["error"] is not None:
+            lines.append(f"{'ERROR':9s} {'-':>7s}  {name:{width}s} {e['error'][:80]}")
+            continue
+        verdict = "natural" if e["natural"] else "UNNATURAL"
+        bones = ",".join(b["bone"] for b in e["flagged_bones"][:3]) or "-"
+        frames = ",".join(f"{w['start']}-{w['end']}" for w in e["windows"][:3]) or "-"
+        lines.append(f"{verdict:9s} {e['score']:7.2f}  {name:{width}s} {bones[:24]:24s} {frames}")
+    s = report["summary"]
+    lines.append(f"{s['items']} scored with {report['method']} (threshold {report['threshold']}): "
+                 f"{s['natural']} natural, {s['unnatural']} unnatural, {s['errors']} errors")
+    return "\n".join(lines)
+
+
+def write_report(path, report: dict) -> Path:
+    path = Path(path)
+    atomic_write_text(path, json.dumps(report, indent=1) + "\n")
+    return path
+
+
+def stderr_progress(done: int, total: int, label: str = "") -> None:
+    """``[done/total] label`` lines on stderr (a log, not a redrawn bar: pipelines keep it readable)."""
+    if done < total:
+        print(f"[{done + 1}/{total}] {label}", file=sys.stderr, flush=True)
+
+
+def run(paths, *, method_name: str, models_dir=None, asf=None, report_path=None, as_json: bool = False,
+        blend_items=None, out=None, progress=stderr_progress) -> int:
+    """The ``validate`` command shared by ``python -m naturalness_addon`` and Blender's ``-c naturalness``:
+    score, print the table on stdout (or the JSON report with ``as_json``), write the report to
+    ``report_path`` if given, return the exit status."""
+    from .scoring import load_method
+
+    out = out or sys.stdout
+    try:
+        method = load_method(method_name, models_dir)
+    except NaturalnessError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    items, errors = input_items(paths, asf=asf, blend_items=blend_items)
+    for e in errors:
+        print(f"error: {e['error']}", file=sys.stderr)
+    report = score_items(method, items, progress=progress, errors=errors, inputs=paths)
+    for e in report["items"][len(errors):]:
+        if e["error"]:
+            print(f"error: {e['source']}: {e['error']}", file=sys.stderr)
+    print(json.dumps(report) if as_json else format_table(report), file=out, flush=True)
+    if report_path:
+        write_report(report_path, report)
+    return exit_status(report)
