@@ -18,3 +18,21 @@ def flagged_bone_colours(flagged_bones, threshold: float) -> dict[str, tuple]:
         return {}
     worst = min(b["score"] for b in flagged_bones)
     return {b["bone"]: flag_colour(b["score"], threshold, worst) for b in flagged_bones}
+
+
+def result_bone_colours(result) -> dict[str, tuple]:
+    """Colours for a ``scoring.ScoreResult``: its flagged bones, or else the bones of its worst flagged window
+    (coloured by their own joint model's score in that window where there is one)."""
+    if result.flagged_bones:
+        return flagged_bone_colours(result.flagged_bones, result.threshold)
+    if not result.windows:
+        return {}
+    worst = min(result.windows, key=lambda w: w["score"])
+    spans = [tuple(map(int, span)) for span in result.window_spans]
+    inside = [i for i, (a, b) in enumerate(spans) if a >= worst["start"] and b <= worst["end"]]
+    scored = []
+    for bone in worst["bones"]:
+        per_window = result.window_scores.get(bone)
+        score = min(float(per_window[i]) for i in inside) if per_window is not None and inside else worst["score"]
+        scored.append({"bone": bone, "score": score})
+    return flagged_bone_colours(scored, result.window_threshold)

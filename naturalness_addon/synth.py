@@ -92,12 +92,12 @@ def walk(skeleton: Skeleton, *, seconds: float = 6.0, frame_rate: float = 120.0,
     put("head", 2.0, 0.5 * s(phase), 0.0)
     for side, sign, off in (("l", 1.0, 0.0), ("r", -1.0, np.pi)):
         p = phase + off
-        put(f"{side}femur", -12 - 22 * s(p), 2 * sign * s(p), sign * (-3 + 2 * c(p)))
+        put(f"{side}femur", -12 - 22 * s(p), 2 * sign * s(p), sign * (-19 + 2 * c(p)))
         put(f"{side}tibia", 22 + 20 * s(p + 0.9) + 12 * s(2 * p + 0.6))
         put(f"{side}foot", -6 + 12 * s(p - 0.4), sign * -4.0)
         put(f"{side}toes", 8 * np.maximum(0, s(p - 1.2)))
         put(f"{side}clavicle", np.zeros(n), sign * 0.0 - 2 * s(p) * sign)
-        put(f"{side}humerus", 5 - 20 * s(p + np.pi), sign * 10.0, sign * 72.0)
+        put(f"{side}humerus", -38 - 14 * s(p + np.pi), sign * 10.0, sign * 84.0)
         put(f"{side}radius", 25 + 8 * s(p + np.pi + 0.4))
         put(f"{side}wrist", -12.0 * np.ones(n))
         put(f"{side}hand", -15.0 + 2 * s(p), sign * 2.0)
