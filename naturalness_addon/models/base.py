@@ -195,7 +195,7 @@ class MarkovSwitchingModel(SequenceModel):
         first, rest = self._step_log_emissions(X)
         n_steps = self._n_steps(X.shape[0])
         step_ll = forward_log_normalizers(self.startprob_[None], self.transmat_[None], first[None, :1],
-                                          rest[None], np.zeros(1, dtype=np.intp), n_steps)[:, 0, 0]
+                                          rest[:, None, :].copy(), np.zeros(1, dtype=np.intp), n_steps)[:, 0, 0]
         return self._steps_to_frames(X, step_ll)
 
     def _window_log_likelihood(self, X, starts, length):
@@ -203,5 +203,5 @@ class MarkovSwitchingModel(SequenceModel):
 
         first, rest = self._step_log_emissions(X)
         step_ll = forward_log_normalizers(self.startprob_[None], self.transmat_[None], first[None, starts],
-                                          rest[None], starts, self._n_steps(length))
+                                          rest[:, None, :].copy(), starts, self._n_steps(length))
         return step_ll[:, 0, :].sum(axis=0)

@@ -43,13 +43,20 @@ def logsumexp(a: np.ndarray, axis: int = -1) -> np.ndarray:
         return np.log(np.sum(np.exp(a - top), axis=axis)) + np.squeeze(top, axis=axis)
 
 
+#: Steps between renormalisations of alpha in the scoring recursion. Each step shrinks sum(alpha) by at
+#: most the transition floor (1e-10, see hmm.PROBABILITY_FLOOR) times the best emission ratio (1), so 16
+#: unnormalised steps stay above 1e-160, far from underflow; models with zero transitions fall back.
+BLOCK = 16
+
+
 def forward_log_normalizers(startprob: np.ndarray, transmat: np.ndarray, first: np.ndarray, rest: np.ndarray,
                             starts: np.ndarray, n_steps: int) -> np.ndarray:
     """log p(step j | earlier steps of its window), shape (n_steps, M, W).
 
     startprob (M, K); transmat (M, K, K); ``first`` (M, W, K): the log emissions of each window's first
-    step; ``rest`` (M, R, K): log emissions of the later steps, window w's step j >= 1 using row
+    step; ``rest`` (R, M, K): log emissions of the later steps, window w's step j >= 1 using row
     ``starts[w] + j - 1``. For a plain HMM over frames E, ``first = E[starts]`` and ``rest = E[1:]``.
+    ``rest`` is overwritten (with the scaled emissions).
     """
     m, w, k = first.shape
     out = np.empty((n_steps, m, w))
@@ -60,32 +67,58 @@ def forward_log_normalizers(startprob: np.ndarray, transmat: np.ndarray, first: 
     out[0] = np.log(np.maximum(scale, _TINY)) + top
     if n_steps == 1:
         return out
-    rest_top = rest.max(axis=2)                                      # (M, R)
-    rest_b = np.exp(rest - rest_top[..., None])
-    scales = np.empty((n_steps - 1, m, w))
+    rest_top = rest.max(axis=2)                                      # (R, M)
+    rest -= rest_top[..., None]
+    rest_b = np.exp(rest, out=rest)
     if w == 1:
         s = int(starts[0])
-        steps_b = rest_b[:, s:s + n_steps - 1].transpose(1, 0, 2)    # (n_steps-1, M, K), contiguous per step
-        steps_b = np.ascontiguousarray(steps_b)[:, :, None, :]
-        for j in range(n_steps - 1):
-            alpha = np.matmul(alpha, transmat)
-            alpha *= steps_b[j]
-            c = alpha.sum(axis=2)
-            np.maximum(c, _TINY, out=c)  # only a model with forbidden transitions reaches 0
-            scales[j] = c
-            alpha /= c[..., None]
-        tops = rest_top[:, s:s + n_steps - 1].T[:, :, None]
+        steps_b = rest_b[s:s + n_steps - 1, :, None, :]             # (n_steps-1, M, 1, K)
+        tops = rest_top[s:s + n_steps - 1, :, None]
     else:
-        for j in range(n_steps - 1):
-            alpha = np.matmul(alpha, transmat)
-            alpha *= rest_b[:, starts + j]
-            c = alpha.sum(axis=2)
-            np.maximum(c, _TINY, out=c)  # only a model with forbidden transitions reaches 0
-            scales[j] = c
-            alpha /= c[..., None]
-        tops = rest_top[:, starts[None, :] + np.arange(n_steps - 1)[:, None]].transpose(1, 0, 2)
-    out[1:] = np.log(scales) + tops
+        steps_b = None
+        tops = rest_top[starts[None, :] + np.arange(n_steps - 1)[:, None]].transpose(0, 2, 1)
+    logs = _blocked_recursion(alpha, transmat, steps_b, rest_b, starts, n_steps - 1)
+    if logs is None:   # a zero sum within a block (forbidden transitions): renormalise every step instead
+        logs = _stepwise_recursion(alpha, transmat, steps_b, rest_b, starts, n_steps - 1)
+    out[1:] = logs + tops
     return out
+
+
+def _step_emission(steps_b, rest_b, starts, j):
+    return steps_b[j] if steps_b is not None else rest_b[starts + j].transpose(1, 0, 2)
+
+
+def _blocked_recursion(alpha, transmat, steps_b, rest_b, starts, n):
+    """log normalisers of n steps, renormalising alpha every BLOCK steps (two array operations a step)."""
+    logs = np.empty((n,) + alpha.shape[:2])
+    buffer = np.empty((BLOCK,) + alpha.shape)
+    previous = alpha
+    for lo in range(0, n, BLOCK):
+        size = min(BLOCK, n - lo)
+        for j in range(size):
+            current = np.matmul(previous, transmat, out=buffer[j])
+            current *= _step_emission(steps_b, rest_b, starts, lo + j)
+            previous = current
+        sums = buffer[:size].sum(axis=3)                              # (size, M, W): prod of the c's so far
+        if not np.all(sums[-1] > 0):
+            return None
+        np.log(sums, out=sums)
+        logs[lo] = sums[0]
+        logs[lo + 1:lo + size] = np.diff(sums, axis=0)
+        previous = buffer[size - 1] / np.exp(sums[-1])[..., None]
+    return logs
+
+
+def _stepwise_recursion(alpha, transmat, steps_b, rest_b, starts, n):
+    scales = np.empty((n,) + alpha.shape[:2])
+    for j in range(n):
+        alpha = np.matmul(alpha, transmat)
+        alpha *= _step_emission(steps_b, rest_b, starts, j)
+        c = alpha.sum(axis=2)
+        np.maximum(c, _TINY, out=c)  # only a model with forbidden transitions reaches 0
+        scales[j] = c
+        alpha /= c[..., None]
+    return np.log(scales)
 
 
 class Posteriors:
@@ -204,7 +237,7 @@ def _run_group(members):
     startprob = np.stack([m.startprob_ for _, m, *_ in members])
     transmat = np.stack([m.transmat_ for _, m, *_ in members])
     first = np.stack([f[starts] for _, _, _, f, *_ in members])
-    rest = np.stack([r for *_, r, _, _ in members])
+    rest = np.stack([r for *_, r, _, _ in members], axis=1)
     return forward_log_normalizers(startprob, transmat, first, rest, starts, n_steps)   # (steps, M, W)
 
 
