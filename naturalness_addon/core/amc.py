@@ -330,9 +330,9 @@ def _check_writable(motion: Motion) -> None:
     if not motion.channels:
         bad("at least one bone", "none")
     for bone, values in motion.channels.items():
-        if not isinstance(bone, str) or not bone or len(bone.split()) != 1 or bone != bone.strip() \
-                or bone[0] in "#:" or _frame_number(bone.encode("utf-8")) is not None:
-            bad("bone names of one word, not beginning with '#' or ':' and not a whole number", repr(bone))
+        if not isinstance(bone, str) or not bone or len(bone.encode("utf-8").split()) != 1 \
+                or bone != bone.strip() or bone.startswith("#"):
+            bad("bone names of one word, not beginning with '#'", repr(bone))
         values = np.asarray(values)
         if values.ndim != 2 or values.shape[0] != frames.size or values.shape[1] == 0:
             bad(f"({frames.size} frames, dofs) values for {bone}", f"shape {values.shape}")

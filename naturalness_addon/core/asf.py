@@ -270,17 +270,20 @@ def _parse_bone(lines: _Lines, begin_line: int) -> Bone:
             if len(rest) != 1:
                 raise ParseError(lines.path, number, "one bone name without spaces", shorten(line))
             name = rest[0]
-            if name.lower() == "root" or name.startswith("#") or len(name) > MAX_NAME_CHARS:
+            if name.lower() == "root" or name[0] in "#:" or len(name) > MAX_NAME_CHARS:
+                # '#' would read as a comment and ':' as a section where the name begins a :hierarchy line
                 raise ParseError(lines.path, number,
-                                 f"a bone name other than 'root', not beginning with '#', of at most {MAX_NAME_CHARS} characters",
-                                 shorten(name))
+                                 f"a bone name other than 'root', not beginning with '#' or ':', "
+                                 f"of at most {MAX_NAME_CHARS} characters", shorten(name))
             fields["name"] = name
         elif key == "direction":
             d = _floats(lines, number, rest, 3, "bone direction")
             norm = math.hypot(*d)  # hypot scales, so 1e300 or 1e-300 components still normalise
             if not norm > 0 or not math.isfinite(norm):
                 raise ParseError(lines.path, number, "a non-zero bone direction", shorten(line))
-            fields["direction"] = tuple(x / norm for x in d)
+            # a direction that is already unit length (to rounding) is kept as written, so that
+            # writing and reading again gives the same bits instead of drifting by an ulp
+            fields["direction"] = tuple(d) if abs(norm - 1.0) < 1e-12 else tuple(x / norm for x in d)
         elif key == "length":
             length = _floats(lines, number, rest, 1, "bone length")[0]
             if length < 0:
@@ -516,8 +519,9 @@ def _check_writable(s: Skeleton) -> None:
             bad(f"finite numbers for {what}", list(values))
 
     def token(what, text):
-        if not text or text != text.strip() or len(text.split()) != 1 or text.startswith("#"):
-            bad(f"{what} as one word without spaces, not beginning with '#'", repr(text))
+        if not isinstance(text, str) or not text or len(text.split()) != 1 or text != text.split()[0] \
+                or text[0] in "#:" or len(text) > MAX_NAME_CHARS:
+            bad(f"{what} as one word of at most {MAX_NAME_CHARS} characters, not beginning with '#' or ':'", repr(text))
 
     if s.units.angle not in ("deg", "rad"):
         bad("units angle 'deg' or 'rad'", repr(s.units.angle))
@@ -536,7 +540,7 @@ def _check_writable(s: Skeleton) -> None:
             bad(f"{what} on one line", repr(text))
     for name, b in s.bones.items():
         token("a bone name", b.name)
-        if name != b.name or name == "root":
+        if name != b.name or name.lower() == "root":
             bad("bones keyed by their own name, none called 'root'", f"{name!r} -> {b.name!r}")
         finite(f"bone {name}", tuple(b.direction) + (b.length, *b.axis))
         if not any(b.direction) or b.length < 0:
@@ -571,8 +575,10 @@ def format_asf(skeleton: Skeleton) -> str:
     """
     s = skeleton
     _check_writable(s)
-    out = ["# ASF file written by Naturalness", f":version {s.version}", f":name {s.name or 'VICON'}", ":units",
-           f"  mass {_num(s.units.mass)}", f"  length {_num(s.units.length)}", f"  angle {s.units.angle}"]
+    out = ["# ASF file written by Naturalness", f":version {s.version}"]
+    if s.name:
+        out.append(f":name {s.name}")
+    out += [":units", f"  mass {_num(s.units.mass)}", f"  length {_num(s.units.length)}", f"  angle {s.units.angle}"]
     if s.documentation:
         out.append(":documentation")
         out += ["  " + line for line in s.documentation.splitlines()]
