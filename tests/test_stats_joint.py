@@ -113,3 +113,27 @@ def test_real_clips_smoke(cmu_dir):
     assert -1e-9 <= a["min"][knee] <= a["p1"][knee] < a["p99"][knee] <= a["max"][knee] <= 3.0
     assert 0.3 < a["mean"][knee] < 1.2  # the knee bends while walking and running
     assert np.all(stats.table["velocity"]["sigma"] > 0)
+
+
+def test_step_differences_at_the_decimated_rate():
+    t = np.arange(480) / 120.0
+    angles = np.zeros((480, 42))
+    angles[:, 0] = np.sin(2 * np.pi * 0.5 * t)
+    full = js.joint_statistics([angles]).table["velocity"]
+    coarse = js.joint_statistics([angles], step=4)
+    v = np.diff(js.low_pass(angles[::4, :1]), axis=0)
+    assert coarse.counts["velocity"] == 120 - 6
+    # both estimate the same smooth derivative, peak pi rad/s (slightly less after the low-pass)
+    assert 2.9 < full["max"][0] < np.pi + 1e-9 and 2.5 < coarse.table["velocity"]["max"][0] < full["max"][0]
+    assert np.abs(v).max() * 30 > coarse.table["velocity"]["max"][0] * 0.9
+
+
+def test_pose_vectors_wrap_into_minus_pi_pi(cmu_dir):
+    clip = next(corpus.iter_clips(cmu_dir, ["02_01"]))
+    raw = corpus.pose_vectors(clip.skeleton, clip.motion, wrap=False)
+    wrapped = corpus.pose_vectors(clip.skeleton, clip.motion)
+    assert np.all((wrapped > -np.pi) & (wrapped <= np.pi))
+    np.testing.assert_allclose(np.cos(raw), np.cos(wrapped), atol=1e-12)
+    np.testing.assert_allclose(np.sin(raw), np.sin(wrapped), atol=1e-12)
+    np.testing.assert_allclose(corpus.wrap_angles([np.pi, -np.pi, 3 * np.pi + 0.5, 29.59]),
+                               [np.pi, np.pi, -np.pi + 0.5, 29.59 - 10 * np.pi])

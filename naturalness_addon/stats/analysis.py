@@ -38,6 +38,8 @@ class Results:
     timings: dict = field(default_factory=dict)
     estimator: str = "binned"
     rom_accumulator: twist_swing.RangeOfMotionAccumulator | None = field(default=None, repr=False)  # histograms
+    joint_30hz: joint_stats.JointStats | None = None  # derivatives at the thesis's 30 Hz working rate
+    clip_extremes: dict = field(default_factory=dict)  # "min"/"max" -> (clips, 42) angle extremes per clip
 
 
 def run_analysis(data_dir, subset: str | None = None, trials=None, *, estimator: str = "binned",
@@ -53,12 +55,17 @@ def run_analysis(data_dir, subset: str | None = None, trials=None, *, estimator:
     if not trials:
         raise CorpusError(f"expected some trials for subset {subset!r}, found none")
     joint_acc = joint_stats.JointStatsAccumulator()
+    joint_acc_30 = joint_stats.JointStatsAccumulator(step=4)
+    lows, highs = [], []
     rom = twist_swing.RangeOfMotionAccumulator()
     cov = pca.CovarianceAccumulator(42)
     poses, skeleton = {}, None
     for clip in iter_clips(data_dir, trials):
         p = pose_vectors(clip.skeleton, clip.motion)
         joint_acc.add(p, clip.motion.frame_rate)
+        joint_acc_30.add(p, clip.motion.frame_rate)
+        lows.append(p.min(axis=0))
+        highs.append(p.max(axis=0))
         rom.add(clip.skeleton, clip.motion)
         cov.add(p)
         poses[clip.trial] = p
@@ -69,7 +76,8 @@ def run_analysis(data_dir, subset: str | None = None, trials=None, *, estimator:
     joint = joint_acc.finish()
     model = pca.pca_from_covariance(*cov.finish())
     results = Results(subset or "all", trials, cov.n, joint, rom.summary(), model,
-                      pca.mean_pose_symmetry(model.mean, skeleton), estimator=estimator, rom_accumulator=rom)
+                      pca.mean_pose_symmetry(model.mean, skeleton), estimator=estimator, rom_accumulator=rom,
+                      joint_30hz=joint_acc_30.finish(), clip_extremes={"min": np.array(lows), "max": np.array(highs)})
     timings["joint_rom_pca"] = time.perf_counter() - t
 
     sets = {"all": trials}
@@ -96,7 +104,8 @@ def run_analysis(data_dir, subset: str | None = None, trials=None, *, estimator:
         comp_sets = {"all": sets["all"]}
         if subset is None and sets.get("salsa"):
             comp_sets["salsa"] = sets["salsa"]
-            comp_sets["salsa_clip"] = [max(sets["salsa"], key=lambda k: len(poses[k]))]
+            by_length = sorted(sets["salsa"], key=lambda k: (len(poses[k]), k))
+            comp_sets["salsa_clip"] = [by_length[len(by_length) // 2]]  # the median-length sequence
         for name, names in comp_sets.items():
             x = np.concatenate([poses[k] for k in names])
             results.compression[name] = {"trials": names if len(names) == 1 else len(names),
@@ -140,6 +149,8 @@ def write_outputs(results: Results, out_dir) -> list[Path]:
     j = results.joint
     text("joint_stats.csv", joint_stats.csv_text(j))
     text("joint_stats.jsonl", joint_stats.json_lines(j))
+    if results.joint_30hz is not None:
+        text("joint_stats_30hz.csv", joint_stats.csv_text(results.joint_30hz))
     hist = {}
     for q in joint_stats.QUANTITIES:
         counts, edges = j.histogram(q)
@@ -185,7 +196,8 @@ def write_outputs(results: Results, out_dir) -> list[Path]:
         rows = ["k," + ",".join(reps)] + [f"{k + 1}," + ",".join(f"{c['errors'][r][k]:.6g}" for r in reps)
                                           for k in range(len(c["errors"][reps[0]]))]
         text(f"compression_{name}.csv", "\n".join(rows) + "\n")
-        image(f"compression_{name}.png", figures.line_plot([np.log10(c["errors"][r] + 1e-6) for r in reps]))
+        # log10 of the error in metres, floored at 0.1 mm so the exact full reconstructions stay on the plot
+        image(f"compression_{name}.png", figures.line_plot([np.log10(np.maximum(c["errors"][r], 1e-4)) for r in reps]))
 
     text("report.md", markdown_report(results))
     return written

@@ -34,14 +34,27 @@ class Clip:
     motion: Motion
 
 
-def pose_vectors(skeleton: Skeleton, motion: Motion) -> np.ndarray:
-    """(frames, 42) joint angles in radians, Table 4.1 order, straight from the AMC channels."""
+def wrap_angles(angles) -> np.ndarray:
+    """Angles into (-pi, pi]."""
+    a = np.asarray(angles, dtype=np.float64)
+    w = np.mod(a + np.pi, 2 * np.pi) - np.pi
+    return np.where(w == -np.pi, np.pi, w)
+
+
+def pose_vectors(skeleton: Skeleton, motion: Motion, wrap: bool = True) -> np.ndarray:
+    """(frames, 42) joint angles in radians, Table 4.1 order, from the AMC channels.
+
+    ``wrap``: into (-pi, pi] (the default, as the thesis's tables are). Some CMU clips carry angles far
+    outside it (29_20's right shoulder Z reaches 1695 degrees, i.e. -105): the same rotation, but raw
+    they would dominate every variance. Derivatives unwrap along time before differencing.
+    """
     scale = np.pi / 180.0 if motion.angle_unit == "deg" else 1.0
     missing = [f"{b}.{d}" for b, d in POSE_DOFS if d not in motion.dofs.get(b, ())]
     if missing:
         raise CorpusError(f"{motion.path or '<motion>'}: expected the 42 Table 4.1 channels, "
                           f"found none for {', '.join(missing[:6])}{' ...' if len(missing) > 6 else ''}")
-    return np.stack([motion.channel(b, d) for b, d in POSE_DOFS], axis=1) * scale
+    angles = np.stack([motion.channel(b, d) for b, d in POSE_DOFS], axis=1) * scale
+    return wrap_angles(angles) if wrap else angles
 
 
 def trial_files(data_dir) -> dict[str, tuple[Path, Path]]:

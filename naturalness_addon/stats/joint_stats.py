@@ -2,7 +2,8 @@
 
 For each of the 42 DOFs (Table 4.1 order) and for three quantities:
 
-- ``angle``: the AMC Euler angle itself, every frame, radians;
+- ``angle``: the AMC Euler angle itself, every frame, radians (wrapped into (-pi, pi] by
+  :func:`.corpus.pose_vectors`);
 - ``velocity`` and ``acceleration``: central differences at the clip's frame rate (120 Hz) after a
   five-frame moving-average low-pass (the thesis's "low-pass filter with a five frame window"), in
   rad/s and rad/s^2. Angles are unwrapped along time first so a +-pi crossing is not a huge velocity.
@@ -40,13 +41,18 @@ def low_pass(values: np.ndarray, window: int = LOW_PASS_WINDOW) -> np.ndarray:
     return (c[window:] - c[:-window]) / window
 
 
-def derivatives(angles: np.ndarray, frame_rate: float, window: int = LOW_PASS_WINDOW):
-    """(velocity, acceleration), each (n - window - 1, dofs): central differences of the low-passed angles."""
-    smooth = low_pass(np.unwrap(np.asarray(angles, dtype=np.float64), axis=0), window)
+def derivatives(angles: np.ndarray, frame_rate: float, window: int = LOW_PASS_WINDOW, step: int = 1):
+    """(velocity, acceleration), each (m - window - 1, dofs): central differences of the low-passed angles.
+
+    ``step`` > 1 first keeps every step-th frame (m = ceil(n / step)) and differences at frame_rate / step:
+    ``step=4`` is the thesis's 30 Hz working rate (see the report on which rate its Table 4.2 matches).
+    """
+    unwrapped = np.unwrap(np.asarray(angles, dtype=np.float64), axis=0)[::step]
+    smooth = low_pass(unwrapped, window)
     if smooth.shape[0] < 3:
         empty = smooth[:0, ...]
         return empty, empty.copy()
-    h = 1.0 / frame_rate
+    h = step / frame_rate
     velocity = (smooth[2:] - smooth[:-2]) / (2 * h)
     acceleration = (smooth[2:] - 2 * smooth[1:-1] + smooth[:-2]) / (h * h)
     return velocity, acceleration
@@ -106,8 +112,8 @@ class JointStats:
 class JointStatsAccumulator:
     """Add clips one by one (``add``), then ``finish()`` for a :class:`JointStats`."""
 
-    def __init__(self, n_dofs: int = 42, window: int = LOW_PASS_WINDOW):
-        self.n_dofs, self.window = n_dofs, window
+    def __init__(self, n_dofs: int = 42, window: int = LOW_PASS_WINDOW, step: int = 1):
+        self.n_dofs, self.window, self.step = n_dofs, window, step
         self._moments = {q: _Moments() for q in QUANTITIES}
         self._chunks: dict[str, list[np.ndarray]] = {q: [] for q in QUANTITIES}
         self.clips = 0
@@ -118,7 +124,7 @@ class JointStatsAccumulator:
             raise CorpusError(f"expected angles of shape (frames, {self.n_dofs}), found {angles.shape}")
         if not np.all(np.isfinite(angles)):
             raise CorpusError("expected finite joint angles, found NaN or infinity")
-        velocity, acceleration = derivatives(angles, frame_rate, self.window)
+        velocity, acceleration = derivatives(angles, frame_rate, self.window, self.step)
         for q, x in zip(QUANTITIES, (angles, velocity, acceleration)):
             self._moments[q].add(x)
             if x.shape[0]:
@@ -139,13 +145,13 @@ class JointStatsAccumulator:
         return JointStats(table, counts, samples, self.clips)
 
 
-def joint_statistics(angle_clips, frame_rate: float = 120.0) -> JointStats:
+def joint_statistics(angle_clips, frame_rate: float = 120.0, step: int = 1) -> JointStats:
     """Convenience: statistics of an iterable of (frames, 42) angle arrays."""
     acc = None
     for angles in angle_clips:
         angles = np.asarray(angles)
         if acc is None:
-            acc = JointStatsAccumulator(angles.shape[1])
+            acc = JointStatsAccumulator(angles.shape[1], step=step)
         acc.add(angles, frame_rate)
     if acc is None:
         raise CorpusError("expected at least one clip, found none")

@@ -21,7 +21,7 @@ _FIGURES = [
     ("pca_variance.png", "cumulative explained variance against the number of components (0 to 1)"),
     ("synergies_<set>.png", "Fig. 4.12-4.14: the MI matrix (diagonal painted at the maximum) and the groups "
      "as a colour bar underneath"),
-    ("compression_<set>.png", "Fig. 4.11: log10 mean marker error (m) against eigenposes 1..42; curves in order "
+    ("compression_<set>.png", "Fig. 4.11: log10 mean marker error (m, floored at 0.1 mm) against eigenposes 1..42; curves in order "
      "markers (red), Euler (blue), normalised Euler (green), exponential map (purple), quaternion (orange)"),
 ]
 
@@ -61,6 +61,49 @@ def _agreement(stats: joint_stats.JointStats) -> list[str]:
     return lines
 
 
+def _rate_sensitivity(results) -> list[str]:
+    """Velocity/acceleration sigma and p99 at 120 Hz and at 30 Hz beside the thesis, per joint group."""
+    lines = ["| quantity | group | sigma 120 Hz / thesis | sigma 30 Hz / thesis | p99 120 Hz / thesis | p99 30 Hz / thesis |",
+             "|---|---|---|---|---|---|"]
+    groups = {}
+    for j, (_id, group, *_rest) in enumerate(TABLE_4_1):
+        groups.setdefault(group, []).append(j)
+    for q in ("velocity", "acceleration"):
+        th = THESIS[q]
+        for group, idx in groups.items():
+            cells = []
+            for stat in ("sigma", "p99"):
+                ref = np.maximum(np.abs(np.array(th[stat])[idx]), 1e-9)
+                for s in (results.joint, results.joint_30hz):
+                    cells.append(f"{np.median(np.abs(s.table[q][stat][idx]) / ref):.2f}")
+            lines.append(f"| {q} | {group} | " + " | ".join(cells) + " |")
+    return lines
+
+
+def _outlier_clips(results, limit: int = 12) -> list[str]:
+    """DOFs whose angle limit is far beyond the thesis's, and the clip that sets it."""
+    if not results.clip_extremes:
+        return []
+    rows = []
+    for side, sign in (("min", -1), ("max", 1)):
+        per_clip = results.clip_extremes[side]
+        ours, theirs = results.joint.table["angle"][side], np.array(THESIS["angle"][side])
+        for j in range(42):
+            excess = sign * (ours[j] - theirs[j])
+            if excess > 0.5:
+                k = int(np.argmin(per_clip[:, j]) if side == "min" else np.argmax(per_clip[:, j]))
+                rows.append((excess, j, side, ours[j], theirs[j], results.trials[k]))
+    rows.sort(reverse=True)
+    if not rows:
+        return []
+    lines = ["", f"Angle limits more than 0.5 rad beyond the thesis's ({len(rows)} of 84), largest first, and the clip "
+             "that sets each (the 1st/99th percentiles are the robust figures):", "",
+             "| DOF | limit | ours | thesis | set by clip |", "|---|---|---|---|---|"]
+    for excess, j, side, o, t, trial in rows[:limit]:
+        lines.append(f"| {_dof_name(j)} | {side} | {o:.2f} | {t:.2f} | {trial} |")
+    return lines
+
+
 def markdown_report(results) -> str:
     j, m = results.joint, results.pca
     hours = results.frames / 120.0 / 3600.0
@@ -74,17 +117,26 @@ def markdown_report(results) -> str:
            "shared corpus is 1.2 h from 20 subjects with its own behaviour mix (many salsa, ballet-like dance and "
            "playground clips, long trials of some subjects missing). Limits (min/max) are the statistic most "
            "sensitive to this: one unusual clip sets them.",
-           "- **Derivatives.** Both use central differences at 120 Hz after a five-frame low-pass; ours is a centred "
-           "moving average, angles are unwrapped before differencing and only frames whose whole stencil lies in "
-           "the clip count. The thesis does not say which five-frame filter it used, and its velocity/acceleration "
-           "sigmas depend strongly on that choice (a moving average suppresses high frequencies less than, say, a "
-           "binomial window).",
+           "- **Derivatives.** As specified, central differences at 120 Hz after a five-frame centred moving average; "
+           "angles are unwrapped before differencing and only frames whose whole stencil lies in the clip count. "
+           "Our 120 Hz velocity sigmas are about 1.6-2x the thesis's and acceleration sigmas 4-8x. Differencing at "
+           "30 Hz (every fourth frame, the rate the thesis says its data were downsampled to) brings both within "
+           "about 1.1-1.5x (table below): the thesis's derivative tables are most likely computed at 30 Hz, where a "
+           "five-frame window spans 1/6 s instead of 1/24 s. High-frequency capture noise dominates accelerations "
+           "at 120 Hz.",
            "- **Percentiles.** p1/p99 are the 1st/99th percentiles of all samples (linear interpolation); sigma is the "
            "maximum-likelihood fit (ddof 0).",
            "- **Eigen-analysis.** PCA of the 42 Euler angles (not normalised), population covariance of every frame; "
            "the number of dimensions for 95%/99% depends on the behaviour mix, so it is expected to move with the corpus.",
+           "- **Angles wrapped.** Angles are taken into (-pi, pi] before any statistic (some CMU clips carry the "
+           "same rotation as angles of several turns; raw, one clip would dominate every variance).",
            "", "## Joint statistics (Tables 4.2 and 4.3)", "",
-           "Agreement with the thesis, per joint group:", ""] + _agreement(j)
+           "Agreement with the thesis, per joint group:", ""] + _agreement(j) + _outlier_clips(results)
+    if results.joint_30hz is not None:
+        out += ["", "### Which frame rate do the thesis's derivatives match?", "",
+                "Median over each group's DOFs of |ours| / |thesis|, with derivatives at 120 Hz (five-frame moving "
+                "average, as specified) and at 30 Hz (every fourth frame, then the same five-frame filter and "
+                "differences at 30 Hz, the thesis's working rate; `joint_stats_30hz.csv`):", ""] + _rate_sensitivity(results)
     for q in joint_stats.QUANTITIES:
         out += ["", f"### {q.capitalize()} ({_UNITS[q]}): ours (thesis)", ""] + _joint_table(j, q)
     if results.behaviour_stats:
@@ -135,7 +187,10 @@ def markdown_report(results) -> str:
                     "", "| representation | " + " | ".join(f"k={k}" for k in ks) + " |", "|---|" + "---|" * len(ks)]
             for rep, e in c["errors"].items():
                 out.append(f"| {rep} | " + " | ".join(f"{100 * e[k - 1]:.2f}" for k in ks) + " |")
-            best = {k: min(c["errors"], key=lambda r: c["errors"][r][k - 1]) for k in ks}
+            best = {}
+            for k in ks:
+                low = min(c["errors"][r][k - 1] for r in c["errors"])
+                best[k] = "/".join(r for r in c["errors"] if c["errors"][r][k - 1] <= low + 5e-5)  # ties within 0.05 mm
             out += ["", "Best per k: " + ", ".join(f"k={k}: {r}" for k, r in best.items()) + ".", ""]
         out += ["The thesis: virtual markers compress best below about 35 eigenposes, normalised Euler angles worst, "
                 "Euler angles, exponential maps and quaternions close to each other."]
