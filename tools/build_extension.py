@@ -122,6 +122,21 @@ def fetch_wheels(folder: Path, platforms, *, offline: bool = False) -> list[Path
     return sorted(chosen)
 
 
+def current_platform() -> str:
+    """The Blender platform name of this machine (what a locally installed zip must be built for)."""
+    import platform as _platform
+
+    machine = _platform.machine().lower()
+    arm = machine in ("arm64", "aarch64")
+    if sys.platform.startswith("linux") and not arm:
+        return "linux-x64"
+    if sys.platform == "win32" and not arm:
+        return "windows-x64"
+    if sys.platform == "darwin":
+        return "macos-arm64" if arm else "macos-x64"
+    raise BuildError(f"expected a machine among {', '.join(PLATFORMS)}, found {sys.platform} on {machine}")
+
+
 def manifest_with(text: str, platforms, wheels) -> str:
     """The manifest text with its ``platforms`` and ``wheels`` lists replaced (everything else as written)."""
     def toml_list(key, items):
@@ -209,14 +224,17 @@ def build(platforms=None, *, output_dir: Path = REPO / "dist", wheels_dir: Path 
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--platform", action="append", choices=list(PLATFORMS),
-                        help="build only for this platform (repeatable); default: all, one zip each")
+    parser.add_argument("--platform", action="append", choices=list(PLATFORMS) + ["current"],
+                        help="build only for this platform (repeatable; 'current': this machine's); "
+                             "default: all, one zip each")
     parser.add_argument("--output-dir", type=Path, default=REPO / "dist")
     parser.add_argument("--wheels-dir", type=Path, default=REPO / "wheels")
     parser.add_argument("--offline", action="store_true", help="use wheels/ as it is, never download")
     args = parser.parse_args(argv)
     try:
-        zips = build(args.platform, output_dir=args.output_dir, wheels_dir=args.wheels_dir, offline=args.offline)
+        platforms = None if args.platform is None else [current_platform() if p == "current" else p
+                                                        for p in args.platform]
+        zips = build(platforms, output_dir=args.output_dir, wheels_dir=args.wheels_dir, offline=args.offline)
     except BuildError as exc:
         print(f"build failed: {exc}", file=sys.stderr)
         return 1

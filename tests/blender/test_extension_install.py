@@ -49,7 +49,7 @@ print("RESULT:" + json.dumps(out))
 
 def test_build_install_enable_import_disable(tmp_path):
     dist = tmp_path / "dist"
-    build = subprocess.run([sys.executable, str(REPO / "tools" / "build_extension.py"), "--platform", "linux-x64",
+    build = subprocess.run([sys.executable, str(REPO / "tools" / "build_extension.py"), "--platform", "current",
                             "--output-dir", str(dist)], cwd=REPO, capture_output=True, text=True, timeout=1800)
     assert build.returncode == 0, build.stderr
     (zip_path,) = dist.glob("naturalness-*.zip")
