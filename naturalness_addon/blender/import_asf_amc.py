@@ -24,15 +24,8 @@ from ..core import armature as arm
 from ..core.amc import Motion, check_motion_fits, parse_amc
 from ..core.asf import Skeleton, format_asf, parse_asf
 from ..core.errors import NaturalnessError
+from .operators_io import FRAME_RATE_ITEMS as FRAME_RATE_MODES  # (identifier, name, description)
 
-#: (identifier, name, description) for the frame-rate option (operator enum items).
-FRAME_RATE_MODES = (
-    ("SUBSAMPLE", "Subsample to Scene Rate",
-     "Keep the scene's frame rate and take every n-th mocap frame (120 Hz to 30 fps: every 4th); "
-     "the scene rate must divide the clip's"),
-    ("SET_SCENE_FPS", "Set Scene Frame Rate",
-     "Key every mocap frame and set the scene's frame rate to the clip's (120 fps for CMU)"),
-)
 AMC_SUFFIXES = (".amc", ".amc.gz", ".amc.xz")
 #: Custom properties the exporter reads back (armature data, bones, actions).
 PROP_ASF = "naturalness_asf"

@@ -7,7 +7,7 @@ import bpy
 from bpy.props import BoolProperty, CollectionProperty, EnumProperty, FloatProperty, IntProperty, StringProperty
 from bpy_extras.io_utils import ExportHelper, ImportHelper
 
-# Enum items are data, not code: copied here so that registering does not import the importer (and NumPy).
+# Here, not in import_asf_amc, so that registering imports neither the importer nor NumPy.
 FRAME_RATE_ITEMS = (
     ("SUBSAMPLE", "Subsample to Scene Rate",
      "Keep the scene's frame rate and take every n-th mocap frame (120 Hz to 30 fps: every 4th)"),

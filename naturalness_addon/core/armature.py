@@ -21,6 +21,12 @@ Conventions (column vectors, every matrix a rotation):
 - Bone rest frames: the bone's Y axis runs head to tail (Blender's rule); the roll puts the bone's X
   axis on the ASF axis's X (the ``rx`` axis, so knee and elbow bends are bends about the Blender bone's
   X) or, where ASF X lies closer to the bone than ASF Z does (the clavicles), the bone's Z on ASF Z.
+- Keys: where ``K_b`` is a signed permutation (the root, limbs, hands: the bone runs along an ASF axis)
+  ``P_b`` is itself an Euler rotation, so the bone is keyed as Euler angles, one curve per dof, holding
+  the AMC values themselves (less whole turns, so float32 keys stay precise): exact both ways. Other
+  bones (the tilted spine, clavicles, feet) are keyed as quaternions; the exporter turns them back into
+  the dof order's Euler angles, each frame taking the solution closest to the frame before, with a few
+  stored anchors where the original clip itself jumps (:func:`export_anchors`).
 
 Quaternions are (w, x, y, z) as in ``core.rotations``; lengths in metres; angles in radians except where
 a ``Motion`` holds them in its file's unit.
