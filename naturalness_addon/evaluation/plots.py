@@ -132,7 +132,7 @@ def roc_figure(curves, *, title: str = "ROC", width: int = 720, height: int = 72
     ``eer`` (fpr, tpr) marked with a circle, as in Fig. 3.2 (false-positive rate across, true up)."""
     canvas = Canvas(width, height)
     left, top, right = 80, 50, 20
-    legend_rows = len(curves)
+    legend_rows = sum(1 for c in curves if c.get("label"))
     bottom = 60 + 22 * legend_rows
     size = min(width - left - right, height - top - bottom)
     x0, y0 = left, top + size  # the plot's origin (fpr 0, tpr 0) in pixels
@@ -151,6 +151,7 @@ def roc_figure(curves, *, title: str = "ROC", width: int = 720, height: int = 72
     canvas.polyline([x0, x0 + size, x0 + size, x0, x0], [y0, y0, y0 - size, y0 - size, y0], BLACK, 2)
     canvas.text(x0 + size / 2, y0 + 30, "FALSE POSITIVE RATE", scale=2, anchor="centre")
     canvas.vertical_text(14, y0 - size / 2 + text_width("TRUE POSITIVE RATE") / 2, "TRUE POSITIVE RATE")
+    row = 0
     for i, curve in enumerate(curves):
         color = curve.get("color") or PALETTE[i % len(PALETTE)]
         xs, ys = px(curve["fpr"], curve["tpr"])
@@ -158,9 +159,11 @@ def roc_figure(curves, *, title: str = "ROC", width: int = 720, height: int = 72
         if curve.get("eer") is not None:
             ex, ey = px(*curve["eer"])
             canvas.ring(float(ex), float(ey), 7, color, 2)
-        ly = y0 + 58 + 22 * i
-        canvas.rect(x0, ly + 4, x0 + 30, ly + 10, color)
-        canvas.text(x0 + 40, ly, curve["label"], scale=2)
+        if curve.get("label"):
+            ly = y0 + 58 + 22 * row
+            canvas.rect(x0, ly + 4, x0 + 30, ly + 10, color)
+            canvas.text(x0 + 40, ly, curve["label"], scale=2)
+            row += 1
     return canvas.image
 
 
