@@ -301,9 +301,10 @@ def load(path) -> Method:
         raise MethodFileError(f"{path}: expected a method file under {MAX_METHOD_FILE_BYTES >> 20} MB, "
                               f"found {path.stat().st_size} bytes")
     try:
-        with np.load(path, allow_pickle=False) as npz:
-            if not isinstance(npz, np.lib.npyio.NpzFile):
-                raise MethodFileError(f"{path}: expected an .npz archive of arrays, found a single array")
+        npz = np.load(path, allow_pickle=False)
+        if not isinstance(npz, np.lib.npyio.NpzFile):
+            raise MethodFileError(f"{path}: expected an .npz archive of arrays, found a single array")
+        with npz:
             arrays = {k: npz[k] for k in npz.files}
     except MethodFileError:
         raise

@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from . import ensemble
-from .core.cmu import JOINTS, LIMBS
+from .core.cmu import LIMBS
 from .core.errors import NaturalnessError
 from .features import groups as fgroups
 from .features import quaternion_features as qf
@@ -121,9 +121,12 @@ def fit_reference(loaded: list[LoadedClip]) -> np.ndarray:
 def corrupt(skeleton, motion, kind: str, rng: np.random.Generator):
     """A corrupted copy of ``motion``: (motion, altered ASF bones, (first, last) altered frame numbers).
 
-    - ``noise``: Gaussian noise (6 degrees) on every rotation dof of one limb's joints, over 1.5-3 s;
-    - ``frozen``: one limb's joints held at their pose of the first frame of a 1.5-3 s range;
-    - ``time_warp``: the whole body retimed over a 1.5-3 s range, fast then slow (the range keeps its ends).
+    Each alters 1.5-3 s of the clip:
+    - ``noise``: white noise (8-15 degrees) on every rotation dof of one limb's joints;
+    - ``frozen``: one limb's joints stuck at the pose they had at least a second away (a pop at each end,
+      and a limb pose that disagrees with the rest of the body);
+    - ``time_warp``: the whole body fast-forwarded 2-3x through the range (the content of the range and
+      after it, squeezed in), then a jump back to the original timing at its end.
     """
     out = motion.copy()
     n = motion.n_frames
@@ -135,26 +138,29 @@ def corrupt(skeleton, motion, kind: str, rng: np.random.Generator):
     if kind in ("noise", "frozen"):
         limb = list(LIMBS)[int(rng.integers(len(LIMBS)))]
         bones = list(LIMBS[limb])
+        degree = 1.0 if motion.angle_unit == "deg" else np.pi / 180.0
+        if kind == "frozen":
+            away = [f for f in range(n) if abs(f - start) >= rate and abs(f - stop) >= rate]
+            source = away[int(rng.integers(len(away)))] if away else (start + length // 2)
+        scale = rng.uniform(8.0, 15.0) * degree
         for bone in bones:
             values = out.channels[bone]
             rotation = [k for k, d in enumerate(motion.dofs[bone]) if d.startswith("r")]
             if kind == "noise":
-                scale = 6.0 if motion.angle_unit == "deg" else np.radians(6.0)
                 values[start:stop, rotation] += rng.normal(0.0, scale, (length, len(rotation)))
             else:
-                values[start:stop, rotation] = values[start, rotation]
+                values[start:stop, rotation] = motion.channels[bone][source, rotation]
         return out, bones, frames
     if kind == "time_warp":
-        u = np.linspace(0.0, 1.0, length)
-        warped = u + 0.25 * np.sin(2 * np.pi * u) / (2 * np.pi) * 2.5  # monotone: derivative >= 0.375
-        source = start + warped * (length - 1)
-        lo = np.clip(np.floor(source).astype(int), start, stop - 1)
-        hi = np.clip(lo + 1, start, stop - 1)
+        speed = rng.uniform(2.0, 3.0)
+        source = np.minimum(start + np.arange(length) * speed, n - 1)
+        lo = np.floor(source).astype(int)
+        hi = np.minimum(lo + 1, n - 1)
         w = (source - lo)[:, None]
         for bone, values in out.channels.items():
             original = motion.channels[bone]
             values[start:stop] = original[lo] * (1 - w) + original[hi] * w
-        return out, ["root", *JOINTS], frames
+        return out, list(motion.channels), frames
     raise NaturalnessError(f"expected a corruption among {', '.join(CORRUPTIONS)}, found {kind!r}")
 
 
@@ -269,7 +275,7 @@ def fit_method(name: str, train_features: list[qf.ClipFeatures], reference, *, p
     return method
 
 
-def set_thresholds(method: ensemble.Method, items: list[ValidationItem]) -> dict:
+def set_thresholds(method: ensemble.Method, items: list[ValidationItem], progress=None) -> dict:
     """Set ``method.threshold`` and ``window_threshold`` at the equal error rate on ``items``; return results.
 
     Clip level: natural items against every corrupted item. Window level: every window of the natural items
@@ -278,7 +284,9 @@ def set_thresholds(method: ensemble.Method, items: list[ValidationItem]) -> dict
     clip_scores: dict[str, list[float]] = {}
     window_min: dict[str, list[float]] = {}
     natural_windows, bad_windows = [], []
-    for item in items:
+    for done, item in enumerate(items, start=1):
+        if progress:
+            progress(done, len(items), f"validating {method.name}")
         try:
             raw = method.raw_scores(item.features)
         except ensemble.ClipTooShortError:
@@ -354,7 +362,7 @@ def train(data_dir, methods, out_dir, *, jobs: int = -1, profile: str = "default
         t0 = time.time()
         method = fit_method(name, train_features, reference, profile=profile, seed=seed, jobs=jobs,
                             progress=progress)
-        results = set_thresholds(method, val_items)
+        results = set_thresholds(method, val_items, progress)
         method.info.update({"split": split, "split_seed": seed, "sizes": sizes,
                             "training_seconds": round(time.time() - t0, 1),
                             "train_clips": [c.name for c in parts["train"]],
@@ -391,3 +399,76 @@ def rethreshold(models_dir, data_dir, methods, *, seed: int | None = None, log=N
         log(f"{name}: threshold {method.threshold:.3f} (AUC {out[name]['auc']:.3f}), window threshold "
             f"{method.window_threshold:.3f} (AUC {out[name]['window_auc']:.3f})")
     return out
+
+
+# ---------------------------------------------------------------------------------------- model card
+def model_card(models_dir) -> str:
+    """MODEL_CARD.md text for the method files in ``models_dir``, from their headers alone."""
+    models_dir = Path(models_dir)
+    methods = [ensemble.load(p) for n in ensemble.METHODS if (p := ensemble.method_path(models_dir, n)).is_file()]
+    if not methods:
+        raise NaturalnessError(f"expected trained method files in {models_dir}, found none")
+    info = methods[0].info
+    split, sizes = info.get("split", {}), info.get("sizes", {})
+    lines = [
+        "# Model card: Naturalness methods (Ren 2006, chapter 3)", "",
+        "Generated by `naturalness_addon.training.model_card` from the headers of the files in this folder.", "",
+        "## Data and split", "",
+        f"- Data: the shared CMU corpus (`{info.get('data', '?')}`: mocap.cs.cmu.edu, 120 Hz, decimated to 30 Hz). "
+        "Only natural motion is used for training.",
+        f"- Split by subject, seed {info.get('split_seed')} (`training.split_subjects`):",
+        f"  - training subjects: {', '.join(split.get('train', []))} "
+        f"({sizes.get('train_clips')} clips, {sizes.get('train_frames_30hz')} feature rows at 30 Hz);",
+        f"  - validation subjects (thresholds): {', '.join(split.get('validation', []))} "
+        f"({sizes.get('validation_clips')} clips, {sizes.get('validation_frames_30hz')} rows);",
+        f"  - **test subjects, never used here (for the accuracy benchmark): {', '.join(split.get('test', []))}** "
+        f"({sizes.get('test_clips')} clips).",
+        "",
+        "## Methods", "",
+        "| method | members | sizes (single / per member) | PCA | parameters | file MB | threshold | window threshold | training s |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for m in methods:
+        n = m.info.get("n_components", {})
+        size = n.get("single") if len(m.members) == 1 else n.get("per_group")
+        pca = "yes" if m.members[0].pca is not None else "no"
+        mb = ensemble.method_path(models_dir, m.name).stat().st_size / 1e6
+        lines.append(f"| {m.name} | {len(m.members)} | {size} ({m.info.get('profile')}) | {pca} | {m.n_parameters:,} | "
+                     f"{mb:.2f} | {m.threshold:.3f} | {m.window_threshold:.3f} | {m.info.get('training_seconds')} |")
+    lines += [
+        "", "Sizes are states (HMM), switching states (SLDS), components (MoG) or buckets (naive Bayes).",
+        "Thesis sizes (`--profile thesis`): MoG 500 spherical components, HMM 180 states full body / 60 per group,",
+        "SLDS 50 switching states full body / 5 per group, naive Bayes 300 buckets. `--profile default` is what",
+        "ships where the thesis's sizes did not fit the 2-core machine this was trained on; the table says which.",
+        "",
+        "## Scores and thresholds", "",
+        "Per member: eq. 3.1 (log-likelihood per frame over the clip), normalised by the trimmed (5% each side)",
+        "mean and standard deviation over the training clips; clip score = minimum over members (eq. 3.2).",
+        f"Windows: {methods[0].window_length} frames at 30 Hz ({methods[0].window_length / 30:g} s), every "
+        f"{methods[0].window_step}, normalised with training windows of the same length.",
+        "Thresholds: equal error rate on the validation subjects, natural 8 s excerpts against the same excerpts",
+        "with one simple corruption each (`training.corrupt`: 6-degree noise on one limb, one limb frozen, a",
+        "time warp; 1.5-3 s long). These are NOT the accuracy benchmark (issue 4 builds the defect suite).",
+        "",
+        "## Held-out results (validation subjects, simple corruptions)", "",
+        "| method | AUC (clip score) | AUC noise | AUC frozen | AUC time warp | EER accuracy | AUC (worst window) | window AUC |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for m in methods:
+        v = m.info.get("validation", {})
+        by = v.get("auc_by_corruption", {})
+        lines.append(f"| {m.name} | {v.get('auc', float('nan')):.3f} | {by.get('noise', float('nan')):.3f} | "
+                     f"{by.get('frozen', float('nan')):.3f} | {by.get('time_warp', float('nan')):.3f} | "
+                     f"{v.get('eer_accuracy', float('nan')):.3f} | {v.get('worst_window_auc', float('nan')):.3f} | "
+                     f"{v.get('window_auc', float('nan')):.3f} |")
+    lines += ["", "\"worst window\" scores each excerpt by its lowest window instead of as a whole (thesis §3.4);",
+              "\"window AUC\" compares natural windows with windows lying mostly inside a corruption.", ""]
+    return "\n".join(lines)
+
+
+def write_model_card(models_dir) -> Path:
+    from .core.fileio import atomic_write_text
+
+    path = Path(models_dir) / "MODEL_CARD.md"
+    atomic_write_text(path, model_card(models_dir))
+    return path

@@ -23,6 +23,8 @@ def add_arguments(parser) -> None:
     parser.add_argument("--quick", action="store_true", help="tiny models on 2 clips per subject (a smoke test)")
     parser.add_argument("--seed", type=int, default=None, help="split and model seed (default 20061)")
     parser.add_argument("--model-card", action="store_true", help="rewrite MODEL_CARD.md in --out afterwards")
+    parser.add_argument("--thresholds-only", action="store_true",
+                        help="do not fit: recompute the thresholds of the method files already in --out")
 
 
 def run(args) -> int:
@@ -33,13 +35,14 @@ def run(args) -> int:
 
     profile = args.profile or ("quick" if args.quick else "default")
     try:
-        training.train(args.data, args.methods, args.out, jobs=args.jobs, profile=profile,
-                       seed=training.DEFAULT_SEED if args.seed is None else args.seed,
-                       max_clips_per_subject=2 if args.quick else None)
+        if args.thresholds_only:
+            training.rethreshold(args.out, args.data, args.methods, seed=args.seed)
+        else:
+            training.train(args.data, args.methods, args.out, jobs=args.jobs, profile=profile,
+                           seed=training.DEFAULT_SEED if args.seed is None else args.seed,
+                           max_clips_per_subject=2 if args.quick else None)
         if args.model_card:
-            from ..model_card import write_model_card
-
-            write_model_card(args.out)
+            training.write_model_card(args.out)
     except NaturalnessError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2

@@ -1,0 +1,105 @@
+"""Training: the subject split, the seeded corruptions, reproducible quick training, re-run thresholds."""
+import numpy as np
+import pytest
+
+from naturalness_addon import ensemble, training
+from naturalness_addon.core.cmu import LIMBS
+from naturalness_addon.features import quaternion_features as qf
+
+from .conftest import load_trial
+
+SUBJECTS = {"02": ["02_01", "02_02"], "05": ["05_01"], "13": ["13_30"], "16": ["16_15", "16_16"], "127": ["127_07"]}
+
+
+@pytest.fixture(scope="module")
+def user_folder(cmu_dir, tmp_path_factory):
+    """A user's own folder of clips, flat (NN.asf beside NN_TT.amc.xz), linked from the shared corpus."""
+    folder = tmp_path_factory.mktemp("user_clips")
+    for subject, trials in SUBJECTS.items():
+        (folder / f"{subject}.asf").symlink_to(cmu_dir / "subjects" / subject / f"{subject}.asf")
+        for t in trials:
+            source = cmu_dir / "subjects" / subject / f"{t}.amc.xz"
+            if source.exists():
+                (folder / source.name).symlink_to(source)
+    return folder
+
+
+def test_split_is_by_subject_disjoint_and_seeded():
+    subjects = [f"{i:02d}" for i in range(1, 21)]
+    a = training.split_subjects(subjects, seed=7)
+    assert a == training.split_subjects(list(reversed(subjects)), seed=7)
+    assert sorted(a["train"] + a["validation"] + a["test"]) == subjects
+    assert len(a["test"]) == 4 and len(a["validation"]) == 2 and len(a["train"]) == 14
+    assert not set(a["train"]) & set(a["test"]) and not set(a["validation"]) & set(a["test"])
+    assert training.split_subjects(subjects, seed=8) != a
+
+
+def test_discover_pairs_each_clip_with_its_skeleton(user_folder):
+    clips = training.discover(user_folder)
+    assert {c.subject for c in clips} == set(SUBJECTS)
+    for c in clips:
+        assert c.asf.name == c.subject + ".asf" and c.name.startswith(c.subject + "_")
+
+
+@pytest.mark.parametrize("kind", training.CORRUPTIONS)
+def test_corruptions_are_seeded_and_alter_only_what_they_report(cmu_dir, kind):
+    skeleton, motion = load_trial("02_01")
+    a, bones, (first, last) = training.corrupt(skeleton, motion, kind, np.random.default_rng(5))
+    b, bones_b, frames_b = training.corrupt(skeleton, motion, kind, np.random.default_rng(5))
+    assert bones == bones_b and (first, last) == frames_b
+    for bone in a.channels:
+        np.testing.assert_array_equal(a.channels[bone], b.channels[bone])
+    inside = (motion.frame_numbers >= first) & (motion.frame_numbers <= last)
+    assert 1.5 * 120 - 1 <= inside.sum() <= 3 * 120
+    changed_bones = set()
+    for bone in motion.channels:
+        diff = np.any(a.channels[bone] != motion.channels[bone], axis=1)
+        assert not diff[~inside].any(), bone
+        if diff.any():
+            changed_bones.add(bone)
+    assert changed_bones and changed_bones <= set(bones) | {"root"}
+    if kind in ("noise", "frozen"):
+        assert tuple(bones) in LIMBS.values()
+
+
+def test_quick_training_is_reproducible_and_thresholds_can_be_rerun(user_folder, tmp_path):
+    kwargs = dict(jobs=1, profile="quick", seed=11, progress=None, log=lambda m: None)
+    first = training.train(user_folder, ["naive_bayes", "hmm"], tmp_path / "a", **kwargs)
+    second = training.train(user_folder, ["naive_bayes", "hmm"], tmp_path / "b", **kwargs)
+    for name in ("naive_bayes", "hmm"):
+        with np.load(first[name], allow_pickle=False) as x, np.load(second[name], allow_pickle=False) as y:
+            assert sorted(x.files) == sorted(y.files)
+            for key in x.files:
+                if key == "header":
+                    continue
+                if x[key].dtype.kind == "f":  # EM in floating point: equal to rounding (threads sum in any order)
+                    np.testing.assert_allclose(x[key], y[key], rtol=1e-9, atol=1e-12, err_msg=f"{name} {key}")
+                else:
+                    np.testing.assert_array_equal(x[key], y[key], err_msg=f"{name} {key}")
+        a, b = ensemble.load(first[name]), ensemble.load(second[name])
+        assert a.threshold == pytest.approx(b.threshold, abs=1e-9) and a.info["split"] == b.info["split"]
+        split = a.info["split"]
+        assert not set(split["test"]) & (set(split["train"]) | set(split["validation"]))
+        assert set(a.info["train_clips"]) and all(c.split("_")[0] in split["train"] for c in a.info["train_clips"])
+        assert np.isfinite(a.threshold) and np.isfinite(a.window_threshold)
+        assert a.info["validation"]["excerpts"]["natural"] >= 1
+    again = training.rethreshold(tmp_path / "a", user_folder, ["hmm"], log=lambda m: None)
+    reloaded = ensemble.load(first["hmm"])
+    assert reloaded.threshold == pytest.approx(ensemble.load(second["hmm"]).threshold)
+    assert again["hmm"]["auc"] == pytest.approx(reloaded.info["validation"]["auc"])
+
+
+def test_excerpts_keep_the_clips_frame_numbers(cmu_dir):
+    _, motion = load_trial("13_30")
+    pieces = training.excerpts(motion, seconds=2.0)
+    assert len(pieces) == motion.n_frames // 240
+    start, piece = pieces[1]
+    assert start == motion.frame_numbers[240] and piece.n_frames == 240
+    np.testing.assert_array_equal(piece.frame_numbers, motion.frame_numbers[240:480])
+
+
+def test_unknown_method_or_profile_is_refused(user_folder, tmp_path):
+    with pytest.raises(Exception, match="expected methods among"):
+        training.train(user_folder, ["lstm"], tmp_path, progress=None, log=lambda m: None)
+    with pytest.raises(Exception, match="expected a profile"):
+        training.train(user_folder, ["hmm"], tmp_path, profile="huge", progress=None, log=lambda m: None)
