@@ -22,7 +22,7 @@ def test_json_lines_on_real_clips(cmu_dir, capsys):
 def test_report_and_tables_of_a_small_run(cmu_dir, tmp_path, capsys):
     out = tmp_path / "report"
     assert main(["stats", "--data", str(cmu_dir), "--trials", "02_01,02_02,02_03", "--out", str(out),
-                 "--no-comparisons"]) == 0
+                 "--no-comparisons", "--summary-step", "20", "--summary-size", "64"]) == 0
     report = (out / "report.md").read_text()
     assert "| dimensions for 95% of the variance |" in report and "| 22 |" in report and "| 28 |" in report
     assert "Table 4.4" in report and "Shoulder" in report
@@ -33,7 +33,9 @@ def test_report_and_tables_of_a_small_run(cmu_dir, tmp_path, capsys):
     assert len(rom["joints"]) == 20
     synergies = json.loads((out / "synergies.json").read_text())
     assert len(synergies["all"]["labels"]) == 42 and len(set(synergies["all"]["labels"])) == 6
-    for name in ("hist_angle.png", "swing.png", "synergies_all.png", "pca_bases.png"):
+    with np.load(out / "summary_means.npz", allow_pickle=False) as means:
+        assert set(means) == {"all_front", "all_side"} and 0 < means["all_front"].max() <= 1
+    for name in ("hist_angle.png", "swing.png", "synergies_all.png", "pca_bases.png", "summary_all_front.png"):
         assert (out / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     with np.load(out / "joint_histograms.npz", allow_pickle=False) as h:
         assert h["angle_counts"].shape[1] == 42

@@ -21,6 +21,10 @@ def add_arguments(parser) -> None:
                         help="print the per-DOF table as JSON lines (one per Table 4.1 DOF) on stdout")
     parser.add_argument("--estimator", choices=("binned", "ksg"), default="binned",
                         help="mutual-information estimator for the synergies (default binned)")
+    parser.add_argument("--summary-step", type=int, default=0, metavar="N",
+                        help="also draw summary images (Fig. 4.15-4.16) from every N-th frame with the NumPy "
+                             "rasteriser (0: none; 8 draws the whole corpus in a few minutes)")
+    parser.add_argument("--summary-size", type=int, default=256, help="summary image size in pixels (default 256)")
     parser.add_argument("--no-comparisons", action="store_true",
                         help="skip the behaviour comparisons and the compression study (faster)")
 
@@ -54,7 +58,8 @@ def run(args) -> int:
             out = args.out or Path("naturalness-stats")
             start = time.perf_counter()
             results = run_analysis(args.data, args.subset, trials, estimator=args.estimator,
-                                   comparisons=not args.no_comparisons, log=log)
+                                   comparisons=not args.no_comparisons, summary_step=args.summary_step or None,
+                                   summary_size=args.summary_size, log=log)
             written = write_outputs(results, out)
             m = results.pca
             log(f"{results.frames} frames, {len(results.trials)} clips: 95% in {m.dims_for(0.95)} dims, "

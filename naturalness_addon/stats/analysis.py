@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from ..core.fileio import atomic_write_bytes, atomic_write_text
-from . import behaviours, compression, figures, joint_stats, pca, synergies, twist_swing
+from . import behaviours, compression, figures, joint_stats, pca, summary_images, synergies, twist_swing
 from .corpus import POSE_BONES, CorpusError, iter_clips, pose_vectors, trial_files
 from .png import write_png
 
@@ -21,6 +21,7 @@ from .png import write_png
 HISTOGRAM_BEHAVIOURS = ("walk", "run", "salsa")
 SYNERGY_SETS = {"all": 6, "forward_walk": 4, "forward_jump": 4}  # name -> normalized-cut groups
 COMPRESSION_SETS = ("all", "salsa", "salsa_clip")  # Fig. 4.11: database, behaviour, one sequence
+SUMMARY_BEHAVIOURS = ("walk", "run", "forward_jump", "salsa")  # Fig. 4.16
 
 
 @dataclass
@@ -40,11 +41,17 @@ class Results:
     rom_accumulator: twist_swing.RangeOfMotionAccumulator | None = field(default=None, repr=False)  # histograms
     joint_30hz: joint_stats.JointStats | None = None  # derivatives at the thesis's 30 Hz working rate
     clip_extremes: dict = field(default_factory=dict)  # "min"/"max" -> (clips, 42) angle extremes per clip
+    summaries: dict = field(default_factory=dict)  # set -> summary_images.SummaryAccumulator
 
 
 def run_analysis(data_dir, subset: str | None = None, trials=None, *, estimator: str = "binned",
-                 comparisons: bool = True, compression_frames: int = 1000, log=None) -> Results:
-    """Everything the report shows. ``subset``: a behaviour name; ``trials``: an explicit list (overrides)."""
+                 comparisons: bool = True, compression_frames: int = 1000, summary_step: int | None = None,
+                 summary_size: int = 256, log=None) -> Results:
+    """Everything the report shows. ``subset``: a behaviour name; ``trials``: an explicit list (overrides).
+
+    ``summary_step``: make summary images (every step-th frame) of the set and, for the whole corpus, of
+    the behaviours; None skips them.
+    """
     log = log or (lambda message: None)
     t0 = time.perf_counter()
     available = trial_files(data_dir)
@@ -60,6 +67,13 @@ def run_analysis(data_dir, subset: str | None = None, trials=None, *, estimator:
     rom = twist_swing.RangeOfMotionAccumulator()
     cov = pca.CovarianceAccumulator(42)
     poses, skeleton = {}, None
+    summary_sets = {}
+    if summary_step:
+        summary_sets = {"all": set(trials)}
+        if comparisons and subset is None:
+            summary_sets.update({b: set(behaviours.select(b, descriptions, trials)) for b in SUMMARY_BEHAVIOURS})
+    summaries = {name: summary_images.SummaryAccumulator(summary_images.Frame(size=summary_size))
+                 for name, members in summary_sets.items() if members}
     for clip in iter_clips(data_dir, trials):
         p = pose_vectors(clip.skeleton, clip.motion)
         joint_acc.add(p, clip.motion.frame_rate)
@@ -69,6 +83,9 @@ def run_analysis(data_dir, subset: str | None = None, trials=None, *, estimator:
         rom.add(clip.skeleton, clip.motion)
         cov.add(p)
         poses[clip.trial] = p
+        for name, acc in summaries.items():
+            if clip.trial in summary_sets[name]:
+                acc.add(clip.skeleton, clip.motion, summary_step)
         skeleton = skeleton or clip.skeleton  # the reference skeleton (mirror signs, compression FK)
     timings = {"load_and_accumulate": time.perf_counter() - t0}
     log(f"loaded {len(trials)} clips, {cov.n} frames in {timings['load_and_accumulate']:.1f} s")
@@ -77,7 +94,8 @@ def run_analysis(data_dir, subset: str | None = None, trials=None, *, estimator:
     model = pca.pca_from_covariance(*cov.finish())
     results = Results(subset or "all", trials, cov.n, joint, rom.summary(), model,
                       pca.mean_pose_symmetry(model.mean, skeleton), estimator=estimator, rom_accumulator=rom,
-                      joint_30hz=joint_acc_30.finish(), clip_extremes={"min": np.array(lows), "max": np.array(highs)})
+                      joint_30hz=joint_acc_30.finish(), clip_extremes={"min": np.array(lows), "max": np.array(highs)},
+                      summaries=summaries)
     timings["joint_rom_pca"] = time.perf_counter() - t
 
     sets = {"all": trials}
@@ -198,6 +216,14 @@ def write_outputs(results: Results, out_dir) -> list[Path]:
         text(f"compression_{name}.csv", "\n".join(rows) + "\n")
         # log10 of the error in metres, floored at 0.1 mm so the exact full reconstructions stay on the plot
         image(f"compression_{name}.png", figures.line_plot([np.log10(np.maximum(c["errors"][r], 1e-4)) for r in reps]))
+
+    means = {}
+    for name, acc in results.summaries.items():
+        for view in acc.views:
+            image(f"summary_{name}_{view}.png", acc.image(view))
+            means[f"{name}_{view}"] = acc.mean(view)
+    if means:
+        arrays("summary_means.npz", **means)
 
     text("report.md", markdown_report(results))
     return written

@@ -210,5 +210,12 @@ def markdown_report(results) -> str:
             iu = np.triu_indices(42, 1)
             out += ["", "Strongest pairs: " + "; ".join(f"{_dof_name(iu[0][t])} - {_dof_name(iu[1][t])} {off[t]:.2f} nats"
                                                         for t in top) + ".", ""]
+    if results.summaries:
+        out += ["", "## Summary images (§4.5, Fig. 4.15-4.16)", "",
+                "Every pose without global translation and yaw, one capsule per bone, orthographic front and side "
+                "views, the per-pixel mean over frames shown as log intensity (NumPy rasteriser, "
+                "`stats/summary_images.py`; the means are in `summary_means.npz`):", ""]
+        for name, acc in results.summaries.items():
+            out.append(f"- {name}: {acc.frames} frames: " + ", ".join(f"`summary_{name}_{v}.png`" for v in acc.views))
     out += ["", "## Files", ""] + [f"- `{name}`: {what}" for name, what in _FIGURES]
     return "\n".join(out) + "\n"
