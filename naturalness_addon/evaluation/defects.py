@@ -218,7 +218,9 @@ def natural(skeleton, motion, severity=1, rng=None, donors=()) -> Defect:
 
 
 def small_noise(skeleton, motion, severity=1, rng=None, donors=()) -> Defect:
-    """Smooth (below 1 Hz) noise of at most ``SMALL_NOISE_DEG`` on every joint: natural, invisible."""
+    """Smooth (0.5-1 Hz) noise of at most 0.25 degrees (``SMALL_NOISE_DEG``) on every joint's rotation
+    dofs, the whole clip: natural by the thesis's standard, below the visibility threshold (no joint
+    moves by 1 cm, ``INVISIBLE_DISPLACEMENT_M``)."""
     severity = _check_severity(severity)
     rng = np.random.default_rng() if rng is None else rng
     out = motion.copy()
@@ -781,7 +783,7 @@ class DefectSpec:
 
     @property
     def description(self) -> str:
-        return (self.generate.__doc__ or "").strip().split("\n\n")[0].replace("\n", " ")
+        return " ".join((self.generate.__doc__ or "").strip().split("\n\n")[0].split())
 
 
 DEFECTS: dict[str, DefectSpec] = {s.kind: s for s in (

@@ -1,0 +1,223 @@
+"""Scoring a suite with every method and summarising the scores into the benchmark's figures.
+
+A *scorer* is any callable ``scorer(skeleton, motion) -> result`` whose result has the attributes of
+``scoring.ScoreResult`` that the benchmark uses: ``score`` (higher is more natural), ``threshold`` (the
+method's shipped one), ``models`` (member -> normalised score), ``flagged_bones`` ([{bone, score}]) and
+``windows`` ([{start, end, score, bones}], 1-based clip frames). ``method_scorers`` builds them from the
+trained model files; tests pass their own.
+
+``summarise`` computes, per method: the ROC curve, AUC (with a bootstrap interval) and the equal-error
+point over the whole suite; the share of each category and each defect kind classified correctly at the
+EER threshold (as Table 3.1 does) and at the shipped threshold; the AUC of each kind and severity against
+all positives; and localisation — over the negatives whose defect is local in bones, the share where an
+altered bone is among the flagged bones (and the mean share of altered bones flagged), and over those
+local in time, the IoU of the flagged windows with the altered frames. Localisation uses what the method
+reports to a user (bones and windows flagged at its shipped thresholds).
+"""
+from __future__ import annotations
+
+import time
+from typing import Callable
+
+import numpy as np
+
+from ..core.cmu import JOINTS
+from ..core.errors import NaturalnessError
+from . import defects as dfx
+from . import metrics as mx
+from .suite import iter_clips
+
+#: The bones the models observe (the 18 joints and the root): localisation is judged on these.
+OBSERVED_BONES = frozenset(JOINTS) | {"root"}
+#: Methods in the order of Table 3.1, and the cheap ones for the quick form.
+METHOD_ORDER = ("naive_bayes", "mog", "ens-mog", "hmm", "ens-hmm", "slds", "ens-slds")
+QUICK_METHODS = ("naive_bayes", "mog", "ens-mog")
+
+
+class BenchmarkError(NaturalnessError, ValueError):
+    """Nothing to benchmark (no methods, no scorable clips)."""
+
+
+def available_methods(models_dir=None) -> list[str]:
+    """Methods (in Table 3.1 order) whose trained file exists in ``models_dir``."""
+    from .. import ensemble, scoring
+
+    folder = scoring.default_models_dir() if models_dir is None else models_dir
+    return [m for m in METHOD_ORDER if m in ensemble.METHODS and ensemble.method_path(folder, m).is_file()]
+
+
+def method_scorers(names, models_dir=None) -> dict[str, tuple[Callable, dict]]:
+    """name -> (scorer, info) for trained methods; info has ``n_parameters`` and ``threshold``."""
+    from .. import scoring
+
+    out = {}
+    for name in names:
+        method = scoring.load_method(name, models_dir)
+
+        def scorer(skeleton, motion, _method=method):
+            return scoring.score_motion(_method, skeleton, motion)
+
+        out[name] = (scorer, {"n_parameters": getattr(method, "n_parameters", None),
+                              "threshold": float(method.threshold), "groups": list(method.groups)})
+    return out
+
+
+def score_suite(manifest: dict, scorers: dict[str, Callable], progress=None) -> dict[str, list[dict]]:
+    """method -> one record per clip (manifest order): score, threshold, models, flagged bones, windows,
+    seconds, or the error that stopped it (a clip too short for the models, say)."""
+    results: dict[str, list[dict]] = {name: [] for name in scorers}
+    total = len(manifest["clips"])
+    for done, (entry, skeleton, motion) in enumerate(iter_clips(manifest), start=1):
+        for name, scorer in scorers.items():
+            started = time.perf_counter()
+            try:
+                r = scorer(skeleton, motion)
+            except NaturalnessError as exc:
+                results[name].append({"id": entry["id"], "error": str(exc)})
+                continue
+            results[name].append({
+                "id": entry["id"], "error": None, "score": float(r.score), "threshold": float(r.threshold),
+                "models": {g: float(v) for g, v in r.models.items()},
+                "flagged_bones": [{"bone": b["bone"], "score": float(b["score"])} for b in r.flagged_bones],
+                "windows": [{"start": int(w["start"]), "end": int(w["end"]), "score": float(w["score"]),
+                             "bones": list(w["bones"])} for w in r.windows],
+                "seconds": time.perf_counter() - started})
+        if progress:
+            progress(done, total, "scoring the suite")
+    return results
+
+
+def _finite_scores(values) -> np.ndarray:
+    s = np.asarray(values, dtype=np.float64)
+    finite = s[np.isfinite(s)]
+    lo, hi = (finite.min(), finite.max()) if finite.size else (0.0, 0.0)
+    return np.nan_to_num(s, nan=lo - 2.0, posinf=hi + 1.0, neginf=lo - 1.0)
+
+
+def _share(mask) -> float | None:
+    mask = np.asarray(mask, dtype=bool)
+    return float(mask.mean()) if mask.size else None
+
+
+def summarise(manifest: dict, results: dict[str, list[dict]], *, infos: dict | None = None,
+              bootstrap: int = 1000, seed: int = 0) -> dict:
+    """method -> figures (see the module docstring). Methods that scored too few clips are reported
+    with an ``error`` instead."""
+    entries = {e["id"]: e for e in manifest["clips"]}
+    out = {}
+    for name, records in results.items():
+        ok = [r for r in records if r.get("error") is None]
+        errors = [r for r in records if r.get("error") is not None]
+        labels = np.array([int(entries[r["id"]]["natural"]) for r in ok], dtype=np.int64)
+        summary = {"n_scored": len(ok), "n_errors": len(errors),
+                   "errors": [{"id": r["id"], "error": r["error"]} for r in errors[:20]],
+                   "info": (infos or {}).get(name, {})}
+        if len(ok) < 2 or labels.min() == labels.max():
+            summary["error"] = (f"expected natural and unnatural clips scored, found {int(labels.sum())} natural and "
+                                f"{int(len(labels) - labels.sum())} unnatural ({len(errors)} errors)")
+            out[name] = summary
+            continue
+        scores = _finite_scores([r["score"] for r in ok])
+        fpr, tpr, _ = mx.roc_curve(labels, scores)
+        eer = mx.equal_error_rate(labels, scores)
+        auc = mx.roc_auc(labels, scores)
+        lo, hi = mx.bootstrap_auc_interval(labels, scores, resamples=bootstrap, seed=seed) if bootstrap else (None, None)
+        shipped = float(np.median([r["threshold"] for r in ok]))
+        kinds = np.array([entries[r["id"]]["kind"] for r in ok])
+        cats = np.array([entries[r["id"]]["category"] for r in ok])
+        sev = np.array([entries[r["id"]]["severity"] for r in ok])
+        natural_call = scores >= eer.threshold
+        correct = natural_call == labels.astype(bool)
+        correct_shipped = (scores >= shipped) == labels.astype(bool)
+        summary.update({
+            "auc": auc, "auc_interval": [lo, hi], "eer": eer.rate, "eer_threshold": eer.threshold,
+            "accuracy_at_eer": float(correct.mean()), "shipped_threshold": shipped,
+            "accuracy_at_shipped": float(correct_shipped.mean()),
+            "roc": {"fpr": fpr.tolist(), "tpr": tpr.tolist()},
+            "by_category": {}, "by_kind": {},
+            "seconds_per_clip": float(np.mean([r["seconds"] for r in ok])),
+        })
+        positives = scores[labels == 1]
+        for cat in dfx.CATEGORIES:
+            m = cats == cat
+            if m.any():
+                summary["by_category"][cat] = {"n": int(m.sum()), "accuracy_at_eer": _share(correct[m]),
+                                               "accuracy_at_shipped": _share(correct_shipped[m]),
+                                               "auc": None if cat == dfx.CATEGORY_POSITIVE else _auc(positives, scores[m])}
+        for kind in dfx.DEFECTS:
+            m = kinds == kind
+            if not m.any():
+                continue
+            natural = dfx.DEFECTS[kind].natural
+            item = {"n": int(m.sum()), "category": dfx.DEFECTS[kind].category,
+                    "accuracy_at_eer": _share(correct[m]), "accuracy_at_shipped": _share(correct_shipped[m]),
+                    "auc": None if natural else _auc(positives, scores[m]), "by_severity": {}}
+            if not natural:
+                for s in sorted(set(sev[m].tolist())):
+                    ms = m & (sev == s)
+                    item["by_severity"][str(s)] = {"n": int(ms.sum()), "auc": _auc(positives, scores[ms]),
+                                                   "accuracy_at_eer": _share(correct[ms])}
+            summary["by_kind"][kind] = item
+        summary["localisation"] = _localisation(ok, entries)
+        summary["members"] = _member_rocs(ok, labels)
+        out[name] = summary
+    return out
+
+
+def _auc(positives: np.ndarray, negatives: np.ndarray) -> float | None:
+    if positives.size == 0 or negatives.size == 0:
+        return None
+    return mx.roc_auc(np.r_[np.ones(positives.size), np.zeros(negatives.size)], np.r_[positives, negatives])
+
+
+def _localisation(records: list[dict], entries: dict) -> dict:
+    hits, recalls, precisions, hits_detected = [], [], [], []
+    ious, overlaps, kinds_bone, kinds_time = [], [], {}, {}
+    false_frames, positive_frames = 0, 0
+    for r in records:
+        e = entries[r["id"]]
+        truth = e["truth"]
+        if e["natural"]:
+            flagged = mx.frame_set(r["windows"])
+            false_frames += len(flagged)
+            positive_frames += e["frames"]
+            continue
+        if truth["localised_bones"]:
+            observed = sorted(set(truth["bones"]) & OBSERVED_BONES)
+            if observed:
+                hit = mx.bone_hit(r["flagged_bones"], observed)
+                hits.append(hit)
+                recalls.append(mx.bone_recall(r["flagged_bones"], observed))
+                p = mx.bone_precision(r["flagged_bones"], observed)
+                if np.isfinite(p):
+                    precisions.append(p)
+                if r["flagged_bones"]:
+                    hits_detected.append(hit)
+                kinds_bone.setdefault(e["kind"], []).append(hit)
+        if truth["localised_frames"] and truth["frames"]:
+            iou = mx.frames_iou(r["windows"], truth["frames"])
+            ious.append(iou)
+            overlaps.append(mx.frames_overlap(r["windows"], truth["frames"]))
+            kinds_time.setdefault(e["kind"], []).append(iou)
+    mean = lambda v: float(np.mean(v)) if len(v) else None  # noqa: E731
+    return {
+        "bone_cases": len(hits), "bone_hit_rate": mean(hits), "bone_recall": mean(recalls),
+        "bone_precision": mean(precisions), "bone_hit_rate_when_flagged": mean(hits_detected),
+        "time_cases": len(ious), "window_iou": mean(ious), "window_overlap_rate": mean(overlaps),
+        "natural_frames_flagged": (false_frames / positive_frames) if positive_frames else None,
+        "bone_hit_rate_by_kind": {k: mean(v) for k, v in sorted(kinds_bone.items())},
+        "window_iou_by_kind": {k: mean(v) for k, v in sorted(kinds_time.items())},
+    }
+
+
+def _member_rocs(records: list[dict], labels: np.ndarray) -> dict:
+    """Each member's own ROC and AUC (Fig. 3.3), for methods with more than one member."""
+    groups = list(records[0]["models"]) if records else []
+    if len(groups) < 2:
+        return {}
+    out = {}
+    for g in groups:
+        s = _finite_scores([r["models"].get(g, np.nan) for r in records])
+        fpr, tpr, _ = mx.roc_curve(labels, s)
+        out[g] = {"auc": mx.roc_auc(labels, s), "fpr": fpr.tolist(), "tpr": tpr.tolist()}
+    return out

@@ -1,0 +1,271 @@
+"""The accuracy report: Markdown laid out like Table 3.1 (the thesis's numbers beside ours), JSON with
+every figure and every clip's scores, and PNG figures (ROC curves as Fig. 3.2/3.3, heat maps as Fig. 3.4).
+"""
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+
+from ..core.cmu import JOINTS, LIMBS
+from ..core.fileio import atomic_write_text
+from . import defects as dfx
+from . import plots
+
+REPORT_SCHEMA = "naturalness.accuracy_report"
+REPORT_SCHEMA_VERSION = 1
+
+#: Table 3.1's row names for our method names.
+METHOD_LABELS = {"naive_bayes": "Naive Bayes", "mog": "MoG", "ens-mog": "Ensemble MoG", "hmm": "HMM",
+                 "ens-hmm": "Ensemble HMM", "slds": "SLDS", "ens-slds": "Ensemble SLDS"}
+#: Table 3.1's columns (share classified correctly at the equal-error point), then ours beyond it.
+THESIS_COLUMNS = (dfx.CATEGORY_POSITIVE, dfx.CATEGORY_BAD_CAPTURE, dfx.CATEGORY_EDITED, dfx.CATEGORY_KEYFRAMED,
+                  dfx.CATEGORY_NOISE, dfx.CATEGORY_TRANSITION)
+EXTRA_COLUMNS = (dfx.CATEGORY_SLOWED, dfx.CATEGORY_OTHER)
+#: The thesis's test-set sizes per column (Table 3.1's header).
+THESIS_COUNTS = {dfx.CATEGORY_POSITIVE: 261, dfx.CATEGORY_BAD_CAPTURE: 37, dfx.CATEGORY_EDITED: 60,
+                 dfx.CATEGORY_KEYFRAMED: 11, dfx.CATEGORY_NOISE: 30, dfx.CATEGORY_TRANSITION: 32}
+#: Table 3.1 of Ren (2006), transcribed: per column share correct, then AUC and number of parameters.
+THESIS_TABLE_3_1: dict[str, dict] = {
+    "Naive Bayes": {"Positive": 0.69, "Bad Motion Capture": 0.75, "Edited": 0.73, "Keyframed": 0.80,
+                    "Noise": 0.76, "Transition": 0.40, "auc": 0.75, "parameters": 45600},
+    "MoG": {"Positive": 0.71, "Bad Motion Capture": 0.86, "Edited": 0.97, "Keyframed": 1.00,
+            "Noise": 0.37, "Transition": 0.28, "auc": 0.78, "parameters": 76000},
+    "Ensemble MoG": {"Positive": 0.74, "Bad Motion Capture": 0.89, "Edited": 0.80, "Keyframed": 1.00,
+                     "Noise": 0.80, "Transition": 0.40, "auc": 0.88, "parameters": 201000},
+    "HMM": {"Positive": 0.72, "Bad Motion Capture": 0.78, "Edited": 1.00, "Keyframed": 1.00,
+            "Noise": 0.53, "Transition": 0.22, "auc": 0.78, "parameters": 21087},
+    "Ensemble HMM": {"Positive": 0.82, "Bad Motion Capture": 0.89, "Edited": 0.78, "Keyframed": 1.00,
+                     "Noise": 0.83, "Transition": 0.75, "auc": 0.91, "parameters": 43272},
+    "SLDS": {"Positive": 0.76, "Bad Motion Capture": 0.78, "Edited": 0.75, "Keyframed": 1.00,
+             "Noise": 0.43, "Transition": 1.00, "auc": 0.87, "parameters": 333150},
+    "Ensemble SLDS": {"Positive": 0.82, "Bad Motion Capture": 0.76, "Edited": 0.82, "Keyframed": 1.00,
+                      "Noise": 0.67, "Transition": 0.97, "auc": 0.90, "parameters": 159340},
+    "Human Subjects": {"Positive": 0.93, "Bad Motion Capture": 0.75, "Edited": 1.00, "Keyframed": 0.81,
+                       "Noise": 1.00, "Transition": 0.92, "auc": 0.97, "parameters": None},
+}
+#: Rows of the Fig. 3.4 heat map: this many natural clips, then this many per defect category.
+HEAT_MAP_POSITIVES = 6
+HEAT_MAP_PER_CATEGORY = 2
+
+
+def _pct(x) -> str:
+    return "—" if x is None or (isinstance(x, float) and math.isnan(x)) else f"{100 * x:.0f}%"
+
+
+def _num(x, digits=2) -> str:
+    return "—" if x is None or (isinstance(x, float) and math.isnan(x)) else f"{x:.{digits}f}"
+
+
+def _params(x) -> str:
+    return "—" if x is None else f"{int(x):,}"
+
+
+def member_columns(groups) -> tuple[list[str], list[tuple[str, int, int]]]:
+    """Members in Fig. 3.4's order (A joints and root, B limbs, C full body) and the three bands."""
+    a = [g for g in groups if g in JOINTS or g == "root"]
+    b = [g for g in groups if g in LIMBS]
+    c = [g for g in groups if g not in a and g not in b]
+    bands = [(name, start, len(part)) for name, start, part in
+             (("A", 0, a), ("B", len(a), b), ("C", len(a) + len(b), c)) if part]
+    return a + b + c, bands
+
+
+def heat_map_sample(manifest: dict, records: list[dict]) -> list[dict]:
+    """The clips of the heat map: the first natural clips, then per category the most severe defects."""
+    scored = {r["id"] for r in records if r.get("error") is None}
+    clips = [e for e in manifest["clips"] if e["id"] in scored]
+    rows = [e for e in clips if e["kind"] == "natural"][:HEAT_MAP_POSITIVES]
+    rows += [e for e in clips if e["kind"] == "small_noise"][:1]
+    for cat in dfx.CATEGORIES[1:]:
+        group = sorted((e for e in clips if e["category"] == cat), key=lambda e: (-e["severity"], e["kind"], e["id"]))
+        seen, picked = set(), []
+        for e in group:  # one per kind first, so a category shows its variety
+            if e["kind"] not in seen and len(picked) < HEAT_MAP_PER_CATEGORY:
+                picked.append(e)
+                seen.add(e["kind"])
+        rows += picked
+    return rows
+
+
+def write_report(out_dir, manifest: dict, results: dict, summary: dict, meta: dict) -> dict[str, Path]:
+    """Write report.md, report.json and the PNG figures into ``out_dir``; returns their paths by role."""
+    from ..stats.png import write_png
+
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    paths: dict[str, Path] = {}
+    scored = [m for m in summary if "error" not in summary[m]]
+    if scored:
+        curves = [{"label": f"{METHOD_LABELS.get(m, m)} ({summary[m]['auc']:.2f})",
+                   "fpr": summary[m]["roc"]["fpr"], "tpr": summary[m]["roc"]["tpr"],
+                   "eer": (summary[m]["eer"], 1 - summary[m]["eer"])} for m in scored]
+        paths["roc"] = out_dir / "roc.png"
+        write_png(paths["roc"], plots.roc_figure(curves, title="ROC: natural vs unnatural clips"))
+    for m in scored:
+        members = summary[m].get("members") or {}
+        if members:
+            order, _ = member_columns(list(members))
+            curves = []
+            for g in order:
+                level_colour = (214, 39, 40) if g in JOINTS or g == "root" else (44, 160, 44) if g in LIMBS else (31, 119, 180)
+                curves.append({"label": "", "fpr": members[g]["fpr"], "tpr": members[g]["tpr"],
+                               "color": level_colour, "width": 1})
+            curves.append({"label": f"{METHOD_LABELS.get(m, m)} ({summary[m]['auc']:.2f}); joints red, "
+                                    "limbs green, body blue",
+                           "fpr": summary[m]["roc"]["fpr"], "tpr": summary[m]["roc"]["tpr"], "color": (0, 0, 0),
+                           "eer": (summary[m]["eer"], 1 - summary[m]["eer"])})
+            # only the ensemble's own line gets a legend entry (members have empty labels)
+            image = plots.roc_figure(curves, title=f"{METHOD_LABELS.get(m, m)} and its members (Fig. 3.3)",
+                                     width=960, height=760)
+            paths[f"roc_members_{m}"] = out_dir / f"roc_members_{m}.png"
+            write_png(paths[f"roc_members_{m}"], image)
+            sample = heat_map_sample(manifest, results[m])
+            by_id = {r["id"]: r for r in results[m]}
+            columns, bands = member_columns(list(by_id[sample[0]["id"]]["models"])) if sample else ([], [])
+            if sample and columns:
+                z = np.array([[by_id[e["id"]]["models"].get(g, np.nan) for g in columns] for e in sample])
+                labels = [f"{e['kind']} s{e['severity']}" if not e["natural"] or e["kind"] != "natural"
+                          else f"natural {e['source_trial']}" for e in sample]
+                image = plots.heat_map_figure(z, labels, columns, bands, summary[m]["eer_threshold"],
+                                              title=f"{METHOD_LABELS.get(m, m)}: member scores (Fig. 3.4)")
+                paths[f"heatmap_{m}"] = out_dir / f"heatmap_{m}.png"
+                write_png(paths[f"heatmap_{m}"], image)
+    report = {"schema": REPORT_SCHEMA, "schema_version": REPORT_SCHEMA_VERSION, "meta": meta,
+              "suite": {k: manifest[k] for k in ("config", "subjects", "subjects_from", "skipped") if k in manifest},
+              "thesis_table_3_1": THESIS_TABLE_3_1, "summary": summary, "clips": results,
+              "figures": {k: p.name for k, p in paths.items()}}
+    paths["json"] = out_dir / "report.json"
+    atomic_write_text(paths["json"], json.dumps(report, indent=1, default=_json_default))
+    paths["markdown"] = out_dir / "report.md"
+    atomic_write_text(paths["markdown"], render_markdown(manifest, summary, meta, {k: p.name for k, p in paths.items()}))
+    return paths
+
+
+def _json_default(value):
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, Path):
+        return str(value)
+    raise TypeError(f"not JSON serialisable: {type(value).__name__}")
+
+
+def render_markdown(manifest: dict, summary: dict, meta: dict, figures: dict) -> str:
+    clips = manifest["clips"]
+    n_pos = sum(1 for c in clips if c["natural"])
+    counts = {cat: sum(1 for c in clips if c["category"] == cat) for cat in dfx.CATEGORIES}
+    seconds = sum(c["frames"] for c in clips) / 120.0
+    lines = [
+        "# Accuracy benchmark: natural vs unnatural motion (thesis Table 3.1)", "",
+        f"Command: `{meta.get('command', '')}`  ", f"Generated: {meta.get('date', '')}, in {meta.get('seconds', 0):.0f} s.", "",
+        f"Suite: {len(clips)} clips ({n_pos} natural, {len(clips) - n_pos} unnatural; {seconds / 60:.1f} minutes at "
+        f"120 Hz), seed {manifest['config']['seed']}, held-out subjects {', '.join(manifest['subjects'])} "
+        f"({manifest['subjects_from']}). Each clip is {manifest['config']['clip_seconds']:g} s cut from a held-out "
+        "trial; the natural clips are never used for training. The thesis's own test clips are not available, so "
+        "its numbers come from a different (hand-made) test set: compare the shape of the results, not the digits.",
+        "",
+        "## Table 3.1, measured",
+        "",
+        "Share of each category classified correctly at the equal-error-rate threshold of each method over this "
+        "suite (ours), with the thesis's row beneath (thesis). Slowed and Other edits are beyond the thesis's test "
+        "set. Clip counts in parentheses (the thesis's in the second header row).", "",
+    ]
+    cols = THESIS_COLUMNS + EXTRA_COLUMNS
+    header = "| Method | | " + " | ".join(f"{c} ({counts.get(c, 0)})" for c in cols) + " | AUC [95% CI] | EER | Parameters |"
+    lines += [header, "|" + "---|" * (len(cols) + 5),
+              "| *(thesis test set)* | | " + " | ".join(f"({THESIS_COUNTS[c]})" if c in THESIS_COUNTS else "—"
+                                                    for c in cols) + " | | | |"]
+    for m, s in summary.items():
+        label = METHOD_LABELS.get(m, m)
+        if "error" in s:
+            lines.append(f"| {label} | ours | " + " | ".join("—" for _ in cols) + f" | not scored: {s['error']} | | |")
+        else:
+            ci = s["auc_interval"]
+            ci_text = f" [{ci[0]:.2f}, {ci[1]:.2f}]" if ci and ci[0] is not None else ""
+            cells = [_pct((s["by_category"].get(c) or {}).get("accuracy_at_eer")) for c in cols]
+            lines.append(f"| **{label}** | ours | " + " | ".join(cells) +
+                         f" | **{s['auc']:.3f}**{ci_text} | {100 * s['eer']:.1f}% | {_params(s['info'].get('n_parameters'))} |")
+        t = THESIS_TABLE_3_1.get(label)
+        if t:
+            lines.append(f"| {label} | thesis | " + " | ".join(_pct(t.get(c)) for c in cols) +
+                         f" | {t['auc']:.2f} | | {_params(t['parameters'])} |")
+    t = THESIS_TABLE_3_1["Human Subjects"]
+    lines.append("| Human Subjects | thesis | " + " | ".join(_pct(t.get(c)) for c in cols) + f" | {t['auc']:.2f} | | — |")
+    lines += ["", "Goal (issue 4): ensemble AUC at least 0.95, aiming for the human subjects' 0.97.", ""]
+    if "roc" in figures:
+        lines += [f"![ROC curves]({figures['roc']})", ""]
+
+    scored = {m: s for m, s in summary.items() if "error" not in s}
+    if scored:
+        lines += ["## Per defect kind", "",
+                  "AUC of each kind of defect against all natural clips (accuracy at the EER threshold in "
+                  "parentheses), then AUC by severity 1 / 2 / 3.", ""]
+        names = list(scored)
+        lines += ["| Kind | Category | n | " + " | ".join(METHOD_LABELS.get(m, m) for m in names) + " |",
+                  "|" + "---|" * (len(names) + 3)]
+        for kind, spec in dfx.DEFECTS.items():
+            n = sum(1 for c in clips if c["kind"] == kind)
+            if not n:
+                continue
+            cells = []
+            for m in names:
+                k = scored[m]["by_kind"].get(kind)
+                if not k:
+                    cells.append("—")
+                elif spec.natural:
+                    cells.append(f"({_pct(k['accuracy_at_eer'])} natural)")
+                else:
+                    sev = " / ".join(_num(k["by_severity"].get(str(s), {}).get("auc")) for s in dfx.SEVERITIES)
+                    cells.append(f"{_num(k['auc'])} ({_pct(k['accuracy_at_eer'])}); {sev}")
+            lines.append(f"| {kind} | {spec.category} | {n} | " + " | ".join(cells) + " |")
+        lines += ["", "Defects (the generators of `naturalness_addon/evaluation/defects.py`):", ""]
+        for kind, spec in dfx.DEFECTS.items():
+            lines.append(f"- `{kind}` ({spec.category}): {spec.description}")
+        lines += ["", "## At the shipped thresholds", "",
+                  "The thresholds that ship with each method (set on validation subjects at training time), "
+                  "rather than the EER point of this suite: what a user of the add-on gets.", "",
+                  "| Method | Threshold | Accuracy | Natural kept | Unnatural caught | Seconds per clip |", "|---|---|---|---|---|---|"]
+        for m, s in scored.items():
+            pos = s["by_category"].get(dfx.CATEGORY_POSITIVE, {}).get("accuracy_at_shipped")
+            neg_n = sum(v["n"] for c, v in s["by_category"].items() if c != dfx.CATEGORY_POSITIVE)
+            neg = (sum((v["accuracy_at_shipped"] or 0) * v["n"] for c, v in s["by_category"].items()
+                       if c != dfx.CATEGORY_POSITIVE) / neg_n) if neg_n else None
+            lines.append(f"| {METHOD_LABELS.get(m, m)} | {_num(s['shipped_threshold'])} | {_pct(s['accuracy_at_shipped'])} "
+                         f"| {_pct(pos)} | {_pct(neg)} | {s['seconds_per_clip']:.3f} |")
+        lines += ["", "## Localisation: which bones, and when", "",
+                  "Over the unnatural clips whose defect touches a few bones: the share where at least one altered "
+                  "bone is among the flagged bones (hit), the mean share of altered bones flagged (recall) and of "
+                  "flagged bones that were altered (precision). Over those whose defect covers part of the clip: "
+                  "the mean IoU of the flagged windows with the altered frames, and the share with any overlap. "
+                  "Natural frames flagged: the share of natural clips' frames inside a flagged window (false alarms). "
+                  "Bones and windows are those each method reports at its shipped thresholds.", "",
+                  "| Method | Bone cases | Hit | Hit when anything flagged | Recall | Precision | Time cases | Window IoU | Overlap | Natural frames flagged |",
+                  "|---|---|---|---|---|---|---|---|---|---|"]
+        for m, s in scored.items():
+            loc = s["localisation"]
+            lines.append(f"| {METHOD_LABELS.get(m, m)} | {loc['bone_cases']} | {_pct(loc['bone_hit_rate'])} | "
+                         f"{_pct(loc['bone_hit_rate_when_flagged'])} | {_pct(loc['bone_recall'])} | "
+                         f"{_pct(loc['bone_precision'])} | {loc['time_cases']} | {_num(loc['window_iou'])} | "
+                         f"{_pct(loc['window_overlap_rate'])} | {_pct(loc['natural_frames_flagged'])} |")
+        lines.append("")
+        for m in scored:
+            for key, caption in ((f"roc_members_{m}", "members' ROC curves (Fig. 3.3)"),
+                                 (f"heatmap_{m}", "member scores on a sample of clips (Fig. 3.4: black natural, "
+                                                  "red to yellow more and more unnatural, at the EER threshold)")):
+                if key in figures:
+                    lines += [f"![{METHOD_LABELS.get(m, m)} {caption}]({figures[key]})", "",
+                              f"*{METHOD_LABELS.get(m, m)}: {caption}.*", ""]
+    errors = {m: s["n_errors"] for m, s in summary.items() if s.get("n_errors")}
+    if errors or manifest.get("skipped"):
+        lines += ["## Notes", ""]
+        for m, n in errors.items():
+            first = summary[m]["errors"][0]["error"] if summary[m]["errors"] else ""
+            lines.append(f"- {METHOD_LABELS.get(m, m)}: {n} clips could not be scored (first: {first}).")
+        refused = [s for s in manifest.get("skipped", []) if s.get("source") is None]
+        if refused:
+            for s in refused:
+                lines.append(f"- {s['kind']} severity {s['severity']}: {s['reason']}.")
+        lines.append("")
+    return "\n".join(lines)

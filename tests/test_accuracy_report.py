@@ -1,0 +1,229 @@
+"""The benchmark's scoring, summary and report, end to end on a small real suite.
+
+The scorer here is a stand-in defined for these tests only (joint-speed z-scores against natural clips):
+it exercises the pipeline without trained models and is never a result. One test runs the real
+``bench accuracy`` command on a tiny real method (``tests/tiny_method.py``).
+"""
+from __future__ import annotations
+
+import json
+import struct
+import zlib
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+from sklearn.metrics import roc_auc_score
+
+from naturalness_addon.core.cmu import JOINTS
+from naturalness_addon.evaluation import benchmark, report
+from naturalness_addon.evaluation import defects as d
+from naturalness_addon.evaluation import suite as s
+from tests.conftest import load_trial
+
+STAND_IN_GROUPS = JOINTS + ("full_body",)
+
+
+class JointSpeedScorer:
+    """Stand-in: each joint's mean 30 Hz acceleration, as a z-score against natural clips (negated so
+    higher is more natural); the clip score is the minimum, windows of 2 s are scored the same way."""
+
+    def __init__(self, natural_trials=("02_05", "02_06", "49_02")):
+        rows = [self._accel(load_trial(t)[1]) for t in natural_trials]
+        stacked = np.concatenate(rows)
+        self.mean = stacked.mean(axis=0)
+        self.std = stacked.std(axis=0) + 1e-6
+        self.threshold = -2.0
+
+    @staticmethod
+    def _accel(motion):
+        low = motion.take(slice(None, None, 4))
+        cols = []
+        for j in JOINTS:
+            v = low.channels[j]
+            a = d.wrap_deg(v[2:] - 2 * v[1:-1] + v[:-2])
+            cols.append(np.sqrt((a ** 2).sum(axis=1)))
+        return np.log1p(np.stack(cols, axis=1))
+
+    def _z(self, accel):
+        z = -(accel.mean(axis=0) - self.mean) / (self.std / np.sqrt(len(accel)) * 3)
+        return np.r_[z, z.mean()]
+
+    def __call__(self, skeleton, motion):
+        accel = self._accel(motion)
+        z = self._z(accel)
+        models = dict(zip(STAND_IN_GROUPS, z.tolist()))
+        flagged = sorted(({"bone": g, "score": v} for g, v in models.items() if g in JOINTS and v < self.threshold),
+                         key=lambda b: b["score"])
+        windows = []
+        for start in range(0, len(accel) - 60 + 1, 15):
+            wz = self._z(accel[start:start + 60])
+            if wz.min() < self.threshold:
+                first, last = int(motion.frame_numbers[4 * start]), int(motion.frame_numbers[min(4 * (start + 61), motion.n_frames - 1)])
+                windows.append({"start": first, "end": last, "score": float(wz.min()),
+                                "bones": [JOINTS[i] for i in np.flatnonzero(wz[:-1] < self.threshold)]})
+        return SimpleNamespace(score=float(z.min()), threshold=self.threshold, models=models,
+                               flagged_bones=flagged, windows=windows)
+
+
+@pytest.fixture(scope="module")
+def scored(tmp_path_factory, cmu_dir):
+    out = tmp_path_factory.mktemp("bench")
+    config = s.SuiteConfig(subjects=("02", "49"), n_sources=6, clip_seconds=4.0, per_kind_severity=1,
+                           severities=(1, 3), seed=4)
+    s.generate_suite(cmu_dir, out / "suite", config)
+    manifest = s.load_manifest(out / "suite")
+    scorer = JointSpeedScorer()
+
+    def failing(skeleton, motion):
+        if motion.n_frames % 2:
+            raise d.DefectError("stand-in refuses odd clips")
+        return scorer(skeleton, motion)
+
+    results = benchmark.score_suite(manifest, {"ens-hmm": scorer, "hmm": failing})
+    summary = benchmark.summarise(manifest, results, infos={"ens-hmm": {"n_parameters": 1234}}, bootstrap=200)
+    paths = report.write_report(out, manifest, results, summary, {"command": "test", "date": "today", "seconds": 1.0})
+    return out, manifest, results, summary, paths
+
+
+def test_summary_matches_sklearn_and_its_own_threshold(scored):
+    _, manifest, results, summary, _ = scored
+    natural = {c["id"]: c["natural"] for c in manifest["clips"]}
+    recs = results["ens-hmm"]
+    labels = [int(natural[r["id"]]) for r in recs]
+    scores = [r["score"] for r in recs]
+    s_ = summary["ens-hmm"]
+    assert s_["auc"] == pytest.approx(roc_auc_score(labels, scores))
+    lo, hi = s_["auc_interval"]
+    assert lo <= s_["auc"] <= hi
+    thr = s_["eer_threshold"]
+    for cat, v in s_["by_category"].items():
+        ids = [c["id"] for c in manifest["clips"] if c["category"] == cat]
+        mine = [r["score"] for r in recs if r["id"] in ids]
+        expected = np.mean([(x >= thr) == (cat == d.CATEGORY_POSITIVE) for x in mine])
+        assert v["accuracy_at_eer"] == pytest.approx(expected)
+        assert v["n"] == len(ids)
+    for kind, v in s_["by_kind"].items():
+        if not d.DEFECTS[kind].natural:
+            neg = [r["score"] for r in recs if r["id"] in {c["id"] for c in manifest["clips"] if c["kind"] == kind}]
+            pos = [x for x, y in zip(scores, labels) if y]
+            assert v["auc"] == pytest.approx(roc_auc_score([1] * len(pos) + [0] * len(neg), pos + neg))
+
+
+def test_errors_are_counted_not_scored(scored):
+    _, manifest, results, summary, _ = scored
+    odd = sum(1 for c in manifest["clips"] if c["frames"] % 2)
+    assert summary["hmm"]["n_errors"] == odd
+    assert summary["hmm"].get("n_scored", 0) == len(manifest["clips"]) - odd
+
+
+def test_localisation_by_hand(scored):
+    _, manifest, results, summary, _ = scored
+    entries = {c["id"]: c for c in manifest["clips"]}
+    hits, ious = [], []
+    for r in results["ens-hmm"]:
+        e = entries[r["id"]]
+        if e["natural"]:
+            continue
+        flagged = {b["bone"] for b in r["flagged_bones"]}
+        observed = set(e["truth"]["bones"]) & (set(JOINTS) | {"root"})
+        if e["truth"]["localised_bones"] and observed:
+            hits.append(bool(flagged & observed))
+        if e["truth"]["localised_frames"]:
+            f = {x for w in r["windows"] for x in range(w["start"], w["end"] + 1)}
+            t = {x for a, b in e["truth"]["frames"] for x in range(a, b + 1)}
+            ious.append(len(f & t) / len(f | t))
+    loc = summary["ens-hmm"]["localisation"]
+    assert loc["bone_cases"] == len(hits) and loc["bone_hit_rate"] == pytest.approx(np.mean(hits))
+    assert loc["time_cases"] == len(ious) and loc["window_iou"] == pytest.approx(np.mean(ious))
+
+
+def _png_size(path):
+    data = path.read_bytes()
+    assert data[:8] == b"\x89PNG\r\n\x1a\n"
+    width, height = struct.unpack(">II", data[16:24])
+    # the image data decompresses to height rows of (1 + 3 * width) bytes
+    idat = b""
+    pos = 8
+    while pos < len(data):
+        (n,) = struct.unpack(">I", data[pos:pos + 4])
+        kind = data[pos + 4:pos + 8]
+        if kind == b"IDAT":
+            idat += data[pos + 8:pos + 8 + n]
+        pos += 12 + n
+    assert len(zlib.decompress(idat)) == height * (1 + 3 * width)
+    return width, height
+
+
+def test_report_files(scored):
+    out, manifest, results, summary, paths = scored
+    md = paths["markdown"].read_text()
+    assert "| Ensemble HMM | thesis |" in md and "| Human Subjects | thesis |" in md
+    assert "| **Ensemble HMM** | ours |" in md
+    assert f"{summary['ens-hmm']['auc']:.3f}" in md
+    assert "1,234" in md  # parameters from the method's info
+    assert "not scored" not in md.split("## Per defect kind")[0] or "hmm" in summary
+    for kind in d.NEGATIVE_KINDS:
+        if any(c["kind"] == kind for c in manifest["clips"]):
+            assert f"| {kind} |" in md
+    data = json.loads(paths["json"].read_text())
+    assert data["schema"] == report.REPORT_SCHEMA
+    assert data["summary"]["ens-hmm"]["auc"] == pytest.approx(summary["ens-hmm"]["auc"])
+    assert data["thesis_table_3_1"]["Ensemble HMM"]["auc"] == 0.91
+    for key in ("roc", "roc_members_ens-hmm", "heatmap_ens-hmm"):
+        w, h = _png_size(paths[key])
+        assert w > 100 and h > 100
+        assert paths[key].name in md
+
+
+def test_heat_map_sample_and_columns(scored):
+    _, manifest, results, _, _ = scored
+    rows = report.heat_map_sample(manifest, results["ens-hmm"])
+    assert rows[0]["kind"] == "natural"
+    cats = {r["category"] for r in rows}
+    assert d.CATEGORY_BAD_CAPTURE in cats and d.CATEGORY_TRANSITION in cats
+    order, bands = report.member_columns(["full_body", "left_arm", "root", "head"])
+    assert order == ["root", "head", "left_arm", "full_body"]
+    assert bands == [("A", 0, 2), ("B", 2, 1), ("C", 3, 1)]
+
+
+def test_thesis_table_is_transcribed():
+    t = report.THESIS_TABLE_3_1
+    assert len(t) == 8
+    assert t["Ensemble HMM"]["auc"] == 0.91 and t["SLDS"]["Transition"] == 1.00
+    assert t["Naive Bayes"]["parameters"] == 45600 and t["Human Subjects"]["Keyframed"] == 0.81
+    for row in t.values():
+        assert set(report.THESIS_COLUMNS) <= set(row)
+
+
+def test_bench_accuracy_command_end_to_end(tmp_path, cmu_dir):
+    from naturalness_addon.__main__ import main
+    from tests.tiny_method import save_tiny_method
+
+    models = tmp_path / "models"
+    save_tiny_method(models)
+    out = tmp_path / "out"
+    status = main(["bench", "accuracy", "--quick", "--out", str(out), "--models-dir", str(models),
+                   "--subjects", "02", "49", "--clips", "3", "--bootstrap", "50", "--data", str(cmu_dir)])
+    assert status == 0
+    data = json.loads((out / "report.json").read_text())
+    assert list(data["summary"]) == ["ens-hmm"]
+    assert (out / "suite" / "manifest.json").is_file()
+    assert (out / "report.md").read_text().startswith("# Accuracy benchmark")
+    assert data["summary"]["ens-hmm"]["n_scored"] + data["summary"]["ens-hmm"]["n_errors"] == len(
+        json.loads((out / "suite" / "manifest.json").read_text())["clips"])
+
+
+def test_bench_refuses_the_repository_and_missing_models(tmp_path, capsys):
+    from naturalness_addon.__main__ import main
+    from tests.conftest import REPO
+
+    assert main(["bench", "accuracy", "--quick", "--out", str(REPO / "accuracy-out")]) == 2
+    assert "outside the repository" in capsys.readouterr().err
+    assert not (REPO / "accuracy-out").exists()
+    assert main(["bench", "accuracy", "--quick", "--out", str(tmp_path / "o"), "--models-dir", str(tmp_path)]) == 2
+    assert "trained method files" in capsys.readouterr().err
+    assert main(["bench", "accuracy", "--out", str(tmp_path / "o"), "--models-dir", str(tmp_path),
+                 "--methods", "ens-hmm", "wobble"]) == 2
+    err = capsys.readouterr().err
+    assert "wobble (unknown)" in err and "ens-hmm (not trained)" in err
