@@ -62,5 +62,6 @@ def test_real_clip_summary_is_json_and_consistent(cmu_dir):
         assert cov.shape == (2, 2) and np.allclose(cov, cov.T) and np.all(np.linalg.eigvalsh(cov) >= -1e-12)
     knee = summary["joints"]["rtibia"]
     assert knee["twist"]["sigma"] < 1e-6 and knee["swing"]["max"][0] > 0.5  # a hinge: all swing about X
+    assert ts.range_of_motion(corpus.iter_clips(cmu_dir, ["02_01", "02_03"])) == acc.summary()
     counts, edges = acc.swing_histogram("rfemur")
     assert counts.sum() == summary["joints"]["rfemur"]["frames"] and counts.shape == (edges.size - 1,) * 2

@@ -23,6 +23,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..core.cmu import TABLE_4_1
+from ..core.resample import smooth
 from .corpus import CorpusError
 
 QUANTITIES = ("angle", "velocity", "acceleration")
@@ -33,12 +34,13 @@ BIN_WIDTHS = {"angle": 0.015, "velocity": 0.165, "acceleration": 3.0}
 
 
 def low_pass(values: np.ndarray, window: int = LOW_PASS_WINDOW) -> np.ndarray:
-    """Centred moving average along axis 0, only where the full window fits: (n - window + 1, ...)."""
+    """``core.resample.smooth`` (centred moving average), kept only where the full window fits:
+    (n - window + 1, ...). Its shrunken windows at the ends would bias the end frames' derivatives."""
     values = np.asarray(values, dtype=np.float64)
     if values.shape[0] < window:
         return values[:0]
-    c = np.cumsum(np.concatenate([np.zeros((1,) + values.shape[1:]), values]), axis=0)
-    return (c[window:] - c[:-window]) / window
+    half = window // 2
+    return smooth(values, window)[half:values.shape[0] - half]
 
 
 def derivatives(angles: np.ndarray, frame_rate: float, window: int = LOW_PASS_WINDOW, step: int = 1):

@@ -25,7 +25,8 @@ import numpy as np
 
 from ..core.amc import Motion
 from ..core.asf import Skeleton
-from ..core.rotations import euler_to_matrix, euler_to_quat, quat_conj, quat_mul, quat_to_expmap
+from ..core.kinematics import joint_quaternions
+from ..core.rotations import euler_to_matrix, quat_conj, quat_mul, quat_to_expmap
 from .corpus import POSE_BONES, CorpusError
 
 PARAMETRISATION = ("q = swing * twist; twist: angle (rad, (-pi, pi]) about the local axis nearest the bone; "
@@ -95,16 +96,6 @@ def twist_axis(skeleton: Skeleton, bone: str) -> np.ndarray:
     return np.eye(3)[int(np.argmax(np.abs(local)))]
 
 
-def joint_quaternions(skeleton: Skeleton, motion: Motion, bone: str) -> np.ndarray:
-    """(frames, 4) local AMC rotation of ``bone``: its rotation dofs in ASF order (X first for rx ry rz)."""
-    dofs = [d for d in skeleton.bones[bone].dofs if d in ("rx", "ry", "rz")]
-    if not dofs:
-        raise CorpusError(f"expected bone {bone!r} to have rotation dofs, found {skeleton.bones[bone].dofs}")
-    scale = np.pi / 180.0 if motion.angle_unit == "deg" else 1.0
-    angles = np.stack([motion.channel(bone, d) for d in dofs], axis=1) * scale
-    return euler_to_quat(angles, "".join(d[1].upper() for d in dofs))
-
-
 class RangeOfMotionAccumulator:
     """Twist angles and 2-D swings per joint, accumulated clip by clip (float32 samples)."""
 
@@ -116,13 +107,17 @@ class RangeOfMotionAccumulator:
         self.dofs: dict[str, tuple[str, ...]] = {}
 
     def add(self, skeleton: Skeleton, motion: Motion) -> None:
-        for b in self.bones:
+        missing = [b for b in self.bones if not skeleton.bones.get(b) or not skeleton.bones[b].rotation_dofs]
+        if missing:
+            raise CorpusError(f"expected rotation dofs for {', '.join(missing)} in {skeleton.path or skeleton.name}, found none")
+        quaternions = joint_quaternions(skeleton, motion, self.bones)  # (F, bones, 4), AMC dof rotations
+        for i, b in enumerate(self.bones):
             axis = twist_axis(skeleton, b)
             if b in self.axes and not np.array_equal(axis, self.axes[b]):
                 raise CorpusError(f"expected bone {b!r} to twist about {self.axes[b]} in every skeleton, "
                                   f"found {axis} in {skeleton.path or skeleton.name}")
             self.axes[b], self.dofs[b] = axis, tuple(skeleton.bones[b].rotation_dofs)
-            angle, swing = decompose(joint_quaternions(skeleton, motion, b), axis)
+            angle, swing = decompose(quaternions[:, i], axis)
             self._twist[b].append(angle.astype(np.float32))
             self._swing[b].append(swing.astype(np.float32))
 
@@ -171,3 +166,12 @@ class RangeOfMotionAccumulator:
 def _edges(width: float) -> np.ndarray:
     bins = int(np.ceil(2 * np.pi / width))
     return np.linspace(-np.pi, np.pi, bins + 1)
+
+
+def range_of_motion(clips) -> dict:
+    """:meth:`RangeOfMotionAccumulator.summary` of clips: :class:`.corpus.Clip` or (skeleton, motion) pairs."""
+    acc = RangeOfMotionAccumulator()
+    for clip in clips:
+        skeleton, motion = (clip.skeleton, clip.motion) if hasattr(clip, "motion") else clip
+        acc.add(skeleton, motion)
+    return acc.summary()
