@@ -212,24 +212,23 @@ class Method:
         layout = window_layout([len(s) for s in features.segments], length, step) if windows else []
         spans = np.array([[features.spans[s][a, 0], features.spans[s][a + length - 1, 1]] for s, a in layout],
                          dtype=np.int64).reshape(-1, 2)
-        clip = np.empty(len(self.members))
-        win = np.empty((len(self.members), len(layout)))
-        for i, member in enumerate(self.members):
-            total = 0.0
-            column = 0
-            for s in usable:
-                x = member.project(features.segments[s])
-                total += float(member.model.frame_log_likelihood(x).sum())
-                if windows and len(x) >= length:
-                    starts = [a for seg, a in layout if seg == s]
-                    regular = member.model.score_windows(x, length, step)
-                    # score_windows covers every step; the flush-with-the-end window, if any, is extra
-                    values = list(regular)
-                    if len(starts) > len(regular):
-                        values.append(member.model.score(x[starts[-1]: starts[-1] + length]))
-                    win[i, column: column + len(values)] = values
-                    column += len(values)
-            clip[i] = total / n_rows
+        from .models.forward import frame_log_likelihood_many, score_windows_many
+
+        models = [m.model for m in self.members]
+        totals = np.zeros(len(self.members))
+        columns = []
+        for s in usable:
+            inputs = [m.project(features.segments[s]) for m in self.members]
+            # the members' recursions run as one batch per state count (models.forward)
+            totals += [float(ll.sum()) for ll in frame_log_likelihood_many(models, inputs)]
+            if windows and len(inputs[0]) >= length:
+                starts = [a for seg, a in layout if seg == s]
+                columns.append(np.stack(score_windows_many(models, inputs, length, step)))
+                if len(starts) > columns[-1].shape[1]:  # the extra window flush with the segment's end
+                    tail = [x[starts[-1]: starts[-1] + length] for x in inputs]
+                    columns.append(np.stack(score_windows_many(models, tail, length, length)))
+        clip = totals / n_rows
+        win = np.concatenate(columns, axis=1) if columns else np.zeros((len(self.members), 0))
         return RawScores(clip=clip, windows=win, window_spans=spans, n_rows=n_rows)
 
     def normalise(self, raw: RawScores) -> tuple[np.ndarray, np.ndarray]:

@@ -4,7 +4,8 @@ The data split is by subject (a person's clips never straddle two parts), with a
 (sorted by name) are shuffled with ``numpy.random.default_rng(seed)``; the first ``round(0.2 * n)`` are the
 TEST subjects (never used here: kept for the accuracy benchmark), the next ``round(0.1 * n)`` (at least
 one) the VALIDATION subjects (thresholds), the rest the TRAINING subjects (model parameters, reference
-orientations, normalisation statistics). A subject is the ASF's stem (``NN`` for ``NN.asf``).
+orientations, normalisation statistics). A subject is the ASF's stem (``NN`` for ``NN.asf``). A folder
+with clips of fewer than three subjects (a user's own capture) is split the same way by clip instead.
 
 Thresholds are set at the equal error rate between the natural validation clips and simple synthetic
 corruptions of them (``corrupt``: noise on a limb, a frozen limb, a time warp), seeded per clip, so the
@@ -339,6 +340,10 @@ def train(data_dir, methods, out_dir, *, jobs: int = -1, profile: str = "default
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     clips = discover(data_dir)
+    if len({c.subject for c in clips}) < 3:
+        # one or two people (a user's own capture): split their clips instead, each clip its own unit
+        log(f"only {len({c.subject for c in clips})} subject(s) under {data_dir}: splitting by clip instead")
+        clips = [Clip(subject=c.name, asf=c.asf, amc=c.amc) for c in clips]
     split = split_subjects([c.subject for c in clips], seed)
     parts = {}
     for part, subjects in split.items():
@@ -425,18 +430,24 @@ def model_card(models_dir) -> str:
         f"({sizes.get('test_clips')} clips).",
         "",
         "## Methods", "",
-        "| method | members | sizes (single / per member) | PCA | parameters | file MB | threshold | window threshold | training s |",
+        "| method | members | size of each member | PCA | parameters | file MB | threshold | window threshold | training s |",
         "|---|---|---|---|---|---|---|---|---|",
     ]
     for m in methods:
         n = m.info.get("n_components", {})
         size = n.get("single") if len(m.members) == 1 else n.get("per_group")
+        kind = m.info.get("kind")
+        thesis = PROFILES["thesis"].get(kind, (None, None))[0 if len(m.members) == 1 else 1]
+        label = "thesis" if size == thesis else f"{m.info.get('profile')}; thesis {thesis}"
         pca = "yes" if m.members[0].pca is not None else "no"
         mb = ensemble.method_path(models_dir, m.name).stat().st_size / 1e6
-        lines.append(f"| {m.name} | {len(m.members)} | {size} ({m.info.get('profile')}) | {pca} | {m.n_parameters:,} | "
+        lines.append(f"| {m.name} | {len(m.members)} | {size} ({label}) | {pca} | {m.n_parameters:,} | "
                      f"{mb:.2f} | {m.threshold:.3f} | {m.window_threshold:.3f} | {m.info.get('training_seconds')} |")
     lines += [
-        "", "Sizes are states (HMM), switching states (SLDS), components (MoG) or buckets (naive Bayes).",
+        "", "Sizes are states (HMM), switching states (SLDS), spherical components (MoG) or buckets per feature",
+        "(naive Bayes). The single methods' one model over all 151 features is the thesis's \"full body\" model;",
+        "every ensemble member (the 72-D full-body pose member included) has the per-group size. Parameter",
+        "counts include transition matrices and PCA bases (the thesis's counts seem to leave transitions out).",
         "Thesis sizes (`--profile thesis`): MoG 500 spherical components, HMM 180 states full body / 60 per group,",
         "SLDS 50 switching states full body / 5 per group, naive Bayes 300 buckets. `--profile default` is what",
         "ships where the thesis's sizes did not fit the 2-core machine this was trained on; the table says which.",
@@ -447,8 +458,10 @@ def model_card(models_dir) -> str:
         f"Windows: {methods[0].window_length} frames at 30 Hz ({methods[0].window_length / 30:g} s), every "
         f"{methods[0].window_step}, normalised with training windows of the same length.",
         "Thresholds: equal error rate on the validation subjects, natural 8 s excerpts against the same excerpts",
-        "with one simple corruption each (`training.corrupt`: 6-degree noise on one limb, one limb frozen, a",
-        "time warp; 1.5-3 s long). These are NOT the accuracy benchmark (issue 4 builds the defect suite).",
+        "with one simple corruption each (`training.corrupt`, 1.5-3 s long: 8-15 degree white noise on one",
+        "limb; one limb stuck at its pose from a second or more away; the whole body fast-forwarded 2-3x).",
+        "These are NOT the accuracy benchmark (issue 4 builds the defect suite); the thresholds can be",
+        "recomputed on other data with `train --thresholds-only` (`training.rethreshold`).",
         "",
         "## Held-out results (validation subjects, simple corruptions)", "",
         "| method | AUC (clip score) | AUC noise | AUC frozen | AUC time warp | EER accuracy | AUC (worst window) | window AUC |",

@@ -103,3 +103,17 @@ def test_unknown_method_or_profile_is_refused(user_folder, tmp_path):
         training.train(user_folder, ["lstm"], tmp_path, progress=None, log=lambda m: None)
     with pytest.raises(Exception, match="expected a profile"):
         training.train(user_folder, ["hmm"], tmp_path, profile="huge", progress=None, log=lambda m: None)
+
+
+def test_one_persons_folder_is_split_by_clip(cmu_dir, tmp_path):
+    folder = tmp_path / "mine"
+    folder.mkdir()
+    (folder / "16.asf").symlink_to(cmu_dir / "subjects" / "16" / "16.asf")
+    for t in ("16_15", "16_16", "16_21", "16_22", "16_31"):
+        (folder / f"{t}.amc.xz").symlink_to(cmu_dir / "subjects" / "16" / f"{t}.amc.xz")
+    messages = []
+    written = training.train(folder, ["naive_bayes"], tmp_path / "out", jobs=1, profile="quick",
+                             progress=None, log=messages.append)
+    assert any("splitting by clip" in m for m in messages)
+    split = ensemble.load(written["naive_bayes"]).info["split"]
+    assert len(split["test"]) == 1 and len(split["validation"]) == 1 and len(split["train"]) == 3

@@ -1,0 +1,111 @@
+"""The scoring CLI's contract, run as other tools run it: a subprocess, JSON lines, exit statuses 0/1/2.
+
+Uses the shipped models (models/ at the repository root) and clips of a TEST subject (never trained on).
+"""
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from naturalness_addon.core.amc import format_amc, write_amc
+
+from .conftest import REPO, load_trial
+
+NATURAL = "02_01"  # a walk of test subject 02
+FIELDS = {"clip", "method", "score", "threshold", "natural", "models", "flagged_bones", "windows"}
+
+
+def run_score(*args, cwd=REPO):
+    proc = subprocess.run([sys.executable, "-m", "naturalness_addon", "score", *map(str, args)],
+                          capture_output=True, text=True, cwd=cwd, timeout=300)
+    return proc.returncode, [json.loads(line) for line in proc.stdout.splitlines() if line.startswith("{")], proc
+
+
+@pytest.fixture(scope="module")
+def clips(cmu_dir, tmp_path_factory):
+    """The natural clip, a copy with the right arm shaken hard over frames 201-440, and broken files."""
+    folder = tmp_path_factory.mktemp("clips")
+    (folder / "02.asf").symlink_to(cmu_dir / "subjects" / "02" / "02.asf")
+    natural = cmu_dir / "subjects" / "02" / f"{NATURAL}.amc.xz"
+    skeleton, motion = load_trial(NATURAL)
+    bad = motion.copy()
+    rng = np.random.default_rng(0)
+    inside = (bad.frame_numbers >= 201) & (bad.frame_numbers <= 440)
+    for bone in ("rhumerus", "rradius", "rwrist"):
+        bad.channels[bone][inside] += rng.normal(0.0, 25.0, bad.channels[bone][inside].shape)
+    write_amc(folder / "02_91.amc", bad)
+    (folder / "02_92.amc").write_bytes(np.random.default_rng(1).bytes(3000))
+    short = motion.take(slice(0, 100))
+    write_amc(folder / "02_93.amc.gz", short)
+    text = format_amc(motion).decode().splitlines()
+    at = [i for i, line in enumerate(text) if line.startswith("lfemur ")][50]
+    text[at] = "lfemur 0 nan 0"
+    (folder / "02_94.amc").write_text("\n".join(text) + "\n")
+    write_amc(folder / "02_95.amc.gz", motion)
+    return {"natural": natural, "shaken": folder / "02_91.amc", "garbage": folder / "02_92.amc",
+            "short": folder / "02_93.amc.gz", "nan": folder / "02_94.amc", "gz": folder / "02_95.amc.gz",
+            "folder": folder}
+
+
+def test_natural_clip_exits_0_with_every_field(clips):
+    status, lines, proc = run_score("--json", clips["natural"])
+    assert status == 0, proc.stderr
+    assert len(lines) == 1
+    result = lines[0]
+    assert FIELDS <= set(result)
+    assert result["clip"] == str(clips["natural"]) and result["method"] == "ens-hmm"
+    assert result["natural"] is True and result["score"] >= result["threshold"]
+    assert len(result["models"]) == 26 and min(result["models"].values()) == pytest.approx(result["score"])
+    assert isinstance(result["flagged_bones"], list) and isinstance(result["windows"], list)
+
+
+def test_shaken_arm_exits_1_and_names_the_arm_and_the_frames(clips):
+    status, lines, proc = run_score("--json", clips["shaken"])
+    assert status == 1, proc.stderr
+    result = lines[0]
+    assert result["natural"] is False and result["score"] < result["threshold"]
+    flagged = [b["bone"] for b in result["flagged_bones"]]
+    assert flagged and set(flagged[:3]) <= {"rhumerus", "rradius", "rwrist"}, flagged
+    scores = [b["score"] for b in result["flagged_bones"]]
+    assert scores == sorted(scores)  # worst first
+    assert result["windows"], "no flagged frame range"
+    for w in result["windows"]:
+        assert set(w) == {"start", "end", "score", "bones"} and 1 <= w["start"] <= w["end"]
+    # the shaken frames lie in a flagged window, and the flagged windows stay near them
+    assert any(w["start"] <= 300 <= w["end"] for w in result["windows"])
+    assert all(w["end"] >= 201 - 60 * 4 and w["start"] <= 440 + 60 * 4 for w in result["windows"])
+
+
+def test_a_bad_file_among_good_ones_exits_2_and_the_others_are_scored(clips):
+    status, lines, proc = run_score("--json", clips["natural"], clips["garbage"], clips["short"], clips["shaken"],
+                                    clips["nan"], clips["folder"] / "absent_01.amc", clips["gz"])
+    assert status == 2
+    assert [line["clip"] for line in lines] == [str(clips["natural"]), str(clips["shaken"]), str(clips["gz"])]
+    assert lines[2]["score"] == pytest.approx(lines[0]["score"], abs=1e-6)  # the same motion, gzipped AMC
+    errors = [line for line in proc.stderr.splitlines() if line.startswith("error:")]
+    assert len(errors) == 4
+    assert str(clips["garbage"]) in errors[0]
+    assert str(clips["short"]) in errors[1] and "at least" in errors[1]
+    assert str(clips["nan"]) in errors[2] and "finite" in errors[2]
+    assert "absent_01" in errors[3]
+
+
+def test_skeleton_that_is_not_cmus_is_an_error(clips, tmp_path):
+    asf = (clips["folder"] / "02.asf").read_text().replace("rfemur", "femur_r")
+    (tmp_path / "other.asf").write_text(asf)
+    status, lines, proc = run_score("--json", "--asf", tmp_path / "other.asf", clips["natural"])
+    assert status == 2 and not lines
+    assert "rfemur" in proc.stderr or "femur_r" in proc.stderr
+
+
+def test_human_readable_table_and_other_method(clips):
+    status, lines, proc = run_score("--method", "naive_bayes", clips["natural"])
+    assert status in (0, 1) and not lines
+    assert proc.stdout.count("\n") == 1 and "score" in proc.stdout and "threshold" in proc.stdout
+
+
+def test_missing_models_folder_is_an_error(clips, tmp_path):
+    status, lines, proc = run_score("--models", tmp_path, "--json", clips["natural"])
+    assert status == 2 and not lines and "train" in proc.stderr
