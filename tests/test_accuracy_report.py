@@ -227,3 +227,34 @@ def test_bench_refuses_the_repository_and_missing_models(tmp_path, capsys):
                  "--methods", "ens-hmm", "wobble"]) == 2
     err = capsys.readouterr().err
     assert "wobble (unknown)" in err and "ens-hmm (not trained)" in err
+
+
+def test_heat_colours_and_text_rendering():
+    from naturalness_addon.evaluation import plots
+
+    colours = plots.heat_colour(np.array([0.5, -1.0, -1.5, -3.0, -9.0, np.nan]), threshold=-1.0, worst=-3.0)
+    assert colours[0].tolist() == [0, 0, 0] and colours[1].tolist() == [0, 0, 0]  # natural: black
+    assert colours[2].tolist() == [255, 63, 0]  # a quarter of the way: red towards yellow
+    assert colours[3].tolist() == [255, 255, 0] and colours[4].tolist() == [255, 255, 0]  # most unnatural
+    assert colours[5].tolist() == [90, 90, 90]  # no score: grey
+    canvas = plots.Canvas(40, 20)
+    width = canvas.text(1, 1, "A1", scale=1)
+    assert width == 11
+    ink = np.argwhere(np.all(canvas.image == 0, axis=-1))
+    assert ink[:, 1].min() >= 1 and ink[:, 1].max() <= 11 and ink[:, 0].min() >= 1 and ink[:, 0].max() <= 7
+    assert (canvas.image[1:8, 1:6] == 0).all(axis=-1).sum() == plots.GLYPHS["A"].sum()
+
+
+def test_paired_and_limiting_members(scored):
+    _, manifest, results, summary, _ = scored
+    entries = {c["id"]: c for c in manifest["clips"]}
+    recs = results["ens-hmm"]
+    source = {(entries[r["id"]]["source_trial"], tuple(entries[r["id"]]["source_frames"])): r["score"]
+              for r in recs if entries[r["id"]]["kind"] == "natural"}
+    lower = [r["score"] < source[(entries[r["id"]]["source_trial"], tuple(entries[r["id"]]["source_frames"]))]
+             for r in recs if not entries[r["id"]]["natural"]]
+    assert summary["ens-hmm"]["paired"]["n"] == len(lower)
+    assert summary["ens-hmm"]["paired"]["share_below_source"] == pytest.approx(np.mean(lower))
+    shares = summary["ens-hmm"]["limiting_members_natural"]
+    assert sum(shares.values()) == pytest.approx(1.0)
+    assert list(shares.values()) == sorted(shares.values(), reverse=True)

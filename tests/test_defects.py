@@ -192,3 +192,24 @@ def test_bad_inputs_raise_clear_errors():
         d.make_defect("bad_transition", skeleton, motion, 1, np.random.default_rng(0))
     with pytest.raises(d.DefectError, match="at least"):
         d.make_defect("frozen_joint", skeleton, motion.take(slice(0, 100)), 1, np.random.default_rng(0))
+
+
+def test_knee_swing_out_moves_the_ankle_outwards():
+    skeleton, motion = _clip("49_01")
+    for seed in range(3):
+        result = d.knee_swing_out(skeleton, motion, 3, np.random.default_rng(seed))
+        side = result.truth.bones[0][0]
+        fk0, fk1 = forward_kinematics(skeleton, motion), forward_kinematics(skeleton, result.motion)
+        i = fk0.index(side + "tibia")
+        lateral = fk0.rotations[:, fk0.index("root"), :, 0]  # the pelvis's +x points to the subject's left
+        dx = np.einsum("fi,fi->f", fk1.ends[:, i] - fk0.ends[:, i], lateral)
+        worst = dx[np.argmax(np.abs(dx))]
+        assert (worst > 0.05) if side == "l" else (worst < -0.05)
+
+
+def test_pops_last_one_frame_at_30_hz():
+    skeleton, motion = _clip("02_05")
+    result = d.pops(skeleton, motion, 2, np.random.default_rng(1))
+    assert len(result.truth.frames) == 3
+    for a, b in result.truth.frames:
+        assert b - a + 1 == 4  # every 4-frame run holds exactly one frame of every decimation phase

@@ -35,6 +35,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     p.add_argument("--clips", type=int, default=None, help="natural clips to cut (default 60, quick 6)")
     p.add_argument("--per-kind", type=int, default=None, help="defective clips per kind and severity (default 4, quick 1)")
     p.add_argument("--clip-seconds", type=float, default=None, help="length of each clip (default 6, quick 4.5)")
+    p.add_argument("--suite", type=Path, default=None,
+                   help="score an existing suite (a folder with manifest.json) instead of generating one")
     p.add_argument("--bootstrap", type=int, default=1000, help="bootstrap resamples for the AUC interval (0: none)")
 
 
@@ -95,15 +97,18 @@ def run(args) -> int:
                                        ("subjects", tuple(args.subjects) if args.subjects else None))
                      if v is not None}
         config = suite.SuiteConfig.quick(**overrides) if args.quick else suite.SuiteConfig(**overrides)
-        print(f"generating the suite into {out / 'suite'} ...", file=sys.stderr)
-        manifest = suite.generate_suite(args.data, out / "suite", config, models_dir=args.models_dir,
-                                        progress=_progress)
-        manifest = suite.load_manifest(out / "suite")
+        if args.suite:
+            manifest = suite.load_manifest(args.suite)
+            print(f"scoring the existing suite {args.suite}", file=sys.stderr)
+        else:
+            print(f"generating the suite into {out / 'suite'} ...", file=sys.stderr)
+            suite.generate_suite(args.data, out / "suite", config, models_dir=args.models_dir, progress=_progress)
+            manifest = suite.load_manifest(out / "suite")
         print(f"scoring {len(manifest['clips'])} clips with {', '.join(methods)} ...", file=sys.stderr)
         scorers = benchmark.method_scorers(methods, args.models_dir)
         results = benchmark.score_suite(manifest, {m: s for m, (s, _) in scorers.items()}, progress=_progress)
         summary = benchmark.summarise(manifest, results, infos={m: i for m, (_, i) in scorers.items()},
-                                      bootstrap=args.bootstrap, seed=config.seed)
+                                      bootstrap=args.bootstrap, seed=manifest["config"]["seed"])
         command = "python -m naturalness_addon bench accuracy" + "".join(f" {a}" for a in sys.argv[3:]) \
             if sys.argv[1:3] == ["bench", "accuracy"] else "python -m naturalness_addon bench accuracy"
         meta = {"command": command, "date": datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M UTC"),

@@ -158,6 +158,8 @@ def summarise(manifest: dict, results: dict[str, list[dict]], *, infos: dict | N
                     item["by_severity"][str(s)] = {"n": int(ms.sum()), "auc": _auc(positives, scores[ms]),
                                                    "accuracy_at_eer": _share(correct[ms])}
             summary["by_kind"][kind] = item
+        summary["paired"] = _paired(ok, entries)
+        summary["limiting_members_natural"] = _limiting_members(ok, entries)
         summary["localisation"] = _localisation(ok, entries)
         summary["members"] = _member_rocs(ok, labels)
         out[name] = summary
@@ -168,6 +170,36 @@ def _auc(positives: np.ndarray, negatives: np.ndarray) -> float | None:
     if positives.size == 0 or negatives.size == 0:
         return None
     return mx.roc_auc(np.r_[np.ones(positives.size), np.zeros(negatives.size)], np.r_[positives, negatives])
+
+
+def _source_key(entry: dict) -> tuple:
+    return entry["source_trial"], tuple(entry["source_frames"])
+
+
+def _paired(records: list[dict], entries: dict) -> dict:
+    """Each altered clip against its own natural source clip: the share that scores lower. Free of the
+    spread between natural clips (people, behaviours), it says whether a method sees the defect at all."""
+    natural = {_source_key(entries[r["id"]]): r["score"] for r in records if entries[r["id"]]["kind"] == "natural"}
+    lower: dict[str, list[bool]] = {}
+    for r in records:
+        e = entries[r["id"]]
+        if e["kind"] == "natural" or _source_key(e) not in natural:
+            continue
+        lower.setdefault(e["kind"], []).append(r["score"] < natural[_source_key(e)])
+    negatives = [x for k, v in lower.items() if not dfx.DEFECTS[k].natural for x in v]
+    return {"n": len(negatives), "share_below_source": float(np.mean(negatives)) if negatives else None,
+            "by_kind": {k: float(np.mean(v)) for k, v in lower.items()}}
+
+
+def _limiting_members(records: list[dict], entries: dict) -> dict[str, float]:
+    """On natural clips, how often each member gives the clip's (minimum) score: the members that decide
+    a natural clip's verdict, most often first."""
+    counts: dict[str, int] = {}
+    natural = [r for r in records if entries[r["id"]]["natural"] and len(r["models"]) > 1]
+    for r in natural:
+        worst = min(r["models"], key=lambda g: r["models"][g])
+        counts[worst] = counts.get(worst, 0) + 1
+    return {g: c / len(natural) for g, c in sorted(counts.items(), key=lambda kv: -kv[1])}
 
 
 def _localisation(records: list[dict], entries: dict) -> dict:

@@ -223,6 +223,18 @@ def render_markdown(manifest: dict, summary: dict, meta: dict, figures: dict) ->
         lines += ["", "Defects (the generators of `naturalness_addon/evaluation/defects.py`):", ""]
         for kind, spec in dfx.DEFECTS.items():
             lines.append(f"- `{kind}` ({spec.category}): {spec.description}")
+        lines += ["", "## Diagnostics", "",
+                  "Paired: the share of altered clips that score below their own natural source clip (a method "
+                  "that sees a defect at all lowers the score, whatever the clip). Limiting members: on natural "
+                  "clips, the members whose score is the clip's minimum (eq. 3.2), most often first; a member that "
+                  "limits many natural clips of unseen subjects sets the false-alarm rate.", "",
+                  "| Method | Paired, all defects | Paired by kind | Limiting members on natural clips |", "|---|---|---|---|"]
+        for m, s in scored.items():
+            paired = s.get("paired") or {}
+            by_kind = ", ".join(f"{k} {_pct(v)}" for k, v in (paired.get("by_kind") or {}).items())
+            limiting = ", ".join(f"{g} {_pct(v)}" for g, v in list((s.get("limiting_members_natural") or {}).items())[:6])
+            lines.append(f"| {METHOD_LABELS.get(m, m)} | {_pct(paired.get('share_below_source'))} | {by_kind or '—'} "
+                         f"| {limiting or '—'} |")
         lines += ["", "## At the shipped thresholds", "",
                   "The thresholds that ship with each method (set on validation subjects at training time), "
                   "rather than the EER point of this suite: what a user of the add-on gets.", "",
