@@ -12,7 +12,8 @@ import importlib
 import bpy
 
 #: Blender-layer modules with something to register, in order (panels after the operators they call).
-MODULES = ("operators_io", "panel")
+MODULES = ("operators_io", "panel",
+           "results", "scoring_ops", "panel_scoring", "limit_overlay", "cli_command")  # the scoring workflow
 
 _done: list[tuple[str, object]] = []  # ("class", cls) | ("menu", (type, fn)) | ("prop", (type, attr))
 

@@ -1,0 +1,175 @@
+"""Sub-panels of the "Naturalness" sidebar tab: scoring (method, models, verdict), flagged bones (a list;
+clicking selects the bone), flagged frames, training on your own clips, and the joint-limit tools."""
+from __future__ import annotations
+
+import bpy
+
+from .panel import NaturalnessSubPanel
+
+
+def _armature_action(context):
+    obj = context.active_object
+    if obj is None or obj.type != "ARMATURE":
+        return None, None
+    adt = obj.animation_data
+    return obj, (adt.action if adt is not None else None)
+
+
+def _stored(context):
+    from . import results
+
+    _, action = _armature_action(context)
+    return results.get(action)
+
+
+class NATURALNESS_UL_bones(bpy.types.UIList):
+    """Flagged bones, worst first, with their colour and score."""
+
+    def draw_item(self, context, layout, data, item, icon, active_data, active_property, index=0, flt_flag=0):
+        row = layout.row(align=True)
+        swatch = row.row()
+        swatch.ui_units_x = 1.2
+        swatch.prop(item, "colour", text="")
+        row.label(text=item.name, icon="BONE_DATA")
+        row.label(text=f"{item.score:.2f}")
+
+
+class NATURALNESS_UL_ranges(bpy.types.UIList):
+    def draw_item(self, context, layout, data, item, icon, active_data, active_property, index=0, flt_flag=0):
+        row = layout.row(align=True)
+        row.label(text=f"{item.start}-{item.end}", icon="MARKER_HLT")
+        row.label(text=f"{item.score:.2f}")
+        row.label(text=item.bones or "-")
+
+
+class NATURALNESS_PT_scoring(NaturalnessSubPanel, bpy.types.Panel):
+    bl_idname = "NATURALNESS_PT_scoring"
+    bl_label = "Score"
+
+    def draw(self, context):
+        s = context.scene.naturalness_scoring
+        layout = self.layout
+        col = layout.column(align=True)
+        col.prop(s, "method")
+        col.prop(s, "model_source", expand=True)
+        if s.model_source == "USER":
+            col.prop(s, "user_models_dir", text="")
+        row = layout.row(align=True)
+        row.scale_y = 1.3
+        row.operator("naturalness.score", icon="PLAY")
+        row.operator("naturalness.clear", text="", icon="X")
+        stored = _stored(context)
+        if stored is None:
+            layout.label(text="Not scored yet", icon="INFO")
+            return
+        box = layout.box()
+        verdict = box.row()
+        verdict.alert = not stored.natural
+        verdict.label(text="Natural" if stored.natural else "Unnatural",
+                      icon="CHECKMARK" if stored.natural else "ERROR")
+        box.label(text=f"Score {stored.score:.2f}  (threshold {stored.threshold:.2f})")
+        box.label(text=f"{stored.method}, frames {stored.first_frame}-{stored.last_frame}")
+
+
+class NATURALNESS_PT_bones(NaturalnessSubPanel, bpy.types.Panel):
+    bl_idname = "NATURALNESS_PT_bones"
+    bl_label = "Flagged Bones"
+
+    @classmethod
+    def poll(cls, context):
+        return _stored(context) is not None
+
+    def draw(self, context):
+        stored = _stored(context)
+        if not len(stored.bones):
+            self.layout.label(text="No bone below the threshold")
+            return
+        self.layout.template_list("NATURALNESS_UL_bones", "", stored, "bones", stored, "bone_index", rows=4)
+
+
+class NATURALNESS_PT_frames(NaturalnessSubPanel, bpy.types.Panel):
+    bl_idname = "NATURALNESS_PT_frames"
+    bl_label = "Flagged Frames"
+
+    @classmethod
+    def poll(cls, context):
+        return _stored(context) is not None
+
+    def draw(self, context):
+        stored = _stored(context)
+        layout = self.layout
+        if not len(stored.ranges):
+            layout.label(text="No frame range below the threshold")
+            return
+        layout.template_list("NATURALNESS_UL_ranges", "", stored, "ranges", stored, "range_index", rows=3)
+        layout.operator("naturalness.next_flagged_range", icon="FRAME_NEXT")
+        layout.label(text="Curve: Graph Editor, object property 'naturalness'", icon="GRAPH")
+
+
+class NATURALNESS_PT_training(NaturalnessSubPanel, bpy.types.Panel):
+    bl_idname = "NATURALNESS_PT_training"
+    bl_label = "Train on My Clips"
+    bl_options = {"DEFAULT_CLOSED"}
+
+    def draw(self, context):
+        s = context.scene.naturalness_scoring
+        col = self.layout.column(align=True)
+        col.prop(s, "train_data_dir")
+        col.prop(s, "user_models_dir")
+        row = col.row(align=True)
+        row.prop(s, "train_profile", text="")
+        row.prop(s, "train_all_methods")
+        col.prop(s, "train_jobs")
+        col.operator("naturalness.train_models", icon="EXPERIMENTAL")
+        if s.train_status:
+            col.prop(s, "train_progress", slider=True)
+            col.label(text=s.train_status)
+
+
+class NATURALNESS_PT_limits(NaturalnessSubPanel, bpy.types.Panel):
+    bl_idname = "NATURALNESS_PT_limits"
+    bl_label = "Joint Limits"
+    bl_options = {"DEFAULT_CLOSED"}
+
+    def draw(self, context):
+        from . import live_readout
+        from .action_source import is_imported
+        from .scoring_ops import limits_path
+
+        s = context.scene.naturalness_scoring
+        layout = self.layout
+        layout.prop(s, "limits_file")
+        row = layout.row(align=True)
+        row.prop(s, "show_limit_overlay", toggle=True, icon="OVERLAY")
+        row.prop(s, "widget_scale")
+        row = layout.row(align=True)
+        row.operator("naturalness.make_limit_widgets", icon="MESH_UVSPHERE")
+        row.operator("naturalness.apply_hard_limits", icon="CONSTRAINT_BONE")
+        obj = context.active_object
+        if not is_imported(obj):
+            return
+        try:
+            limits = live_readout.cached_limits(limits_path(s))
+        except Exception as exc:  # noqa: BLE001 - a bad file is shown, not raised in a draw call
+            layout.label(text=str(exc)[:80], icon="ERROR")
+            return
+        if limits is None:
+            layout.label(text="No joint-limits file", icon="INFO")
+            return
+        rows = live_readout.readout(obj, limits, live_readout.selected_joints(obj))
+        if not rows:
+            layout.label(text="Select a joint to see where it sits")
+        col = layout.column(align=True)
+        for r in rows:
+            line = col.row()
+            line.alert = bool(r["outside_2_sigma"])
+            parts = []
+            if r["kind"]["swing"]:
+                parts.append(f"swing {r['swing_distance']:.1f}σ ({r['swing_percentile']:.0f}%)")
+            if r["kind"]["twist"]:
+                parts.append(f"twist {r['twist_z']:+.1f}σ ({r['twist_percentile']:.0f}%)")
+            line.label(text=f"{r['bone']}: " + ", ".join(parts), icon="ERROR" if line.alert else "BONE_DATA")
+
+
+CLASSES = (NATURALNESS_UL_bones, NATURALNESS_UL_ranges, NATURALNESS_PT_scoring, NATURALNESS_PT_bones,
+           NATURALNESS_PT_frames, NATURALNESS_PT_training, NATURALNESS_PT_limits)

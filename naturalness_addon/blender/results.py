@@ -1,0 +1,134 @@
+"""A scoring result stored WITH the action (``Action.naturalness``), so it is saved in the .blend and comes
+back on reopening: the verdict, the flagged bones with their scores and colours, the flagged frame ranges
+(Blender frames), and what produced it (method, model folder, the armature it was read from).
+"""
+from __future__ import annotations
+
+import json
+
+import bpy
+from bpy.props import (BoolProperty, CollectionProperty, FloatProperty, FloatVectorProperty, IntProperty,
+                       PointerProperty, StringProperty)
+
+
+def _select_bone(self, context):
+    """Clicking a row of the bone list selects that bone (and makes it active) on the scored armature."""
+    result = self.id_data.naturalness if isinstance(self.id_data, bpy.types.Action) else None
+    if result is None or not (0 <= result.bone_index < len(result.bones)):
+        return
+    obj = bpy.data.objects.get(result.armature)
+    name = result.bones[result.bone_index].name
+    if obj is None or obj.type != "ARMATURE" or name not in obj.pose.bones:
+        return
+    for pose_bone in obj.pose.bones:
+        pose_bone.select = pose_bone.name == name
+    obj.data.bones.active = obj.data.bones[name]
+
+
+class NaturalnessBoneScore(bpy.types.PropertyGroup):
+    name: StringProperty(name="Bone", description="Blender bone")
+    asf_bone: StringProperty(name="ASF Bone", description="CMU/ASF bone name the scorer used")
+    score: FloatProperty(name="Score", description="Normalised score (lower is less natural)")
+    colour: FloatVectorProperty(name="Colour", size=4, subtype="COLOR", min=0.0, max=1.0,
+                                default=(1.0, 0.0, 0.0, 1.0))
+
+
+class NaturalnessRange(bpy.types.PropertyGroup):
+    start: IntProperty(name="Start", description="First flagged Blender frame")
+    end: IntProperty(name="End", description="Last flagged Blender frame")
+    score: FloatProperty(name="Score", description="Lowest window score in the range")
+    bones: StringProperty(name="Bones", description="Bones named in the range, worst first (ASF names)")
+
+
+class NaturalnessResult(bpy.types.PropertyGroup):
+    scored: BoolProperty(name="Scored", default=False)
+    method: StringProperty(name="Method")
+    models_dir: StringProperty(name="Models", subtype="DIR_PATH")
+    armature: StringProperty(name="Armature", description="The object the action was scored on")
+    source_kind: StringProperty(name="Source", description="imported: ASF armature; mapped: CMU-named bones")
+    score: FloatProperty(name="Score")
+    threshold: FloatProperty(name="Threshold")
+    window_threshold: FloatProperty(name="Window Threshold")
+    natural: BoolProperty(name="Natural")
+    group_scores: StringProperty(name="Group Scores", description="JSON: feature group -> normalised score")
+    first_frame: IntProperty(name="First Frame")
+    last_frame: IntProperty(name="Last Frame")
+    curve_property: StringProperty(name="Curve Property", description="Armature custom property keyed per frame")
+    bones: CollectionProperty(type=NaturalnessBoneScore)
+    bone_index: IntProperty(name="Bone", default=-1, update=_select_bone)
+    ranges: CollectionProperty(type=NaturalnessRange)
+    range_index: IntProperty(name="Range", default=-1)
+
+
+def get(action):
+    """The stored result of ``action`` (a NaturalnessResult), or None if it was never scored."""
+    if action is None:
+        return None
+    result = getattr(action, "naturalness", None)
+    return result if (result is not None and result.scored) else None
+
+
+def store(action, result, source, *, obj, models_dir: str, colours: dict, curve_property: str) -> None:
+    """Write a ``scoring.ScoreResult`` (its frames already Blender frames) onto ``action``."""
+    stored = action.naturalness
+    clear(action)
+    stored.scored = True
+    stored.method = result.method
+    stored.models_dir = str(models_dir or "")
+    stored.armature = obj.name
+    stored.source_kind = source.kind
+    stored.score = float(_finite(result.score))
+    stored.threshold = float(result.threshold)
+    stored.window_threshold = float(result.window_threshold)
+    stored.natural = bool(result.natural)
+    stored.group_scores = json.dumps({g: _finite(s) for g, s in result.models.items()})
+    frames = result.frame_numbers
+    stored.first_frame = int(frames[0]) if len(frames) else 0
+    stored.last_frame = int(frames[-1]) if len(frames) else 0
+    stored.curve_property = curve_property
+    named = {b["bone"]: b["score"] for b in result.flagged_bones}
+    for asf_bone, colour in colours.items():  # the coloured bones: flagged ones, or the worst window's
+        if asf_bone not in named:
+            named[asf_bone] = result.window_threshold
+    for asf_bone, score in sorted(named.items(), key=lambda kv: kv[1]):
+        item = stored.bones.add()
+        item.asf_bone = asf_bone
+        item.name = source.blender_bone(asf_bone) or asf_bone
+        item.score = float(_finite(score))
+        item.colour = colours.get(asf_bone, (1.0, 0.0, 0.0, 1.0))
+    for window in result.windows:
+        item = stored.ranges.add()
+        item.start, item.end = int(window["start"]), int(window["end"])
+        item.score = float(_finite(window["score"]))
+        item.bones = ", ".join(source.blender_bone(b) or b for b in window["bones"])
+    stored.bone_index = -1
+    stored.range_index = 0 if len(stored.ranges) else -1
+
+
+def clear(action) -> None:
+    stored = action.naturalness
+    stored.bones.clear()
+    stored.ranges.clear()
+    stored.scored = False
+    stored.natural = False
+    stored.score = stored.threshold = stored.window_threshold = 0.0
+    stored.group_scores = ""
+    stored.bone_index = stored.range_index = -1
+
+
+def group_scores(stored) -> dict[str, float]:
+    try:
+        return json.loads(stored.group_scores or "{}")
+    except json.JSONDecodeError:
+        return {}
+
+
+def _finite(x: float) -> float:
+    x = float(x)
+    if x != x:
+        return 0.0
+    return max(min(x, 1e30), -1e30)
+
+
+CLASSES = (NaturalnessBoneScore, NaturalnessRange, NaturalnessResult)
+PROPERTIES = (("Action", "naturalness", PointerProperty(type=NaturalnessResult)),)

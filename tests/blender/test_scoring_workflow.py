@@ -1,0 +1,368 @@
+"""The scoring workflow in Blender: import a real clip, corrupt one limb in Blender, score, and check the
+colours, markers, curve, renders, operators, foreign CMU-named armatures, saving and reopening."""
+from __future__ import annotations
+
+import math
+
+import bpy
+import numpy as np
+import pytest
+from bpy_extras.object_utils import world_to_camera_view
+from mathutils import Vector
+
+import naturalness_addon
+from naturalness_addon.blender import (action_source, bone_colours, import_asf_amc, markers, registration, render,
+                                       results, scoring_ops)
+from tests.tiny_method import LEFT_ARM, NATURAL, save_tiny_method, subject_dir
+
+CORRUPT = (900, 1140)  # Blender frames = clip frames (imported at 120 fps from frame 1)
+
+
+def fresh():
+    bpy.ops.wm.read_factory_settings(use_empty=True)
+    if not registration._done:
+        naturalness_addon.register()
+    return bpy.context
+
+
+@pytest.fixture(scope="module")
+def models(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("models")
+    save_tiny_method(folder)
+    return folder
+
+
+def import_clip(context, models):
+    subject = subject_dir()
+    obj = import_asf_amc.load(context, asf_path=subject / f"{NATURAL.split('_')[0]}.asf",
+                              amc_paths=[subject / f"{NATURAL}.amc.xz"], frame_rate_mode="SET_SCENE_FPS").armature
+    s = context.scene.naturalness_scoring
+    s.model_source, s.user_models_dir, s.method = "USER", str(models), "ens-hmm"
+    return obj
+
+
+def channelbag(obj):
+    return obj.animation_data.action.layers[0].strips[0].channelbag(obj.animation_data.action_slot)
+
+
+def corrupt_in_blender(obj, bones=LEFT_ARM, frames=CORRUPT, degrees=35.0, seed=3):
+    """Noise on the keyed rotation values of ``bones`` over ``frames``: what a bad edit looks like."""
+    rng = np.random.default_rng(seed)
+    for curve in channelbag(obj).fcurves:
+        if "rotation" not in curve.data_path or not any(f'"{b}"' in curve.data_path for b in bones):
+            continue
+        keys = curve.keyframe_points
+        co = np.empty(2 * len(keys), dtype=np.float32)
+        keys.foreach_get("co", co)
+        co = co.reshape(-1, 2)
+        inside = (co[:, 0] >= frames[0]) & (co[:, 0] <= frames[1])
+        scale = math.radians(degrees) if "euler" in curve.data_path else 0.3
+        co[inside, 1] += rng.normal(0.0, scale, int(inside.sum()))
+        keys.foreach_set("co", co.ravel())
+        curve.update()
+
+
+@pytest.fixture
+def scored(models):
+    """An imported clip, scored natural, then corrupted on the left arm in Blender and scored again."""
+    context = fresh()
+    obj = import_clip(context, models)
+    assert bpy.ops.naturalness.score() == {"FINISHED"}
+    first = results.get(obj.animation_data.action)
+    assert first.natural and len(first.bones) == 0 and len(first.ranges) == 0
+    assert bone_colours.coloured_bones(obj) == {} and not markers.flagged_frames(context.scene)
+    corrupt_in_blender(obj)
+    assert bpy.ops.naturalness.score() == {"FINISHED"}
+    yield context, obj
+    fresh()
+
+
+def test_the_corrupted_limb_is_coloured_and_the_rest_is_not(scored):
+    context, obj = scored
+    stored = results.get(obj.animation_data.action)
+    assert not stored.natural and stored.score < stored.threshold and stored.method == "ens-hmm"
+    flagged = [b.name for b in stored.bones]
+    assert flagged and set(flagged) <= set(LEFT_ARM)
+    coloured = bone_colours.coloured_bones(obj)
+    assert set(coloured) == set(flagged)
+    for name, rgb in coloured.items():
+        assert rgb[0] > 0.5 and rgb[2] < 0.1  # red to yellow: red high, no blue
+    untouched = [pb for pb in obj.pose.bones if pb.name not in LEFT_ARM]
+    assert all(pb.color.palette == "DEFAULT" for pb in untouched)
+    # worst (lowest score) is the yellowest: more green than the others
+    worst = min(stored.bones, key=lambda b: b.score)
+    assert all(worst.colour[1] >= b.colour[1] for b in stored.bones)
+
+
+def test_markers_and_curve_land_on_the_corrupted_frames(scored):
+    context, obj = scored
+    ranges = markers.flagged_frames(context.scene)
+    assert ranges and all(a <= CORRUPT[1] and b >= CORRUPT[0] for a, b in ranges)  # every range meets the damage
+    assert any(a <= CORRUPT[0] + 60 and b >= CORRUPT[1] - 60 for a, b in ranges)  # and one covers it
+    assert all(b - a < 900 for a, b in ranges)  # localised: not the whole 1854-frame clip
+    stored = results.get(obj.animation_data.action)
+    assert [(r.start, r.end) for r in stored.ranges] == ranges
+    inside, outside = markers.curve_values(obj, obj.animation_data.action, [1020, 200])
+    assert inside < stored.window_threshold < outside
+    # the curve is an F-curve of the action the Graph Editor shows
+    assert channelbag(obj).fcurves.find(markers.CURVE_PATH) is not None
+    # next flagged range jumps the playhead, wrapping around
+    context.scene.frame_set(1)
+    assert bpy.ops.naturalness.next_flagged_range() == {"FINISHED"}
+    assert context.scene.frame_current == ranges[0][0]
+    context.scene.frame_set(1800)
+    assert bpy.ops.naturalness.next_flagged_range() == {"FINISHED"}
+    assert context.scene.frame_current == ranges[0][0]
+
+
+def test_clicking_a_listed_bone_selects_it(scored):
+    _, obj = scored
+    stored = results.get(obj.animation_data.action)
+    stored.bone_index = 0
+    name = stored.bones[0].name
+    assert obj.data.bones.active.name == name
+    assert [pb.name for pb in obj.pose.bones if pb.select] == [name]
+
+
+def test_clear_restores_colours_and_removes_markers_and_curve(scored):
+    context, obj = scored
+    obj.pose.bones["head"].color.palette = "THEME04"  # the animator's own colour stays untouched
+    assert bpy.ops.naturalness.clear() == {"FINISHED"}
+    assert all(pb.color.palette == "DEFAULT" for pb in obj.pose.bones if pb.name != "head")
+    assert obj.pose.bones["head"].color.palette == "THEME04"
+    assert not markers.flagged_frames(context.scene) and not len(context.scene.timeline_markers)
+    assert channelbag(obj).fcurves.find(markers.CURVE_PATH) is None
+    assert results.get(obj.animation_data.action) is None
+    assert not bpy.ops.naturalness.clear.poll() and not bpy.ops.naturalness.next_flagged_range.poll()
+
+
+def test_editing_back_and_scoring_again_updates_everything(scored):
+    context, obj = scored
+    obj.pose.bones["lradius"].color.palette = "DEFAULT"
+    # undo the damage by reimporting the clean values into the same action's curves
+    clean = import_asf_amc.load(context, asf_path=subject_dir() / "02.asf",
+                                amc_paths=[subject_dir() / f"{NATURAL}.amc.xz"], frame_rate_mode="SET_SCENE_FPS").armature
+    source = {c.data_path + str(c.array_index): c for c in channelbag(clean).fcurves}
+    for curve in channelbag(obj).fcurves:
+        twin = source.get(curve.data_path + str(curve.array_index))
+        if twin is not None:
+            co = np.empty(2 * len(twin.keyframe_points), dtype=np.float32)
+            twin.keyframe_points.foreach_get("co", co)
+            curve.keyframe_points.foreach_set("co", co)
+            curve.update()
+    bpy.data.objects.remove(clean)
+    context.view_layer.objects.active = obj
+    assert bpy.ops.naturalness.score() == {"FINISHED"}
+    stored = results.get(obj.animation_data.action)
+    assert stored.natural and len(stored.bones) == 0
+    assert bone_colours.coloured_bones(obj) == {} and not markers.flagged_frames(context.scene)
+
+
+def test_results_survive_saving_and_reopening(scored, tmp_path):
+    context, obj = scored
+    before = results.get(obj.animation_data.action)
+    want = ([(b.name, round(b.score, 4)) for b in before.bones], [(r.start, r.end) for r in before.ranges],
+            round(before.score, 4), before.natural)
+    path, name = tmp_path / "scored.blend", obj.name
+    bpy.ops.wm.save_as_mainfile(filepath=str(path))
+    bpy.ops.wm.read_factory_settings(use_empty=True)
+    naturalness_addon.register()  # factory settings drop the add-on; the file's data does not need it
+    bpy.ops.wm.open_mainfile(filepath=str(path))
+    obj = bpy.data.objects[name]
+    after = results.get(obj.animation_data.action)
+    assert after is not None
+    assert ([(b.name, round(b.score, 4)) for b in after.bones], [(r.start, r.end) for r in after.ranges],
+            round(after.score, 4), after.natural) == want
+    assert set(bone_colours.coloured_bones(obj)) == {b for b, _ in want[0]}
+    assert markers.flagged_frames(bpy.context.scene) == want[1]
+
+
+def _flag_pixels(px):
+    r, g, b = px[..., 0], px[..., 1], px[..., 2]
+    return (r > 0.35) & (b < 0.45 * r) & (g < 1.1 * r)
+
+
+def _pixels(path):
+    image = bpy.data.images.load(str(path))
+    try:
+        w, h = image.size
+        return np.array(image.pixels[:]).reshape(h, w, 4)[::-1]
+    finally:
+        bpy.data.images.remove(image)
+
+
+@pytest.mark.parametrize("engine", ["workbench", "eevee"])
+def test_renders_show_the_flagged_limb_in_its_colours(scored, tmp_path, engine):
+    context, obj = scored
+    scene = context.scene
+    puppet = render.build_puppet(obj, segments=8, rings=2)
+    stored = results.get(obj.animation_data.action)
+    bone_colours.colour_puppets(obj, {b.name: tuple(b.colour) for b in stored.bones})
+    scene.frame_set(1000)
+    camera = render.setup_stage(scene, [puppet])
+    size = 96 if engine == "eevee" else 160
+    out = render.render_still(scene, tmp_path / f"{engine}.png", engine=engine, resolution=(size, size), samples=1)
+    px = _pixels(out)
+    flag = _flag_pixels(px)
+    assert flag.sum() > 4
+    rows, cols = np.nonzero(flag)
+    elbow = obj.matrix_world @ obj.pose.bones["lradius"].head
+    u, v, _ = world_to_camera_view(scene, camera, elbow)
+    assert abs(cols.mean() - u * size) < 0.25 * size and abs(rows.mean() - (1 - v) * size) < 0.25 * size
+    # back to neutral: the flag colours are gone from the picture
+    bone_colours.colour_puppets(obj, {})
+    out = render.render_still(scene, tmp_path / f"{engine}_clear.png", engine=engine, resolution=(size, size),
+                              samples=1)
+    assert _flag_pixels(_pixels(out)).sum() == 0
+
+
+# ---------------------------------------------------------------------------------------- operators
+def reported_error(operator) -> str:
+    """Run ``operator``; the message of the ERROR it reported (bpy.ops turns an ERROR report into a
+    RuntimeError for Python callers: the operator itself returned CANCELLED, it did not raise)."""
+    with pytest.raises(RuntimeError) as info:
+        operator()
+    message = str(info.value)
+    assert message.startswith("Error: ") and "Traceback" not in message
+    return message
+
+
+def test_operators_poll_and_report_errors_instead_of_raising(models, tmp_path):
+    context = fresh()
+    assert not bpy.ops.naturalness.score.poll()  # nothing selected
+    obj = import_clip(context, models)
+    assert bpy.ops.naturalness.score.poll() and not bpy.ops.naturalness.clear.poll()
+    s = context.scene.naturalness_scoring
+    s.user_models_dir = str(tmp_path / "no_models_here")
+    assert "expected a trained model file" in reported_error(bpy.ops.naturalness.score)
+    assert results.get(obj.animation_data.action) is None and not len(context.scene.timeline_markers)
+    s.user_models_dir = ""
+    assert "expected a model folder" in reported_error(bpy.ops.naturalness.score)
+    s.model_source = "SHIPPED"
+    s.method, s.user_models_dir = "ens-hmm", str(models)
+    with pytest.raises(Exception, match="expected a trained model file|model"):
+        scoring_ops.score_action(context, obj, models_folder=str(tmp_path / "none"))
+    obj.animation_data.action = None
+    assert not bpy.ops.naturalness.score.poll()
+    fresh()
+
+
+def _foreign_copy(context, obj, roll_degrees=30.0, rename=True):
+    """A CMU-BVH-named copy of ``obj`` with other bone rolls and the same motion, keyed as quaternions."""
+    from naturalness_addon.core.rotations import matrix_to_quat
+
+    bvh = {"root": "Hips", "lhipjoint": "LHipJoint", "lfemur": "LeftUpLeg", "ltibia": "LeftLeg", "lfoot": "LeftFoot",
+           "ltoes": "LeftToeBase", "rhipjoint": "RHipJoint", "rfemur": "RightUpLeg", "rtibia": "RightLeg",
+           "rfoot": "RightFoot", "rtoes": "RightToeBase", "lowerback": "LowerBack", "upperback": "Spine",
+           "thorax": "Spine1", "lowerneck": "Neck", "upperneck": "Neck1", "head": "Head",
+           "lclavicle": "LeftShoulder", "lhumerus": "LeftArm", "lradius": "LeftForeArm", "lwrist": "LeftHand",
+           "lhand": "LeftFingerBase", "lfingers": "LeftHandIndex1", "lthumb": "LThumb",
+           "rclavicle": "RightShoulder", "rhumerus": "RightArm", "rradius": "RightForeArm", "rwrist": "RightHand",
+           "rhand": "RightFingerBase", "rfingers": "RightHandIndex1", "rthumb": "RThumb"}
+    assert all(action_source.BVH_NAMES[v.lower()] == k for k, v in bvh.items())
+    data = bpy.data.armatures.new("BVH")
+    copy = bpy.data.objects.new("BVH", data)
+    context.scene.collection.objects.link(copy)
+    context.view_layer.objects.active = copy
+    bpy.ops.object.mode_set(mode="EDIT")
+    for bone in obj.data.bones:
+        edit = data.edit_bones.new(bvh[bone.name] if rename else bone.name)
+        edit.head, edit.tail = bone.head_local, bone.tail_local
+        edit.roll = math.radians(roll_degrees)
+    for bone in obj.data.bones:
+        if bone.parent is not None:
+            key = (lambda n: bvh[n] if rename else n)
+            data.edit_bones[key(bone.name)].parent = data.edit_bones[key(bone.parent.name)]
+    bpy.ops.object.mode_set(mode="OBJECT")
+    # same motion: keep each bone's rotation relative to rest in armature space, B P B^-1
+    frames = np.arange(1, 1855)
+    action = bpy.data.actions.new("bvh_take")
+    slot = action.slots.new(id_type="OBJECT", name=copy.name)
+    from bpy_extras import anim_utils
+
+    bag = anim_utils.action_ensure_channelbag_for_slot(action, slot)
+    copy.animation_data_create().action = action
+    copy.animation_data.action_slot = slot
+    originals = {}
+    for pb in obj.pose.bones:
+        originals[pb.name] = []
+    for f in frames:
+        context.scene.frame_set(int(f))
+        for pb in obj.pose.bones:
+            originals[pb.name].append(np.array(pb.matrix_basis, dtype=np.float64))
+    for pb in obj.pose.bones:
+        b_old = np.array(obj.data.bones[pb.name].matrix_local)[:3, :3]
+        target = copy.pose.bones[bvh[pb.name] if rename else pb.name]
+        b_new = np.array(copy.data.bones[target.name].matrix_local)[:3, :3]
+        basis = np.stack(originals[pb.name])
+        rot = np.einsum("ij,fjk,kl->fil", b_new.T @ b_old, basis[:, :3, :3], b_old.T @ b_new)
+        q = matrix_to_quat(rot)
+        target.rotation_mode = "QUATERNION"
+        path = f'pose.bones["{target.name}"]'
+        channels = [("rotation_quaternion", i, q[:, i]) for i in range(4)]
+        if pb.parent is None:
+            loc = basis[:, :3, 3] @ (b_new.T @ b_old).T
+            channels += [("location", i, loc[:, i]) for i in range(3)]
+        for prop, i, values in channels:
+            curve = bag.fcurves.new(f"{path}.{prop}", index=i)
+            curve.keyframe_points.add(len(frames))
+            curve.keyframe_points.foreach_set("co", np.column_stack([frames, values]).astype(np.float32).ravel())
+            curve.update()
+    return copy
+
+
+def test_cmu_named_armatures_from_other_importers_are_mapped(scored):
+    context, obj = scored
+    want = results.get(obj.animation_data.action)
+    copy = _foreign_copy(context, obj)
+    context.scene.frame_set(1)
+    source = action_source.action_source(copy)
+    assert source.kind == "mapped" and source.bones["lhumerus"] == "LeftArm"
+    assert bpy.ops.naturalness.score() == {"FINISHED"}
+    got = results.get(copy.animation_data.action)
+    assert got.natural == want.natural and got.score == pytest.approx(want.score, rel=0.05, abs=0.05)
+    assert {b.name for b in got.bones} == {{"lhumerus": "LeftArm", "lradius": "LeftForeArm",
+                                             "lwrist": "LeftHand"}[b.name] for b in want.bones}
+    assert set(bone_colours.coloured_bones(copy)) == {b.name for b in got.bones}
+
+
+def test_other_armatures_are_refused_with_a_clear_message(scored):
+    context, obj = scored
+    copy = _foreign_copy(context, obj)
+    copy.data.bones["LeftForeArm"].name = "Forearm.L"
+    with pytest.raises(action_source.SourceError, match="names no bone for the CMU joints lradius"):
+        action_source.action_source(copy)
+    copy.data.bones["Forearm.L"].name = "LeftForeArm"
+    context.view_layer.objects.active = copy
+    bpy.ops.object.mode_set(mode="EDIT")
+    arm = copy.data.edit_bones["LeftArm"]
+    arm.tail = arm.head + Vector((0, 0, -(arm.tail - arm.head).length))  # the arm hangs down: not CMU's rest pose
+    bpy.ops.object.mode_set(mode="OBJECT")
+    with pytest.raises(action_source.SourceError, match="expected CMU's rest pose.*LeftArm"):
+        action_source.action_source(copy)
+    assert "expected CMU's rest pose" in reported_error(bpy.ops.naturalness.score)
+
+
+def test_train_models_from_the_panel_on_own_clips(tmp_path):
+    import shutil
+
+    from tests.conftest import CMU
+
+    context = fresh()
+    clips = tmp_path / "mine"
+    for subject, trial in (("02", "02_04"), ("05", "05_01"), ("08", "08_04")):  # 3 subjects, each >= 2.5 s
+        (clips / subject).mkdir(parents=True)
+        shutil.copy(CMU / "subjects" / subject / f"{subject}.asf", clips / subject)
+        shutil.copy(CMU / "subjects" / subject / f"{trial}.amc.xz", clips / subject)
+    s = context.scene.naturalness_scoring
+    assert not bpy.ops.naturalness.train_models.poll()
+    s.train_data_dir, s.user_models_dir = str(clips), str(tmp_path / "models")
+    s.method, s.train_profile, s.train_jobs = "naive_bayes", "quick", 1
+    assert bpy.ops.naturalness.train_models() == {"FINISHED"}
+    assert (tmp_path / "models" / "naive_bayes.npz").is_file()
+    assert s.model_source == "USER" and s.train_progress == 100.0 and "naive_bayes" in s.train_status
+    s.train_data_dir = str(tmp_path / "empty")
+    (tmp_path / "empty").mkdir()
+    assert "expected" in reported_error(bpy.ops.naturalness.train_models)
+    assert s.train_status.startswith("Failed: expected")
+    fresh()
