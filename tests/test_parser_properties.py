@@ -265,6 +265,30 @@ def test_damaged_motions_parse_or_raise_a_naturalness_error(data):
     assert_same_motion(result, parse_amc(format_amc(result), skeleton))
 
 
+@settings(max_examples=300, **SETTINGS)
+@given(st.data())
+def test_fast_path_never_accepts_what_the_line_by_line_reader_rejects(data):
+    """On damaged files too: whatever the vectorised path accepts, the exact reader reads the same."""
+    skeleton = data.draw(skeletons(max_bones=4))
+    motion = data.draw(motions(skeleton, max_frames=6))
+    broken = data.draw(damaged(format_amc(motion)))
+    lines = broken.splitlines()
+    try:
+        amc_module._check_text(broken, None)  # parse_amc's checks before the two readers
+        start = amc_module._header(lines, None, "deg")[3]
+    except NaturalnessError:
+        return
+    layout = {b: d for b, d in skeleton.channel_layout() if d}
+    with no_hang():
+        fast = amc_module._parse_regular(lines, start, layout)
+    if fast is None:
+        return
+    slow = amc_module._parse_line_by_line(lines, start, layout, skeleton, None)  # must not raise
+    np.testing.assert_array_equal(fast[1], slow[1])
+    for bone in slow[0]:
+        np.testing.assert_array_equal(fast[0][bone], slow[0][bone])
+
+
 @settings(max_examples=100, **SETTINGS)
 @given(st.data(), st.sampled_from([".amc.gz", ".amc.xz"]))
 def test_damaged_compressed_files_parse_or_raise_a_naturalness_error(data, suffix):

@@ -18,7 +18,7 @@ import numpy as np
 
 from .asf import Skeleton
 from .errors import InvalidDataError, ParseError, SkeletonMismatchError, shorten
-from .fileio import atomic_write_bytes, compress_for, read_maybe_compressed
+from .fileio import atomic_write_bytes, compress_for, line_of_offset, read_maybe_compressed
 
 CMU_FRAME_RATE = 120.0
 
@@ -87,30 +87,27 @@ def _source_bytes(source, path):
     raise TypeError(f"expected a path, AMC text or bytes, found {type(source).__name__}")
 
 
-def _line_of(data: bytes, offset: int) -> int:
-    """1-based line of byte ``offset``, counting \\n, \\r\\n and \\r as bytes.splitlines does."""
-    head = data[:offset]
-    return head.count(b"\n") + head.count(b"\r") - head.count(b"\r\n") + 1
-
-
 def _check_text(data: bytes, path) -> None:
     nul = data.find(b"\x00")
     if nul >= 0:
-        raise ParseError(path, _line_of(data, nul), "a text AMC file", f"binary data (a NUL byte at offset {nul})")
+        raise ParseError(path, line_of_offset(data, nul), "a text AMC file", f"binary data (a NUL byte at offset {nul})")
     if not data.isascii():
         try:
             data.decode("utf-8")
         except UnicodeDecodeError as exc:
-            raise ParseError(path, _line_of(data, exc.start), "ASCII or UTF-8 text",
+            raise ParseError(path, line_of_offset(data, exc.start), "ASCII or UTF-8 text",
                              f"the byte 0x{data[exc.start]:02x} at offset {exc.start}, which is not text") from None
 
 
+_TOO_LONG = "too long"  # what _frame_number gives for a whole number of more than MAX_FRAME_DIGITS digits
+
+
 def _frame_number(token: bytes):
-    """The frame number ``token`` spells, None if it is not a whole number, -1 if it has too many digits."""
+    """The frame number ``token`` spells, None if it is not a whole number, _TOO_LONG if it has too many digits."""
     if not _WHOLE_NUMBER.fullmatch(token):
         return None
     if len(token.lstrip(b"+-")) > MAX_FRAME_DIGITS:
-        return -1
+        return _TOO_LONG  # int() would refuse above 4300 digits, and int64 overflows above 18
     return int(token)
 
 
@@ -135,7 +132,7 @@ def _header(lines: list[bytes], path, default_angle: str):
             else:
                 raise ParseError(path, i + 1, ":FULLY-SPECIFIED, :DEGREES or :RADIANS", shorten(line))
             continue
-        if _frame_number(line) in (None, -1):
+        if _frame_number(line) is None or _frame_number(line) is _TOO_LONG:
             raise ParseError(path, i + 1, "a frame number (a whole number) to begin the first frame", shorten(line))
         angle = "rad" if ":RADIANS" in units else "deg" if ":DEGREES" in units else default_angle
         return comments, angle, fully, i
@@ -253,7 +250,7 @@ def _parse_line_by_line(lines: list[bytes], start: int, layout: dict[str, tuple[
         tokens = text.split()
         if len(tokens) == 1:
             value = _frame_number(tokens[0])
-            if value == -1:
+            if value is _TOO_LONG:
                 raise ParseError(path, number, f"a frame number of at most {MAX_FRAME_DIGITS} digits",
                                  f"{len(tokens[0])} characters: {shorten(tokens[0])}")
             if value is not None:

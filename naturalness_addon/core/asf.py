@@ -434,7 +434,9 @@ def parse_asf(source, *, path=None) -> Skeleton:
         raise ParseError(path, None, f"an ASF file under {MAX_ASF_BYTES // 2**20} MB", f"{len(data)} bytes")
     nul = data.find(b"\x00")
     if nul >= 0:
-        raise ParseError(path, data.count(b"\n", 0, nul) + 1, "a text ASF file", f"binary data (a NUL byte at offset {nul})")
+        from .fileio import line_of_offset
+
+        raise ParseError(path, line_of_offset(data, nul), "a text ASF file", f"binary data (a NUL byte at offset {nul})")
     lines = _Lines(data, path)
     if not lines.items:
         raise ParseError(path, 1, "an ASF skeleton", "an empty file" if not data.strip() else "only comments")
@@ -476,8 +478,6 @@ def parse_asf(source, *, path=None) -> Skeleton:
                 if bone.name in bones:
                     raise ParseError(path, number, "distinct bone names",
                                      f"a second bone named {bone.name} (the first at line {bones[bone.name].line})")
-                if bone.limits and len(bone.limits) != len(bone.dofs):  # a dof line after the limits
-                    raise ParseError(path, number, f"{len(bone.dofs)} limit pairs for {bone.name}", f"{len(bone.limits)}")
                 bones[bone.name] = bone
         elif keyword == ":hierarchy":
             hierarchy_line = number

@@ -28,7 +28,7 @@ def read_maybe_compressed(path, *, max_bytes: int = MAX_MOTION_BYTES) -> bytes:
     limit = f"under {max_bytes // 2**20} MB" if max_bytes >= 2**20 else f"of at most {max_bytes} bytes"
     try:
         if not path.is_file():
-            found = "a folder" if path.is_dir() else "no such file"
+            found = "a folder" if path.is_dir() else "not a regular file" if path.exists() else "no such file"
             raise ParseError(path, None, "an existing file", found)
         size = path.stat().st_size
         if size > max_bytes:
@@ -44,7 +44,10 @@ def read_maybe_compressed(path, *, max_bytes: int = MAX_MOTION_BYTES) -> bytes:
                 if path.suffix.lower() in (".gz", ".xz"):
                     raise ParseError(path, None, f"{path.suffix} compressed data",
                                      "data without that format's signature (not compressed?)")
-                return fh.read()
+                data = fh.read(max_bytes + 1)  # bounded even if the file grew since stat()
+                if len(data) > max_bytes:
+                    raise ParseError(path, None, f"a file {limit}", "more (it is growing)")
+                return data
     except ParseError:
         raise
     except OSError as exc:  # permissions, a name too long, an I/O error
@@ -60,6 +63,12 @@ def read_maybe_compressed(path, *, max_bytes: int = MAX_MOTION_BYTES) -> bytes:
     return data
 
 
+def line_of_offset(data: bytes, offset: int) -> int:
+    """1-based line of byte ``offset``, counting \\n, \\r\\n and \\r as ``bytes.splitlines`` does."""
+    head = data[:offset]
+    return head.count(b"\n") + head.count(b"\r") - head.count(b"\r\n") + 1
+
+
 def atomic_write_bytes(path, data: bytes) -> None:
     """Write to a temporary file beside ``path`` and rename it over: never a half-written file.
 
@@ -70,9 +79,7 @@ def atomic_write_bytes(path, data: bytes) -> None:
     fd, tmp = tempfile.mkstemp(prefix="." + path.name + ".", suffix=".tmp", dir=path.parent)
     try:
         with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
-            fh.flush()
-            os.fsync(fh.fileno())  # the data is on disk before the rename makes it visible
+            fh.write(data)  # no fsync: it costs ~10 ms a file here, and ext4 orders replace-by-rename
         os.chmod(tmp, 0o666 & ~_UMASK)
         os.replace(tmp, path)
     except BaseException:
