@@ -44,3 +44,19 @@ def test_report_and_tables_of_a_small_run(cmu_dir, tmp_path, capsys):
 def test_missing_corpus_is_a_clear_error(tmp_path, capsys):
     assert main(["stats", "--data", str(tmp_path), "--json"]) == 1
     assert "expected a corpus folder" in capsys.readouterr().err
+
+
+def test_comparisons_of_a_few_clips(cmu_dir, tmp_path):
+    from naturalness_addon.stats.analysis import run_analysis, write_outputs
+
+    results = run_analysis(cmu_dir, trials=["02_01", "02_03", "60_01", "16_15"], compression_frames=200)
+    assert set(results.behaviour_stats) == {"walk", "run", "salsa"}
+    assert set(results.compression) == {"all", "salsa", "salsa_clip"}
+    errors = results.compression["all"]["errors"]
+    assert set(errors) == {"markers", "euler", "normalized_euler", "expmap", "quaternion"}
+    assert all(e.shape == (42,) and e[0] > e[-1] for e in errors.values())
+    assert -1 <= results.estimator_check["adjusted_rand"] <= 1 and results.estimator_check["pearson"] > 0.5
+    write_outputs(results, tmp_path)
+    report = (tmp_path / "report.md").read_text()
+    assert "Cross-check with the `ksg` estimator" in report and "**salsa_clip** (clip 60_01)" in report
+    assert (tmp_path / "compression_salsa.csv").read_text().startswith("k,markers,euler")

@@ -42,6 +42,7 @@ class Results:
     joint_30hz: joint_stats.JointStats | None = None  # derivatives at the thesis's 30 Hz working rate
     clip_extremes: dict = field(default_factory=dict)  # "min"/"max" -> (clips, 42) angle extremes per clip
     summaries: dict = field(default_factory=dict)  # set -> summary_images.SummaryAccumulator
+    estimator_check: dict = field(default_factory=dict)  # the other estimator on the whole set, compared
 
 
 def run_analysis(data_dir, subset: str | None = None, trials=None, *, estimator: str = "binned",
@@ -116,6 +117,8 @@ def run_analysis(data_dir, subset: str | None = None, trials=None, *, estimator:
         results.synergies[name] = {"trials": len(sets[name]), "frames": int(len(x)), "matrix": m,
                                    "labels": labels, "groups": groups, "ncut": synergies.ncut_value(m, labels)}
         log(f"synergies {name}: {len(x)} frames")
+        if name == "all" and comparisons:
+            results.estimator_check = _cross_check(x, m, labels, groups, estimator)
     timings["behaviours_and_synergies"] = time.perf_counter() - t
     t = time.perf_counter()
     if comparisons:
@@ -133,6 +136,20 @@ def run_analysis(data_dir, subset: str | None = None, trials=None, *, estimator:
     timings["total"] = time.perf_counter() - t0
     results.timings = timings
     return results
+
+
+def _cross_check(x, matrix, labels, groups, estimator) -> dict:
+    """The other MI estimator on the same frames: how well the pair values and the groups agree."""
+    from scipy.stats import spearmanr
+    from sklearn.metrics import adjusted_rand_score
+
+    other = "ksg" if estimator == "binned" else "binned"
+    m = synergies.mutual_information_matrix(x, other)
+    iu = np.triu_indices(matrix.shape[0], 1)
+    return {"estimator": other, "pearson": float(np.corrcoef(matrix[iu], m[iu])[0, 1]),
+            "spearman": float(spearmanr(matrix[iu], m[iu]).correlation),
+            "mean_ratio": float(m[iu].mean() / max(matrix[iu].mean(), 1e-12)),
+            "adjusted_rand": float(adjusted_rand_score(labels, synergies.normalized_cut(m, groups)))}
 
 
 # --------------------------------------------------------------------------------------- writing

@@ -200,6 +200,12 @@ def markdown_report(results) -> str:
                 f"Mutual information estimator: `{results.estimator}` (see `stats/synergies.py`). Normalized cut "
                 "(Shi and Malik) on the MI matrix; the thesis chose the number of groups by hand: six for the whole "
                 "database, four for walking and forward jumping.", ""]
+        check = getattr(results, "estimator_check", None)
+        if check:
+            out += [f"Cross-check with the `{check['estimator']}` estimator on the whole set: Pearson correlation of "
+                    f"the 861 pair values {check['pearson']:.3f} (Spearman {check['spearman']:.3f}), its mean MI "
+                    f"{check['mean_ratio']:.2f}x ours, adjusted Rand index of the two normalized cuts "
+                    f"{check['adjusted_rand']:.2f} (1 = the same groups).", ""]
         for name, s in results.synergies.items():
             out += [f"**{name}**: {s['trials']} clips, {s['frames']} frames, ncut {s['ncut']:.3f}", ""]
             for g in range(s["groups"]):
