@@ -151,7 +151,10 @@ def test_bad_asf(name, line, expected, found):
     one_clear_error(lambda: parse_asf(path), path, line, expected, found)
 
 
-@pytest.mark.parametrize("name, line, expected, found", AMC_CASES[:25], ids=[c[0] for c in AMC_CASES[:25]])
+PLAIN_AMC_CASES = [case for case in AMC_CASES if case[0].endswith(".amc")]
+
+
+@pytest.mark.parametrize("name, line, expected, found", PLAIN_AMC_CASES, ids=[c[0] for c in PLAIN_AMC_CASES])
 def test_bad_amc_given_as_bytes_reports_the_path_it_is_told(tiny, name, line, expected, found):
     """The same errors when the caller read the file (e.g. from a zip) and passes bytes plus a name."""
     path = BAD / name

@@ -6,6 +6,8 @@ from __future__ import annotations
 
 import csv
 import functools
+import gzip
+import lzma
 
 import numpy as np
 import pytest
@@ -107,6 +109,5 @@ def test_a_real_clip_round_trips(cmu_dir, tmp_path, suffix):
         # CMU writes at most 6 significant digits, so 12 reproduce every value exactly
         np.testing.assert_array_equal(again.channels[bone], values)
     raw = (tmp_path / f"02_01{suffix}").read_bytes()
-    assert raw[:2] == b"\x1f\x8b" if suffix == ".amc.gz" else raw[:6] == b"\xfd7zXZ\x00" if suffix == ".amc.xz" else raw.startswith(b"#")
-    if suffix == ".amc":
-        assert raw == format_amc(motion)
+    unpacked = {".amc": lambda b: b, ".amc.gz": gzip.decompress, ".amc.xz": lzma.decompress}[suffix](raw)
+    assert unpacked == format_amc(motion)  # really compressed as the suffix says (else decompress raises)
