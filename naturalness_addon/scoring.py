@@ -87,8 +87,10 @@ def _finite(x: float) -> float:
     return x if np.isfinite(x) else (-1e300 if x < 0 else 1e300)
 
 
-def score_motion(method: ensemble.Method, skeleton, motion, *, clip: str | None = None) -> ScoreResult:
-    """Score ``motion`` (a ``core.amc.Motion`` on ``skeleton``) with ``method``."""
+def score_motion(method: ensemble.Method | str, skeleton, motion, *, clip: str | None = None) -> ScoreResult:
+    """Score ``motion`` (a ``core.amc.Motion`` on ``skeleton``) with ``method`` (a Method or its name)."""
+    if isinstance(method, str):
+        method = load_method(method)
     check_cmu_motion(skeleton, motion)
     features = clip_features(skeleton, motion, method.reference)
     raw = method.raw_scores(features)
