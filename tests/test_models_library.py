@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from naturalness_addon.models import SLDS, GaussianHMM, MixtureOfGaussians
-from naturalness_addon.models.forward import forward_backward
+from naturalness_addon.models.forward import TimeMajorLayout, forward_backward
 from naturalness_addon.models.slds import lift
 
 from .conftest import load_trial
@@ -69,7 +69,8 @@ def test_forward_backward_matches_hmmlearn_lattices():
     k, lengths = 4, np.array([5, 9, 1, 7, 9, 2])
     log_emission = rng.normal(size=(lengths.sum(), k)) * 30.0   # wide range: exercises the scaling
     startprob, transmat = rng.dirichlet(np.ones(k)), rng.dirichlet(np.ones(k), size=k)
-    ours = forward_backward(startprob, transmat, log_emission.copy(), lengths)
+    layout = TimeMajorLayout(lengths)
+    ours = forward_backward(startprob, transmat, log_emission[layout.order], layout)
     total, gammas, trans = 0.0, [], np.zeros((k, k))
     for e in np.split(log_emission, np.cumsum(lengths)[:-1]):
         ll, fwd = _hmmc.forward_log(startprob, transmat, e)
@@ -79,7 +80,8 @@ def test_forward_backward_matches_hmmlearn_lattices():
         if len(e) > 1:
             trans += np.exp(_hmmc.compute_log_xi_sum(fwd, transmat, bwd, e))
     assert ours.log_likelihood == pytest.approx(total, rel=1e-10)
-    np.testing.assert_allclose(ours.gamma, np.concatenate(gammas), atol=1e-10)
+    np.testing.assert_allclose(layout.to_input_order(ours.gamma), np.concatenate(gammas), atol=1e-10)
+    np.testing.assert_allclose(ours.start, sum(g[0] for g in gammas), atol=1e-10)
     np.testing.assert_allclose(ours.trans, trans, atol=1e-10)
 
 

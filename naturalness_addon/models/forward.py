@@ -15,15 +15,16 @@ _TINY = np.finfo(np.float64).tiny
 
 
 def log_diag_gaussian(X: np.ndarray, means: np.ndarray, variances: np.ndarray, *, out: np.ndarray | None = None,
-                      X_squared: np.ndarray | None = None) -> np.ndarray:
-    """(T, K) log N(x_t | means[k], diag(variances[k])), as one matrix product of [x, x^2] (written into
-    ``out`` if given; ``X_squared`` = X * X may be passed to save recomputing it)."""
+                      design: np.ndarray | None = None) -> np.ndarray:
+    """(T, K) log N(x_t | means[k], diag(variances[k])), as one matrix product [x^2, x] @ [-P/2; M P]
+    (written into ``out`` if given; ``design`` = [X * X, X] may be passed to save recomputing it)."""
     precision = 1.0 / variances                                     # (K, D)
     constant = -0.5 * (X.shape[1] * _LOG_2PI + np.log(variances).sum(axis=1)
                        + (means * means * precision).sum(axis=1))   # (K,)
-    x2 = X * X if X_squared is None else X_squared
-    out = np.matmul(x2, -0.5 * precision.T, out=out)
-    out += X @ (means * precision).T
+    if design is None:
+        design = np.concatenate([X * X, X], axis=1)
+    weights = np.concatenate([-0.5 * precision, means * precision], axis=1).T
+    out = np.matmul(design, weights, out=out)
     out += constant
     return out
 
@@ -126,9 +127,43 @@ class Posteriors:
 
     def __init__(self, log_likelihood: float, gamma: np.ndarray, start: np.ndarray, trans: np.ndarray):
         self.log_likelihood = log_likelihood   # sum over sequences of log P(sequence)
-        self.gamma = gamma                     # (N, K) p(state at row n | its sequence)
+        self.gamma = gamma                     # (N, K) p(state at row n | its sequence), in layout order
         self.start = start                     # (K,) sum over sequences of gamma at their first row
         self.trans = trans                     # (K, K) expected transition counts
+
+
+class TimeMajorLayout:
+    """Rows of concatenated sequences reordered so that EM can advance every sequence at once.
+
+    Sequences are sorted by length (longest first); block t holds row t of every sequence longer than t,
+    in that order, so the sequences still running at step t are a prefix of the previous block and every
+    step of the recursions reads and writes contiguous slices. EM works in this order throughout (its
+    sums do not care); ``order`` maps layout rows to the rows of the concatenated input.
+    """
+
+    def __init__(self, lengths):
+        lengths = np.asarray(lengths, dtype=np.intp)
+        begins = np.cumsum(lengths) - lengths
+        by_length = np.argsort(-lengths, kind="stable")
+        sorted_lengths, sorted_begins = lengths[by_length], begins[by_length]
+        self.n_steps = int(sorted_lengths[0])
+        #: running[t]: how many sequences have more than t rows (the size of block t).
+        self.running = np.searchsorted(-sorted_lengths, -np.arange(self.n_steps), side="left").astype(np.intp)
+        self.offsets = np.concatenate([[0], np.cumsum(self.running)]).astype(np.intp)
+        self.n_sequences = int(lengths.shape[0])
+        self.order = np.concatenate([sorted_begins[:m] + t for t, m in enumerate(self.running)])
+        # Rows with a successor in their sequence; their successors are rows offsets[1]: in order.
+        self.has_successor = np.concatenate(
+            [self.offsets[t] + np.arange(self.running[t + 1]) for t in range(self.n_steps - 1)]
+            or [np.zeros(0, dtype=np.intp)]).astype(np.intp)
+
+    def block(self, t: int) -> slice:
+        return slice(int(self.offsets[t]), int(self.offsets[t + 1]))
+
+    def to_input_order(self, rows: np.ndarray) -> np.ndarray:
+        out = np.empty_like(rows)
+        out[self.order] = rows
+        return out
 
 
 class Workspace:
@@ -143,71 +178,58 @@ class Workspace:
 
 
 def forward_backward(startprob: np.ndarray, transmat: np.ndarray, log_emission: np.ndarray,
-                     lengths: np.ndarray, workspace: Workspace | None = None) -> Posteriors:
-    """Scaled forward-backward over sequences concatenated in ``log_emission`` (N, K) (lengths sum to N).
+                     layout: TimeMajorLayout, workspace: Workspace | None = None) -> Posteriors:
+    """Scaled forward-backward (Rabiner) over all sequences at once, rows in ``layout`` order.
 
-    All sequences advance together: sorted by length, the ones still running at step t are a prefix, and
-    each step is one (n_running, K) @ (K, K) product, so the Python loop runs max(lengths) times rather
-    than N. Per-row maxima are taken out of the emissions before exponentiating (no underflow).
-    ``log_emission`` is overwritten (it becomes the scaled emissions); with a ``workspace`` the returned
-    ``gamma`` is its buffer, valid until the next call.
+    Each time step is one (running sequences, K) @ (K, K) product on contiguous slices, so the Python
+    loop runs max(lengths) times rather than once per row. Per-row maxima are taken out of the emissions
+    before exponentiating (no underflow however far a frame is from every state). ``log_emission`` is
+    overwritten; the returned ``gamma`` is the workspace's buffer, valid until the next call.
     """
     n, k = log_emission.shape
     ws = workspace if workspace is not None else Workspace.__new__(Workspace)
     if workspace is None:
         ws.alpha, ws.beta, ws.gamma, ws.scale = (np.empty((n, k)), np.empty((n, k)), np.empty((n, k)),
                                                  np.empty(n))
-    alpha, beta, scale = ws.alpha, ws.beta, ws.scale
-    lengths = np.asarray(lengths, dtype=np.intp)
-    begins = np.concatenate([[0], np.cumsum(lengths)[:-1]]).astype(np.intp)
-    order = np.argsort(-lengths, kind="stable")
-    sorted_lengths, sorted_begins = lengths[order], begins[order]
-    # running[t] = how many (sorted) sequences have more than t rows.
-    running = np.searchsorted(-sorted_lengths, -np.arange(sorted_lengths[0]), side="left")
+    alpha, beta, gamma, scale = ws.alpha, ws.beta, ws.gamma, ws.scale
+    offsets, running = layout.offsets, layout.running
     top = log_emission.max(axis=1)
     b = log_emission
     b -= top[:, None]
     np.exp(b, out=b)
-    rows = sorted_begins
-    a = startprob * b[rows]
-    c = a.sum(axis=1)
-    a /= c[:, None]
-    alpha[rows], scale[rows] = a, c
-    for t in range(1, sorted_lengths[0]):
-        m = running[t]
-        rows = sorted_begins[:m] + t
-        a = a[:m] @ transmat
-        a *= b[rows]
-        c = a.sum(axis=1)
-        np.maximum(c, _TINY, out=c)
-        a /= c[:, None]
-        alpha[rows], scale[rows] = a, c
-    bb = np.empty((0, k))   # beta * b / scale of the running sequences at step t + 1
+    first = layout.block(0)
+    np.multiply(b[first], startprob, out=alpha[first])
+    for t in range(layout.n_steps):
+        rows = layout.block(t)
+        current = alpha[rows]
+        if t:
+            previous = alpha[offsets[t - 1]:offsets[t - 1] + running[t]]
+            np.matmul(previous, transmat, out=current)
+            current *= b[rows]
+        c = current.sum(axis=1)
+        np.maximum(c, _TINY, out=c)   # only a model with forbidden transitions reaches 0
+        scale[rows] = c
+        current /= c[:, None]
+    # Backward; once block t+1's beta is known, b there becomes beta * b / scale (what step t needs).
     transmat_t = np.ascontiguousarray(transmat.T)
-    for t in range(sorted_lengths[0] - 1, -1, -1):
-        m = running[t]
-        rows = sorted_begins[:m] + t
-        current = np.empty((m, k))
-        done = bb.shape[0]
-        np.matmul(bb, transmat_t, out=current[:done])
+    for t in range(layout.n_steps - 1, -1, -1):
+        rows = layout.block(t)
+        current = beta[rows]
+        done = int(running[t + 1]) if t + 1 < layout.n_steps else 0
+        if done:
+            nxt = layout.block(t + 1)
+            np.matmul(b[nxt], transmat_t, out=current[:done])
         current[done:] = 1.0            # sequences whose last row is t
-        beta[rows] = current
-        current *= b[rows]
-        current /= scale[rows][:, None]
-        bb = current
-    gamma = ws.gamma
+        b[rows] *= current
+        b[rows] /= scale[rows][:, None]
+    # Expected transitions: sum over (row, successor) of alpha_row[i] A[i, j] weighted_successor[j].
+    m = layout.has_successor.shape[0]
+    np.take(alpha, layout.has_successor, axis=0, out=gamma[:m])
+    trans = transmat * (gamma[:m].T @ b[offsets[1] if layout.n_steps > 1 else n:])
     np.multiply(alpha, beta, out=gamma)
     gamma /= gamma.sum(axis=1, keepdims=True)
-    # Expected transitions: sum over consecutive rows (n, n+1) inside a sequence of
-    # alpha_n[i] A[i, j] b_{n+1}[j] beta_{n+1}[j] / c_{n+1}; rows that begin a sequence are zeroed so
-    # that the pairs across sequence boundaries drop out of one (K, N) @ (N, K) product.
-    weighted = beta
-    weighted *= b
-    weighted /= scale[:, None]
-    weighted[begins] = 0.0
-    trans = transmat * (alpha[:-1].T @ weighted[1:])
     log_likelihood = float(np.log(scale).sum() + top.sum())
-    return Posteriors(log_likelihood, gamma, gamma[begins].sum(axis=0), trans)
+    return Posteriors(log_likelihood, gamma, gamma[first].sum(axis=0), trans)
 
 
 def _markov_groups(models, inputs, window: tuple[int, int] | None):

@@ -19,7 +19,7 @@ import numpy as np
 
 from . import serialization as ser
 from .base import MarkovSwitchingModel, ModelInputError, check_sequences
-from .forward import _TINY, Workspace, forward_backward, log_diag_gaussian
+from .forward import _TINY, TimeMajorLayout, Workspace, forward_backward, log_diag_gaussian
 
 #: Transition and start probabilities are kept at least this large, so that no frame is impossible.
 PROBABILITY_FLOOR = 1e-10
@@ -142,11 +142,14 @@ class GaussianHMM(MarkovSwitchingModel):
         startprob, transmat = initial["startprob"], initial["transmat"]
         means, variances = initial["means"], initial["variances"]
         history: list[float] = []
+        layout = TimeMajorLayout(lengths)
+        X = X[layout.order]
         x2 = X * X
+        design = np.concatenate([x2, X], axis=1)
         ws = Workspace(X.shape[0], means.shape[0])
         for _ in range(int(self.n_iter)):
-            emission = log_diag_gaussian(X, means, variances, out=ws.emission, X_squared=x2)
-            post = forward_backward(startprob, transmat, emission, lengths, ws)
+            emission = log_diag_gaussian(X, means, variances, out=ws.emission, design=design)
+            post = forward_backward(startprob, transmat, emission, layout, ws)
             history.append(post.log_likelihood)
             startprob = floor_distribution(post.start / post.start.sum())
             transmat = floor_distribution(post.trans / np.maximum(post.trans.sum(axis=1, keepdims=True), _TINY))

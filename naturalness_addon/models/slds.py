@@ -35,11 +35,12 @@ import numpy as np
 
 from . import serialization as ser
 from .base import MarkovSwitchingModel, ModelInputError, check_sequences
-from .forward import _LOG_2PI, Workspace, forward_backward, log_diag_gaussian, logsumexp
+from .forward import _LOG_2PI, TimeMajorLayout, Workspace, forward_backward, log_diag_gaussian, logsumexp
 from .hmm import chain_from_labels, floor_distribution, kmeans_labels, relative_monitor
 
-#: Rows of the training data processed at once when forming (frames x states x features) residuals.
-_CHUNK = 8192
+#: Elements of the (rows x states x features) residuals formed at once: 8 MB, small enough for the
+#: allocator to reuse (fresh large arrays cost page faults on every chunk otherwise).
+_CHUNK_ELEMENTS = 2 ** 20
 
 
 def lift(X: np.ndarray) -> np.ndarray:
@@ -70,12 +71,32 @@ def ar_log_emissions(current: np.ndarray, regressors: np.ndarray, coefficients: 
     precision = 1.0 / noise_variances                                        # (K, D)
     constant = -0.5 * (d * _LOG_2PI + np.log(noise_variances).sum(axis=1))  # (K,)
     flat = coefficients.transpose(1, 0, 2).reshape(p, k * d)
-    for lo in range(0, current.shape[0], _CHUNK):
-        hi = lo + _CHUNK
+    chunk = max(16, _CHUNK_ELEMENTS // (k * d))
+    for lo in range(0, current.shape[0], chunk):
+        hi = lo + chunk
         residual = current[lo:hi, None, :] - (regressors[lo:hi] @ flat).reshape(-1, k, d)
         residual *= residual
         out[lo:hi] = constant - 0.5 * np.einsum("nkd,kd->nk", residual, precision)
     return out
+
+
+class Design:
+    """The data products EM uses every iteration, computed once per fit from lifted rows."""
+
+    def __init__(self, rows: np.ndarray, d: int, diagonal: bool):
+        self.d = d
+        self.pair = _pairs(rows, d)
+        self.pair_sq = self.pair * self.pair
+        self.y = np.ascontiguousarray(rows[:, :d])
+        self.y_sq = self.y * self.y
+        if diagonal:
+            x1, x2 = rows[:, d:2 * d], rows[:, 2 * d:]
+            #: (i, j) -> the per-feature product of regressors i, j of [x_{t-1}, x_{t-2}, 1] (2 = the 1).
+            self.products = {(0, 0): x1 * x1, (0, 1): x1 * x2, (1, 1): x2 * x2, (0, 2): np.ascontiguousarray(x1),
+                             (1, 2): np.ascontiguousarray(x2)}
+            self.with_y = (x1 * self.y, x2 * self.y)
+        else:
+            self.z = _regressors(rows, d)
 
 
 def new_statistics(k: int, d: int, diagonal: bool) -> dict[str, np.ndarray]:
@@ -90,36 +111,36 @@ def new_statistics(k: int, d: int, diagonal: bool) -> dict[str, np.ndarray]:
     return stats
 
 
-def accumulate_statistics(stats: dict, rows: np.ndarray, gamma: np.ndarray, begins: np.ndarray, d: int) -> None:
-    """Add the posterior-weighted moments of lifted ``rows`` to ``stats``; ``begins`` are the rows that
-    start a sequence (their pair enters the pair Gaussians; they have no AR term)."""
-    pair = _pairs(rows, d)
+def accumulate_statistics(stats: dict, design: Design, gamma: np.ndarray, ar_rows) -> None:
+    """Add the posterior-weighted moments of the rows in ``design`` to ``stats``. Every row's pair enters
+    the pair Gaussians; only ``ar_rows`` (a slice or index array: rows that do not start a sequence) enter
+    the AR moments."""
     stats["pair_weight"] += gamma.sum(axis=0)
-    stats["pair_sum"] += gamma.T @ pair
-    stats["pair_sq"] += gamma.T @ (pair * pair)
-    gamma = gamma.copy()
-    gamma[begins] = 0.0                          # the AR moments skip each sequence's pair row
-    y = rows[:, :d]
-    stats["ar_weight"] += gamma.sum(axis=0)
-    stats["ar_yy"] += gamma.T @ (y * y)
+    stats["pair_sum"] += gamma.T @ design.pair
+    stats["pair_sq"] += gamma.T @ design.pair_sq
+    g = gamma[ar_rows]
+    y = design.y[ar_rows]
+    stats["ar_weight"] += g.sum(axis=0)
+    stats["ar_yy"] += g.T @ design.y_sq[ar_rows]
     if "diag_zz" in stats:
-        x1, x2 = rows[:, d:2 * d], rows[:, 2 * d:]
-        parts = {(0, 0): x1 * x1, (0, 1): x1 * x2, (1, 1): x2 * x2, (0, 2): x1, (1, 2): x2}
-        for (i, j), v in parts.items():
-            m = gamma.T @ v
+        for (i, j), v in design.products.items():
+            m = g.T @ v[ar_rows]
             stats["diag_zz"][:, :, i, j] += m
             if i != j:
                 stats["diag_zz"][:, :, j, i] += m
-        stats["diag_zz"][:, :, 2, 2] += gamma.sum(axis=0)[:, None]
-        stats["diag_zy"][:, :, 0] += gamma.T @ (x1 * y)
-        stats["diag_zy"][:, :, 1] += gamma.T @ (x2 * y)
-        stats["diag_zy"][:, :, 2] += gamma.T @ y
+        stats["diag_zz"][:, :, 2, 2] += g.sum(axis=0)[:, None]
+        stats["diag_zy"][:, :, 0] += g.T @ design.with_y[0][ar_rows]
+        stats["diag_zy"][:, :, 1] += g.T @ design.with_y[1][ar_rows]
+        stats["diag_zy"][:, :, 2] += g.T @ y
     else:
-        z = _regressors(rows, d)
-        for j in range(gamma.shape[1]):
-            zg = z * gamma[:, j:j + 1]
-            stats["ar_zz"][j] += zg.T @ z
-            stats["ar_zy"][j] += zg.T @ y
+        z = design.z[ar_rows]
+        chunk = max(256, 2 ** 20 // z.shape[1])   # weighted copies of 8 MB at most (no page-fault storms)
+        for lo in range(0, z.shape[0], chunk):
+            zc, gc, yc = z[lo:lo + chunk], g[lo:lo + chunk], y[lo:lo + chunk]
+            for k in range(g.shape[1]):
+                zg = zc * gc[:, k:k + 1]
+                stats["ar_zz"][k] += zg.T @ zc
+                stats["ar_zy"][k] += zg.T @ yc
 
 
 def maximise(stats: dict, d: int, ridge: float, min_covar: float) -> dict[str, np.ndarray]:
@@ -208,16 +229,20 @@ class SLDS(MarkovSwitchingModel):
 
     def _fit_numpy(self, rows, lengths, d, initial) -> "SLDS":
         k = int(self.n_components)
-        begins = (np.cumsum(lengths) - lengths).astype(np.intp)
+        layout = TimeMajorLayout(lengths)
+        rows = rows[layout.order]
+        begins = np.arange(layout.n_sequences)    # block 0 of the layout: every sequence's pair row
+        ar_rows = slice(layout.n_sequences, None)
+        design = Design(rows, d, bool(self.diagonal))
         params = dict(initial)
         ws = Workspace(rows.shape[0], k)
         history: list[float] = []
         for _ in range(int(self.n_iter)):
             emission = log_emissions(rows, begins, d, params, out=ws.emission)
-            post = forward_backward(params["startprob"], params["transmat"], emission, lengths, ws)
+            post = forward_backward(params["startprob"], params["transmat"], emission, layout, ws)
             history.append(post.log_likelihood)
             stats = new_statistics(k, d, bool(self.diagonal))
-            accumulate_statistics(stats, rows, post.gamma, begins, d)
+            accumulate_statistics(stats, design, post.gamma, ar_rows)
             params.update(maximise(stats, d, self.ridge, self.min_covar))
             params["startprob"] = floor_distribution(post.start / post.start.sum())
             params["transmat"] = floor_distribution(post.trans / np.maximum(post.trans.sum(axis=1, keepdims=True),
@@ -247,7 +272,9 @@ class SLDS(MarkovSwitchingModel):
         posteriors = np.zeros((rows.shape[0], k))
         posteriors[np.arange(rows.shape[0]), labels] = 1.0
         stats = new_statistics(k, d, bool(self.diagonal))
-        accumulate_statistics(stats, rows, posteriors, (np.cumsum(lengths) - lengths).astype(np.intp), d)
+        ar_rows = np.ones(rows.shape[0], dtype=bool)
+        ar_rows[np.cumsum(lengths) - lengths] = False
+        accumulate_statistics(stats, Design(rows, d, bool(self.diagonal)), posteriors, ar_rows)
         params = maximise(stats, d, self.ridge, self.min_covar)
         params.update(startprob=startprob, transmat=transmat)
         return params
@@ -361,7 +388,8 @@ def _hmmlearn_slds_class():
 
         def _accumulate_sufficient_statistics(self, stats, X, lattice, posteriors, fwdlattice, bwdlattice):
             super()._accumulate_sufficient_statistics(stats, X, lattice, posteriors, fwdlattice, bwdlattice)
-            accumulate_statistics(stats, X, posteriors, np.zeros(1, dtype=np.intp), self.n_features_per_frame)
+            design = Design(X, self.n_features_per_frame, self.diagonal)
+            accumulate_statistics(stats, design, posteriors, slice(1, None))   # row 0 is the pair
 
         def _do_mstep(self, stats):
             super()._do_mstep(stats)
