@@ -59,7 +59,8 @@ def build_puppet(armature_obj, *, segments: int = 12, rings: int = 3, name: str 
         mat = bpy.data.materials.new(f"{obj.name}.{bone}")
         mat[PUPPET_TAG] = bone
         mat.diffuse_color = NEUTRAL
-        mat.use_nodes = True
+        if mat.node_tree is None:  # Blender < 5: node trees are opt-in (5.0 deprecates use_nodes)
+            mat.use_nodes = True
         _set_principled_colour(mat, NEUTRAL)
         mesh.materials.append(mat)
         material_index[face_at:face_at + n_faces] = slot
@@ -154,7 +155,8 @@ def setup_stage(scene, targets, *, view: str = "front", margin: float = 1.15, le
         scene.world = bpy.data.worlds.new(name)
     world = scene.world
     world.color = (1.0, 1.0, 1.0)  # Workbench
-    world.use_nodes = True
+    if world.node_tree is None:
+        world.use_nodes = True
     background = next((n for n in world.node_tree.nodes if n.type == "BACKGROUND"), None)
     if background is not None:  # Eevee and Cycles: a white, softly lighting sky
         background.inputs["Color"].default_value = (1.0, 1.0, 1.0, 1.0)
