@@ -15,8 +15,9 @@ from naturalness_addon.core.rotations import euler_to_matrix
 from .conftest import load_trial
 
 #: Clips of different subjects and behaviours (walks, turns, acrobatics: root angles beyond 1000 degrees).
-#: 60_07 and 60_08 jump to the other Euler solution mid-clip; 61_08's thumb spins past 2000 degrees.
-CLIPS = ["02_01", "05_17", "61_07", "105_28", "14_07", "01_12", "60_07", "60_08", "61_08"]
+#: 60_07 and 60_08 jump to the other Euler solution mid-clip; 61_08's thumb spins past 2000 degrees;
+#: in 05_06 a quaternion-keyed humerus passes within 2 degrees of gimbal lock.
+CLIPS = ["02_01", "05_17", "61_07", "105_28", "14_07", "01_12", "60_07", "60_08", "61_08", "05_06"]
 G = np.array([[1.0, 0, 0], [0, 0, -1.0], [0, 1.0, 0]])
 ORDERS = ["".join(p) for p in itertools.permutations("XYZ")]
 
@@ -202,3 +203,24 @@ def test_euler_keys_stay_small_and_turns_restore_them():
     assert np.abs(motion.channels["lthumb"]).max() > 2000
     assert np.abs(pose.eulers["lthumb"]).max() < math.radians(1500)
     assert any(pose.turns["lthumb"])
+
+
+def test_near_gimbal_lock_float32_keys_need_precision_anchors():
+    skeleton, motion = load_trial("05_06")  # rhumerus ry reaches -268.6 degrees, 1.4 from gimbal lock
+    rest = A.rest_pose(skeleton)
+    assert A.euler_mapping(rest.bones["rhumerus"]) is None  # subject 05's humerus: quaternion keys
+    pose = quantise(A.motion_to_pose(skeleton, motion, rest))
+
+    def error(anchors):
+        back = A.pose_to_motion(skeleton, pose, rest, anchors=anchors, bone_order=list(motion.channels))
+        return np.abs(back.channels["rhumerus"] - motion.channels["rhumerus"]).max()
+
+    assert error(A.export_anchors(skeleton, motion, pose, rest, precision=1.0)) > 1e-4
+    assert error(A.export_anchors(skeleton, motion, pose, rest)) < 2e-5
+    # an edited pose no longer matches its anchors: they then only pick the solution, never the values
+    edited = A.BlenderPose(dict(pose.rotations), pose.root_location, pose.eulers, pose.euler_orders, pose.turns)
+    edited.rotations["rhumerus"] = np.tile([1.0, 0.0, 0.0, 0.0], (motion.n_frames, 1))
+    back = A.pose_to_motion(skeleton, edited, rest, anchors=A.export_anchors(skeleton, motion, pose, rest))
+    # the identity, whichever of its Euler solutions the anchors pick
+    rotations = euler_to_matrix(np.radians(back.channels["rhumerus"]), "XYZ")
+    np.testing.assert_allclose(rotations, np.broadcast_to(np.eye(3), rotations.shape), atol=1e-9)

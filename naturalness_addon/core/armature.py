@@ -366,12 +366,14 @@ def dof_angles(m: np.ndarray, order: str, *, anchors=None) -> np.ndarray:
 
     Three dofs: :func:`matrices_to_euler_continuous`. One or two: solved directly, without a third
     Euler angle whose noise near 90 degrees would leak into the others (a rotation with a component
-    about the missing axis is projected onto the bone's dofs).
+    about the missing axis is projected onto the bone's dofs). An anchor whose angles give the frame's
+    rotation (to ``EXACT_MATCH`` radians) is taken as the frame's angles: near gimbal lock, float32
+    keys cannot pin the outer angles to 1e-4 degrees by themselves.
     """
     m = np.asarray(m, dtype=np.float64)
     k = len(order)
     if k == 3:
-        return matrices_to_euler_continuous(m, order, anchors=anchors)
+        return _take_matching_anchors(matrices_to_euler_continuous(m, order, anchors=anchors), m, order, anchors)
     axes = ["XYZ".index(a) for a in order]
     if k == 1:
         angles = _about(m, axes[0])[:, None]
@@ -385,6 +387,30 @@ def dof_angles(m: np.ndarray, order: str, *, anchors=None) -> np.ndarray:
         raise ArmatureError(f"expected 1 to 3 rotation axes, found {order!r}")
     if angles.shape[0]:
         _unwrap_segments(angles, _anchor_table(anchors, angles.shape[0], k), np.ones(k, dtype=bool))
+    return _take_matching_anchors(angles, m, order, anchors)
+
+
+#: An anchor stands for its frame when its rotation and the frame's differ by less than this (radians):
+#: far above float32 key noise (1e-7), far below any edit an animator makes.
+EXACT_MATCH = 1e-5
+
+
+def _take_matching_anchors(angles: np.ndarray, m: np.ndarray, order: str, anchors) -> np.ndarray:
+    if not anchors:
+        return angles
+    k = len(order)
+    items = [(int(f), v) for f, v in (anchors.items() if isinstance(anchors, dict) else anchors)
+             if 0 <= int(f) < angles.shape[0]]
+    if not items:
+        return angles
+    frames = np.array([f for f, _ in items])
+    values = np.array([np.asarray(v, dtype=np.float64).reshape(-1)[:k] for _, v in items])
+    if values.shape[1] != k:
+        return angles
+    r = euler_to_matrix(values, order)
+    cos = (np.einsum("aij,aij->a", r, m[frames]) - 1) / 2  # trace(R^T M) = 1 + 2 cos(angle)
+    near = np.arccos(np.clip(cos, -1.0, 1.0)) < EXACT_MATCH
+    angles[frames[near], :k] = values[near]
     return angles
 
 
@@ -459,13 +485,15 @@ def _dof_radians(motion: Motion, bone: str, dofs) -> np.ndarray:
 
 
 def export_anchors(skeleton: Skeleton, motion: Motion, pose: BlenderPose, rest: RestPose | None = None, *,
-                   tolerance: float = 1e-3, limit: int = 256) -> dict[str, dict[int, list[float]]]:
+                   jump: float = 1e-3, precision: float = 2e-5, limit: int = 256) -> dict[str, dict[int, list[float]]]:
     """What :func:`pose_to_motion` needs besides ``pose`` to give back ``motion``'s own Euler angles.
 
     A rotation has many Euler angles; the exporter follows the solution closest to the previous frame,
-    so only the first frame and frames where the original clip itself jumps (a 360 degree wrap, a switch
-    to the other Euler solution: CMU has some) need an anchor. ``pose`` should be what Blender keeps (its
-    float32 keys). ``tolerance`` in degrees; at most ``limit`` anchors per bone.
+    so the first frame and frames where the original clip itself jumps (a 360 degree wrap, a switch to
+    the other Euler solution: CMU has some) need an anchor (at most ``limit`` per bone). So do frames
+    near gimbal lock, where float32 keys leave the outer angles off by more than ``precision``; there
+    the exporter takes the anchor's values while the pose still matches them. ``pose`` should be what
+    Blender keeps (its float32 keys). Tolerances in degrees.
     """
     rest = rest_pose(skeleton) if rest is None else rest
     out: dict[str, dict[int, list[float]]] = {}
@@ -481,11 +509,13 @@ def export_anchors(skeleton: Skeleton, motion: Motion, pose: BlenderPose, rest: 
         order = _rotation_order(bone.rotation_dofs)
         anchors = {0: original[0].tolist()}
         for _ in range(limit):
-            got = dof_angles(m, order, anchors=anchors)
-            bad = np.flatnonzero(np.abs(got - original).max(axis=1) > math.radians(tolerance))
+            error = np.abs(dof_angles(m, order, anchors=anchors) - original).max(axis=1)
+            bad = np.flatnonzero(error > math.radians(jump))
             if bad.size == 0:
                 break
             anchors[int(bad[0])] = original[bad[0]].tolist()
+        for t in np.flatnonzero(error > math.radians(precision)).tolist():
+            anchors.setdefault(int(t), original[t].tolist())
         out[name] = anchors
     return out
 

@@ -131,7 +131,8 @@ def test_a_scene_rate_that_does_not_divide_120_is_refused(blank):
 
 
 # ------------------------------------------------------------------------------------------ export
-@pytest.mark.parametrize("trial", ["02_01", "60_08"])  # 60_08 jumps to another Euler solution mid-clip
+# 60_08 jumps to another Euler solution mid-clip; 05_06's quaternion-keyed humerus nears gimbal lock
+@pytest.mark.parametrize("trial", ["02_01", "60_08", "05_06"])
 def test_export_reproduces_the_clip(blank, tmp_path, trial):
     subject = CMU / "subjects" / trial.split("_")[0]
     asf, clip = subject / f"{trial.split('_')[0]}.asf", subject / f"{trial}.amc.xz"
