@@ -258,3 +258,16 @@ def test_paired_and_limiting_members(scored):
     shares = summary["ens-hmm"]["limiting_members_natural"]
     assert sum(shares.values()) == pytest.approx(1.0)
     assert list(shares.values()) == sorted(shares.values(), reverse=True)
+
+
+def test_window_variant_scores_the_worst_window():
+    records = [{"id": "a", "error": None, "score": 1.0, "threshold": 0.0, "window_score": -2.0, "window_threshold": -1.0},
+               {"id": "b", "error": None, "score": 2.0, "threshold": 0.0, "window_score": None, "window_threshold": -1.0},
+               {"id": "c", "error": "too short"}]
+    out = benchmark.with_window_variants({"ens-hmm": records, "mog": [dict(records[2])]})
+    assert list(out) == ["ens-hmm", "ens-hmm@windows", "mog"]
+    a, b, c = out["ens-hmm@windows"]
+    assert a["score"] == -2.0 and a["threshold"] == -1.0
+    assert b["error"] and c["error"] == "too short"
+    assert out["ens-hmm"] is records
+    assert report.method_label("ens-hmm@windows") == "Ensemble HMM, windows"

@@ -37,6 +37,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     p.add_argument("--clip-seconds", type=float, default=None, help="length of each clip (default 6, quick 4.5)")
     p.add_argument("--suite", type=Path, default=None,
                    help="score an existing suite (a folder with manifest.json) instead of generating one")
+    p.add_argument("--no-windows", action="store_true",
+                   help="do not report the windowed variant of each method (clip score = worst 2 s window, §3.4)")
     p.add_argument("--bootstrap", type=int, default=1000, help="bootstrap resamples for the AUC interval (0: none)")
 
 
@@ -107,7 +109,11 @@ def run(args) -> int:
         print(f"scoring {len(manifest['clips'])} clips with {', '.join(methods)} ...", file=sys.stderr)
         scorers = benchmark.method_scorers(methods, args.models_dir)
         results = benchmark.score_suite(manifest, {m: s for m, (s, _) in scorers.items()}, progress=_progress)
-        summary = benchmark.summarise(manifest, results, infos={m: i for m, (_, i) in scorers.items()},
+        if not args.no_windows:
+            results = benchmark.with_window_variants(results)
+        infos = {m: i for m, (_, i) in scorers.items()}
+        infos.update({m: infos[m.split("@")[0]] for m in results if "@" in m})
+        summary = benchmark.summarise(manifest, results, infos=infos,
                                       bootstrap=args.bootstrap, seed=manifest["config"]["seed"])
         command = "python -m naturalness_addon bench accuracy" + "".join(f" {a}" for a in sys.argv[3:]) \
             if sys.argv[1:3] == ["bench", "accuracy"] else "python -m naturalness_addon bench accuracy"
@@ -120,10 +126,10 @@ def run(args) -> int:
         return 2
     for m, s in summary.items():
         if "error" in s:
-            print(f"{m:12s} not scored: {s['error']}")
+            print(f"{m:20s} not scored: {s['error']}")
         else:
             loc = s["localisation"]
-            print(f"{m:12s} AUC {s['auc']:.3f}  EER {100 * s['eer']:.1f}%  bone hit {report._pct(loc['bone_hit_rate'])}"
+            print(f"{m:20s} AUC {s['auc']:.3f}  EER {100 * s['eer']:.1f}%  bone hit {report._pct(loc['bone_hit_rate'])}"
                   f"  window IoU {report._num(loc['window_iou'])}  ({s['n_scored']} clips, {s['n_errors']} errors)")
     print(f"report: {paths['markdown']}  ({time.time() - started:.0f} s)")
     return 0

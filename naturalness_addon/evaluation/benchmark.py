@@ -75,8 +75,11 @@ def score_suite(manifest: dict, scorers: dict[str, Callable], progress=None) -> 
             except NaturalnessError as exc:
                 results[name].append({"id": entry["id"], "error": str(exc)})
                 continue
+            curve = np.asarray(getattr(r, "curve", np.zeros(0)), dtype=np.float64)
+            window_score = float(np.nanmin(curve)) if curve.size and np.isfinite(curve).any() else None
             results[name].append({
                 "id": entry["id"], "error": None, "score": float(r.score), "threshold": float(r.threshold),
+                "window_score": window_score, "window_threshold": _float_or_none(getattr(r, "window_threshold", None)),
                 "models": {g: float(v) for g, v in r.models.items()},
                 "flagged_bones": [{"bone": b["bone"], "score": float(b["score"])} for b in r.flagged_bones],
                 "windows": [{"start": int(w["start"]), "end": int(w["end"]), "score": float(w["score"]),
@@ -85,6 +88,36 @@ def score_suite(manifest: dict, scorers: dict[str, Callable], progress=None) -> 
         if progress:
             progress(done, total, "scoring the suite")
     return results
+
+
+def _float_or_none(x):
+    return None if x is None else float(x)
+
+
+#: Suffix of the windowed variant of a method: the clip's score is its worst 2 s window (thesis §3.4).
+WINDOWS_SUFFIX = "@windows"
+
+
+def with_window_variants(results: dict[str, list[dict]]) -> dict[str, list[dict]]:
+    """``results`` plus, for every method whose records carry window scores, a variant ``NAME@windows``
+    whose clip score is the minimum over its sliding windows (the §3.4 suggestion: short errors are not
+    averaged away), compared with the shipped window threshold. Records without windows (a clip shorter
+    than one window) keep an error."""
+    out: dict[str, list[dict]] = {}
+    for name, records in results.items():
+        out[name] = records
+        if name.endswith(WINDOWS_SUFFIX) or not any(r.get("window_score") is not None for r in records):
+            continue
+        variant = []
+        for r in records:
+            if r.get("error") is None and r.get("window_score") is None:
+                variant.append({"id": r["id"], "error": "no complete window to score"})
+            elif r.get("error") is None:
+                variant.append(dict(r, score=r["window_score"], threshold=r.get("window_threshold") or r["threshold"]))
+            else:
+                variant.append(r)
+        out[name + WINDOWS_SUFFIX] = variant
+    return out
 
 
 def _finite_scores(values) -> np.ndarray:

@@ -51,6 +51,13 @@ HEAT_MAP_POSITIVES = 6
 HEAT_MAP_PER_CATEGORY = 2
 
 
+def method_label(name: str) -> str:
+    """Table 3.1's row name; a windowed variant (``NAME@windows``) is named after its method."""
+    base, _, variant = name.partition("@")
+    label = METHOD_LABELS.get(base, base)
+    return f"{label}, windows" if variant == "windows" else label
+
+
 def _pct(x) -> str:
     return "—" if x is None or (isinstance(x, float) and math.isnan(x)) else f"{100 * x:.0f}%"
 
@@ -99,26 +106,26 @@ def write_report(out_dir, manifest: dict, results: dict, summary: dict, meta: di
     paths: dict[str, Path] = {}
     scored = [m for m in summary if "error" not in summary[m]]
     if scored:
-        curves = [{"label": f"{METHOD_LABELS.get(m, m)} ({summary[m]['auc']:.2f})",
+        curves = [{"label": f"{method_label(m)} ({summary[m]['auc']:.2f})",
                    "fpr": summary[m]["roc"]["fpr"], "tpr": summary[m]["roc"]["tpr"],
                    "eer": (summary[m]["eer"], 1 - summary[m]["eer"])} for m in scored]
         paths["roc"] = out_dir / "roc.png"
         write_png(paths["roc"], plots.roc_figure(curves, title="ROC: natural vs unnatural clips"))
     for m in scored:
         members = summary[m].get("members") or {}
-        if members:
+        if members and "@" not in m:  # a windowed variant has its method's members
             order, _ = member_columns(list(members))
             curves = []
             for g in order:
                 level_colour = (214, 39, 40) if g in JOINTS or g == "root" else (44, 160, 44) if g in LIMBS else (31, 119, 180)
                 curves.append({"label": "", "fpr": members[g]["fpr"], "tpr": members[g]["tpr"],
                                "color": level_colour, "width": 1})
-            curves.append({"label": f"{METHOD_LABELS.get(m, m)} ({summary[m]['auc']:.2f}); joints red, "
+            curves.append({"label": f"{method_label(m)} ({summary[m]['auc']:.2f}); joints red, "
                                     "limbs green, body blue",
                            "fpr": summary[m]["roc"]["fpr"], "tpr": summary[m]["roc"]["tpr"], "color": (0, 0, 0),
                            "eer": (summary[m]["eer"], 1 - summary[m]["eer"])})
             # only the ensemble's own line gets a legend entry (members have empty labels)
-            image = plots.roc_figure(curves, title=f"{METHOD_LABELS.get(m, m)} and its members (Fig. 3.3)",
+            image = plots.roc_figure(curves, title=f"{method_label(m)} and its members (Fig. 3.3)",
                                      width=960, height=760)
             paths[f"roc_members_{m}"] = out_dir / f"roc_members_{m}.png"
             write_png(paths[f"roc_members_{m}"], image)
@@ -130,7 +137,7 @@ def write_report(out_dir, manifest: dict, results: dict, summary: dict, meta: di
                 labels = [f"{e['kind']} s{e['severity']}" if not e["natural"] or e["kind"] != "natural"
                           else f"natural {e['source_trial']}" for e in sample]
                 image = plots.heat_map_figure(z, labels, columns, bands, summary[m]["eer_threshold"],
-                                              title=f"{METHOD_LABELS.get(m, m)}: member scores (Fig. 3.4)")
+                                              title=f"{method_label(m)}: member scores (Fig. 3.4)")
                 paths[f"heatmap_{m}"] = out_dir / f"heatmap_{m}.png"
                 write_png(paths[f"heatmap_{m}"], image)
     report = {"schema": REPORT_SCHEMA, "schema_version": REPORT_SCHEMA_VERSION, "meta": meta,
@@ -178,7 +185,7 @@ def render_markdown(manifest: dict, summary: dict, meta: dict, figures: dict) ->
               "| *(thesis test set)* | | " + " | ".join(f"({THESIS_COUNTS[c]})" if c in THESIS_COUNTS else "—"
                                                     for c in cols) + " | | | |"]
     for m, s in summary.items():
-        label = METHOD_LABELS.get(m, m)
+        label = method_label(m)
         if "error" in s:
             lines.append(f"| {label} | ours | " + " | ".join("—" for _ in cols) + f" | not scored: {s['error']} | | |")
         else:
@@ -203,7 +210,7 @@ def render_markdown(manifest: dict, summary: dict, meta: dict, figures: dict) ->
                   "AUC of each kind of defect against all natural clips (accuracy at the EER threshold in "
                   "parentheses), then AUC by severity 1 / 2 / 3.", ""]
         names = list(scored)
-        lines += ["| Kind | Category | n | " + " | ".join(METHOD_LABELS.get(m, m) for m in names) + " |",
+        lines += ["| Kind | Category | n | " + " | ".join(method_label(m) for m in names) + " |",
                   "|" + "---|" * (len(names) + 3)]
         for kind, spec in dfx.DEFECTS.items():
             n = sum(1 for c in clips if c["kind"] == kind)
@@ -233,7 +240,7 @@ def render_markdown(manifest: dict, summary: dict, meta: dict, figures: dict) ->
             paired = s.get("paired") or {}
             by_kind = ", ".join(f"{k} {_pct(v)}" for k, v in (paired.get("by_kind") or {}).items())
             limiting = ", ".join(f"{g} {_pct(v)}" for g, v in list((s.get("limiting_members_natural") or {}).items())[:6])
-            lines.append(f"| {METHOD_LABELS.get(m, m)} | {_pct(paired.get('share_below_source'))} | {by_kind or '—'} "
+            lines.append(f"| {method_label(m)} | {_pct(paired.get('share_below_source'))} | {by_kind or '—'} "
                          f"| {limiting or '—'} |")
         lines += ["", "## At the shipped thresholds", "",
                   "The thresholds that ship with each method (set on validation subjects at training time), "
@@ -244,7 +251,7 @@ def render_markdown(manifest: dict, summary: dict, meta: dict, figures: dict) ->
             neg_n = sum(v["n"] for c, v in s["by_category"].items() if c != dfx.CATEGORY_POSITIVE)
             neg = (sum((v["accuracy_at_shipped"] or 0) * v["n"] for c, v in s["by_category"].items()
                        if c != dfx.CATEGORY_POSITIVE) / neg_n) if neg_n else None
-            lines.append(f"| {METHOD_LABELS.get(m, m)} | {_num(s['shipped_threshold'])} | {_pct(s['accuracy_at_shipped'])} "
+            lines.append(f"| {method_label(m)} | {_num(s['shipped_threshold'])} | {_pct(s['accuracy_at_shipped'])} "
                          f"| {_pct(pos)} | {_pct(neg)} | {s['seconds_per_clip']:.3f} |")
         lines += ["", "## Localisation: which bones, and when", "",
                   "Over the unnatural clips whose defect touches a few bones: the share where at least one altered "
@@ -256,25 +263,27 @@ def render_markdown(manifest: dict, summary: dict, meta: dict, figures: dict) ->
                   "| Method | Bone cases | Hit | Hit when anything flagged | Recall | Precision | Time cases | Window IoU | Overlap | Natural frames flagged |",
                   "|---|---|---|---|---|---|---|---|---|---|"]
         for m, s in scored.items():
+            if "@" in m:
+                continue  # a variant flags the same bones and windows as its method
             loc = s["localisation"]
-            lines.append(f"| {METHOD_LABELS.get(m, m)} | {loc['bone_cases']} | {_pct(loc['bone_hit_rate'])} | "
+            lines.append(f"| {method_label(m)} | {loc['bone_cases']} | {_pct(loc['bone_hit_rate'])} | "
                          f"{_pct(loc['bone_hit_rate_when_flagged'])} | {_pct(loc['bone_recall'])} | "
                          f"{_pct(loc['bone_precision'])} | {loc['time_cases']} | {_num(loc['window_iou'])} | "
                          f"{_pct(loc['window_overlap_rate'])} | {_pct(loc['natural_frames_flagged'])} |")
         lines.append("")
-        for m in scored:
+        for m in (m for m in scored if "@" not in m):
             for key, caption in ((f"roc_members_{m}", "members' ROC curves (Fig. 3.3)"),
                                  (f"heatmap_{m}", "member scores on a sample of clips (Fig. 3.4: black natural, "
                                                   "red to yellow more and more unnatural, at the EER threshold)")):
                 if key in figures:
-                    lines += [f"![{METHOD_LABELS.get(m, m)} {caption}]({figures[key]})", "",
-                              f"*{METHOD_LABELS.get(m, m)}: {caption}.*", ""]
+                    lines += [f"![{method_label(m)} {caption}]({figures[key]})", "",
+                              f"*{method_label(m)}: {caption}.*", ""]
     errors = {m: s["n_errors"] for m, s in summary.items() if s.get("n_errors")}
     if errors or manifest.get("skipped"):
         lines += ["## Notes", ""]
         for m, n in errors.items():
             first = summary[m]["errors"][0]["error"] if summary[m]["errors"] else ""
-            lines.append(f"- {METHOD_LABELS.get(m, m)}: {n} clips could not be scored (first: {first}).")
+            lines.append(f"- {method_label(m)}: {n} clips could not be scored (first: {first}).")
         refused = [s for s in manifest.get("skipped", []) if s.get("source") is None]
         if refused:
             for s in refused:
