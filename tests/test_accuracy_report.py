@@ -207,7 +207,7 @@ def test_bench_accuracy_command_end_to_end(tmp_path, cmu_dir):
                    "--subjects", "02", "49", "--clips", "3", "--bootstrap", "50", "--data", str(cmu_dir)])
     assert status == 0
     data = json.loads((out / "report.json").read_text())
-    assert list(data["summary"]) == ["ens-hmm"]
+    assert list(data["summary"]) == ["ens-hmm", "ens-hmm@windows"]
     assert (out / "suite" / "manifest.json").is_file()
     assert (out / "report.md").read_text().startswith("# Accuracy benchmark")
     assert data["summary"]["ens-hmm"]["n_scored"] + data["summary"]["ens-hmm"]["n_errors"] == len(
