@@ -170,16 +170,31 @@ def test_ik_edit_moves_the_end_effector_by_the_offset():
                 np.linalg.norm(moved) < np.linalg.norm(expected)
 
 
-def test_mirror_rotation_mirrors_positions():
+def test_mirror_rotation_mirrors_the_bone_direction():
+    """The mirrored left humerus points where the right one points, reflected in the x = 0 plane, in the
+    parent's rest frame: L_b dir_b with L_b = C_b M_b C_b^-1 (so the arm mirrors whatever the torso does)."""
+    from naturalness_addon.core.kinematics import axis_matrices
+    from naturalness_addon.core.rotations import euler_to_matrix
+
     skeleton, motion = _clip("49_01")
-    out = motion.copy()
+    axes = axis_matrices(skeleton)
     index = np.arange(motion.n_frames)
-    for src, dst in (("rhumerus", "lhumerus"), ("lhumerus", "rhumerus")):
-        out.channels[dst][:, :] = d.mirror_rotation(skeleton, motion, src, dst, index)
-    twice = out.copy()
-    twice.channels["lhumerus"][:, :] = d.mirror_rotation(skeleton, out, "rhumerus", "lhumerus", index)
-    # mirroring the mirror gives back the original (up to the Euler representation)
-    np.testing.assert_allclose(d.wrap_deg(twice.channels["lhumerus"] - motion.channels["lhumerus"]), 0, atol=1e-6)
+    mirror = np.diag([-1.0, 1.0, 1.0])
+
+    def pointing(bone, values):
+        m = euler_to_matrix(np.radians(values), "XYZ")
+        c = axes[bone]
+        return (c @ m @ c.T) @ np.asarray(skeleton.bones[bone].direction)
+
+    left = d.mirror_rotation(skeleton, motion, "rhumerus", "lhumerus", index)
+    right = pointing("rhumerus", motion.channels["rhumerus"])
+    np.testing.assert_allclose(pointing("lhumerus", left), right @ mirror, atol=1e-9)
+    assert not np.allclose(pointing("lhumerus", motion.channels["lhumerus"]), right @ mirror, atol=1e-2)
+    # and mirroring the mirror gives the original back (up to the Euler representation)
+    out = motion.copy()
+    out.channels["lhumerus"][:, :] = left
+    back = d.mirror_rotation(skeleton, out, "lhumerus", "rhumerus", index)
+    np.testing.assert_allclose(d.wrap_deg(back - motion.channels["rhumerus"]), 0, atol=1e-6)
 
 
 def test_bad_inputs_raise_clear_errors():
