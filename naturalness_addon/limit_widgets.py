@@ -102,11 +102,13 @@ def _sqrt_cov(cov: np.ndarray) -> np.ndarray:
     return v * np.sqrt(np.clip(w, 0.0, None))
 
 
-def swing_direction(swing_2d, axis, basis) -> np.ndarray:
-    """Unit bone directions (..., 3): the twist axis turned by the swing exponential map ``swing_2d``."""
+def swing_direction(swing_2d, axis, basis, pointer=None) -> np.ndarray:
+    """Unit directions (..., 3): ``pointer`` (default the twist axis; pass the bone's own local direction,
+    which for CMU's limbs is minus the axis) turned by the swing exponential map ``swing_2d``."""
     s = np.asarray(swing_2d, dtype=np.float64)
     rotvec = s[..., :1] * basis[0] + s[..., 1:] * basis[1]
-    return quat_to_matrix(expmap_to_quat(rotvec)) @ axis
+    pointer = axis if pointer is None else np.asarray(pointer, dtype=np.float64) / np.linalg.norm(pointer)
+    return quat_to_matrix(expmap_to_quat(rotvec)) @ pointer
 
 
 def _grid_faces(rings: int, segments: int, centre: int = 0) -> np.ndarray:
@@ -123,7 +125,7 @@ def _grid_faces(rings: int, segments: int, centre: int = 0) -> np.ndarray:
     return np.asarray(faces, dtype=np.int64).reshape(-1, 3)
 
 
-def swing_shell(name: str, joint: dict, *, rings: int = 12, segments: int = 32) -> Widget:
+def swing_shell(name: str, joint: dict, *, rings: int = 12, segments: int = 32, direction=None) -> Widget:
     """The sphere patch the bone points into out to 3 sigma, vertices coloured by swing density."""
     axis, basis, cov, mean = _swing_gaussian(joint)
     root = _sqrt_cov(cov)
@@ -133,14 +135,14 @@ def swing_shell(name: str, joint: dict, *, rings: int = 12, segments: int = 32) 
     polar = (rho[:, None, None] * circle[None]).reshape(-1, 2)
     swings = np.concatenate([mean[None], mean + polar @ root.T])
     distance = np.concatenate([[0.0], np.repeat(rho, segments)])
-    vertices = swing_direction(swings, axis, basis)
+    vertices = swing_direction(swings, axis, basis, direction)
     faces = _grid_faces(rings, segments)
     edges = _face_edges(faces)
     return Widget(name, "swing_shell", vertices, edges, faces, density_colour(distance), np.exp(-distance ** 2 / 2),
                   info={"mean_direction": vertices[0].tolist()})
 
 
-def swing_cone(name: str, joint: dict, *, segments: int = 48, spokes: int = 8) -> Widget:
+def swing_cone(name: str, joint: dict, *, segments: int = 48, spokes: int = 8, direction=None) -> Widget:
     """The 1, 2, 3 sigma swing contours as rims on the unit sphere joined to the joint (the origin)."""
     axis, basis, cov, mean = _swing_gaussian(joint)
     root = _sqrt_cov(cov)
@@ -149,7 +151,7 @@ def swing_cone(name: str, joint: dict, *, segments: int = 48, spokes: int = 8) -
     vertices, distance, edges = [np.zeros(3)], [0.0], []
     for k in SIGMAS:
         start = len(vertices)
-        vertices.extend(swing_direction(mean + k * circle @ root.T, axis, basis))
+        vertices.extend(swing_direction(mean + k * circle @ root.T, axis, basis, direction))
         distance.extend([k] * segments)
         edges.extend((start + j, start + (j + 1) % segments) for j in range(segments))
         if k == SIGMAS[-1]:
@@ -159,13 +161,13 @@ def swing_cone(name: str, joint: dict, *, segments: int = 48, spokes: int = 8) -
                   np.zeros((0, 3), dtype=np.int64), density_colour(distance), np.exp(-distance ** 2 / 2))
 
 
-def hinge_arc(name: str, joint: dict, *, steps: int = 48) -> Widget:
+def hinge_arc(name: str, joint: dict, *, steps: int = 48, direction=None) -> Widget:
     """A fan of bone directions along the one swing axis that moves, -3 to +3 sigma about the mean."""
     axis, basis, cov, mean = _swing_gaussian(joint)
     w, v = np.linalg.eigh(cov)
-    direction, sd = v[:, -1], math.sqrt(max(w[-1], 0.0))
+    sd = math.sqrt(max(w[-1], 0.0))
     t = np.linspace(-SIGMAS[-1], SIGMAS[-1], steps + 1)
-    rim = swing_direction(mean + (t * sd)[:, None] * direction, axis, basis)
+    rim = swing_direction(mean + (t * sd)[:, None] * v[:, -1], axis, basis, direction)
     vertices = np.concatenate([np.zeros((1, 3)), rim])
     distance = np.concatenate([[0.0], np.abs(t)])
     faces = np.asarray([(0, 1 + i, 2 + i) for i in range(steps)], dtype=np.int64)
@@ -174,8 +176,10 @@ def hinge_arc(name: str, joint: dict, *, steps: int = 48) -> Widget:
                   info={"sigma": sd, "mean": mean.tolist()})
 
 
-def twist_arc(name: str, joint: dict, *, steps: int = 48, height: float = 0.35, ring: float = 0.25) -> Widget:
-    """A band around the twist axis at ``height`` along it, radius ``ring``, over the twist's +-3 sigma.
+def twist_arc(name: str, joint: dict, *, steps: int = 48, height: float = 0.35, ring: float = 0.25,
+              direction=None) -> Widget:
+    """A band around the twist axis at ``height`` along the bone (``direction``, default the axis), radius
+    ``ring``, over the twist's +-3 sigma.
 
     Each point is ``e1`` turned about the twist axis by that twist angle (right-hand rule, the sense of
     ``stats.twist_swing``)."""
@@ -186,8 +190,9 @@ def twist_arc(name: str, joint: dict, *, steps: int = 48, height: float = 0.35, 
     e1 = basis[0]
     # rotating e1 about the axis by angle (Rodrigues; e1 is perpendicular to the axis)
     turned = np.cos(angle)[:, None] * e1 + np.sin(angle)[:, None] * np.cross(axis, e1)
-    inner = height * axis + ring * 0.8 * turned
-    outer = height * axis + ring * turned
+    along = height * (axis if direction is None else np.sign(float(np.dot(direction, axis))) * axis)
+    inner = along + ring * 0.8 * turned
+    outer = along + ring * turned
     vertices = np.concatenate([inner, outer])
     n = steps + 1
     faces = [(i, n + i, n + i + 1) for i in range(steps)] + [(i, n + i + 1, i + 1) for i in range(steps)]
@@ -204,18 +209,19 @@ def _face_edges(faces: np.ndarray) -> np.ndarray:
     return np.unique(np.sort(pairs, axis=1), axis=0)
 
 
-def joint_widgets(name: str, joint: dict, *, shell: bool = True) -> list[Widget]:
-    """Every widget of one joint (see :func:`joint_kind`): a shell or cones, or a hinge arc; a twist arc."""
+def joint_widgets(name: str, joint: dict, *, shell: bool = True, direction=None) -> list[Widget]:
+    """Every widget of one joint (see :func:`joint_kind`): a shell and cones (or cones only), or a hinge
+    arc; a twist arc. ``direction``: the bone's direction in its local frame (default: the twist axis)."""
     kind = joint_kind(joint)
     out = []
     if kind["swing"] == "ball":
-        out.append(swing_shell(name, joint) if shell else swing_cone(name, joint))
         if shell:
-            out.append(swing_cone(name, joint))
+            out.append(swing_shell(name, joint, direction=direction))
+        out.append(swing_cone(name, joint, direction=direction))
     elif kind["swing"] == "hinge":
-        out.append(hinge_arc(name, joint))
+        out.append(hinge_arc(name, joint, direction=direction))
     if kind["twist"]:
-        out.append(twist_arc(name, joint))
+        out.append(twist_arc(name, joint, direction=direction))
     return out
 
 
@@ -330,3 +336,20 @@ def hard_limits(limits: dict) -> dict[str, dict[str, tuple[float, float]]]:
     for r in limits.get("dofs", []):
         out.setdefault(r["bone"], {})[r["dof"]] = (float(r["p1"]), float(r["p99"]))
     return out
+
+
+def corpus_limits(data_dir, trials=None) -> dict:
+    """:func:`build_limits` over a CMU-style corpus folder (default: every trial in it)."""
+    from .stats.corpus import iter_clips, trial_files
+
+    trials = sorted(trial_files(data_dir)) if trials is None else list(trials)
+    return build_limits((clip.skeleton, clip.motion) for clip in iter_clips(data_dir, trials))
+
+
+if __name__ == "__main__":  # python -m naturalness_addon.limit_widgets [DATA_DIR] [OUT.json]
+    import sys
+
+    data = sys.argv[1] if len(sys.argv) > 1 else "../shared/data/cmu"
+    out = sys.argv[2] if len(sys.argv) > 2 else str(default_limits_path())
+    limits = corpus_limits(data)
+    print(f"{limits['clips']} clips -> {write_limits(out, limits)}")

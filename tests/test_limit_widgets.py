@@ -41,6 +41,9 @@ def test_shell_lies_on_the_unit_sphere_centred_on_the_mean_direction():
     rot = quat_to_matrix(recompose(0.0, np.array([0.2, -0.1]), Y))
     np.testing.assert_allclose(shell.vertices[0], rot @ np.array(Y), atol=1e-12)
     assert shell.faces.max() < len(shell.vertices) and shell.faces.shape[1] == 3
+    # a limb pointing down its axis (CMU's arms and legs: -Y) gets the shell around its own direction
+    limb = lw.swing_shell("b", j, rings=6, segments=16, direction=[0.0, -1.0, 0.0])
+    np.testing.assert_allclose(limb.vertices, -shell.vertices, atol=1e-12)
     # density falls away from the centre, and the colours go from green to red
     assert shell.density[0] == 1.0 and shell.density[-1] == pytest.approx(math.exp(-4.5))
     assert shell.colours[0, 1] > shell.colours[0, 0] and shell.colours[-1, 0] > 3 * shell.colours[-1, 1]
@@ -128,8 +131,8 @@ def test_limits_from_real_clips_round_trip_and_make_sense(tmp_path):
     lo, hi = hard["ltibia"]["rx"]
     assert -0.05 <= lo < hi < math.pi  # the knee bends one way only
     # about 1 - exp(-2) = 13.5% of Gaussian swings lie beyond 2 sigma; real swings are close to that
-    from naturalness_addon.stats.twist_swing import joint_quaternions
-    pooled = np.concatenate([joint_quaternions(s, m, "lhumerus") for s, m in clips])
+    from naturalness_addon.core.kinematics import joint_quaternions
+    pooled = np.concatenate([joint_quaternions(s, m, ["lhumerus"])[:, 0] for s, m in clips])
     share = float(np.mean(lw.locate(joints["lhumerus"], pooled)["swing_distance"] > 2.0))
     assert 0.02 < share < 0.4
     path = lw.write_limits(tmp_path / "joint_limits.json", limits)

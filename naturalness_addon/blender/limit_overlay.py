@@ -13,14 +13,14 @@ _handle = None
 _GEOMETRY: dict = {}
 
 
-def _geometry(limits_key, name, joint):
+def _geometry(limits_key, name, joint, direction):
     from .. import limit_widgets as lw
 
-    key = (limits_key, name)
+    key = (limits_key, name, tuple(np.round(direction, 6)))
     if key not in _GEOMETRY:
         if len(_GEOMETRY) > 256:
             _GEOMETRY.clear()
-        _GEOMETRY[key] = lw.joint_widgets(name, joint, shell=True)
+        _GEOMETRY[key] = lw.joint_widgets(name, joint, shell=True, direction=direction)
     return _GEOMETRY[key]
 
 
@@ -28,7 +28,7 @@ def batches(context):
     """(triangles, lines): each (positions (N, 3) world space, colours (N, 4)) for the selected joints."""
     from .action_source import is_imported
     from .live_readout import cached_limits, rest_of, selected_joints
-    from .scoring_ops import limits_path, widget_frame
+    from .scoring_ops import limits_path, local_direction, widget_frame
 
     s = context.scene.naturalness_scoring
     obj = context.active_object
@@ -48,7 +48,7 @@ def batches(context):
             continue
         rotation, head = widget_frame(obj, rest, name)
         radius = max(float(rest.bones[name].length), 0.08) * s.widget_scale
-        for w in _geometry(str(path), name, joints[name]):
+        for w in _geometry(str(path), name, joints[name], local_direction(rest, name)):
             v = head + radius * w.vertices @ rotation.T
             v = v @ world[:3, :3].T + world[:3, 3]
             if len(w.faces):

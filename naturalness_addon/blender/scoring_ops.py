@@ -220,6 +220,17 @@ def widget_frame(obj, rest, name: str):
     return follow[:3, :3] @ bone.axis, head
 
 
+def local_direction(rest, name: str):
+    """The bone's direction in its own dof frame (CMU's limbs point down -Y there, the spine up +Y)."""
+    import numpy as np
+
+    bone = rest.bones[name]
+    vector = bone.end - bone.head
+    if not np.linalg.norm(vector) > 0:
+        vector = bone.tail - bone.head
+    return bone.axis.T @ (vector / np.linalg.norm(vector))
+
+
 def make_limit_widgets(context, obj, limits: dict, *, scale: float = 0.6, names=None) -> list:
     """Mesh objects of the soft-limit widgets (coloured by density) at the joints of ``obj``, each
     following its joint's parent bone; earlier widgets of ``obj`` are replaced. Returns the objects."""
@@ -236,7 +247,7 @@ def make_limit_widgets(context, obj, limits: dict, *, scale: float = 0.6, names=
     for name in (names or _target_bones(obj, list(joints))):
         if name not in rest.bones:
             continue
-        widgets = lw.joint_widgets(name, joints[name])
+        widgets = lw.joint_widgets(name, joints[name], direction=local_direction(rest, name))
         if not widgets:
             continue
         verts, faces, edges, colours, offset = [], [], [], [], 0

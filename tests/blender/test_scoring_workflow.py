@@ -178,8 +178,10 @@ def test_results_survive_saving_and_reopening(scored, tmp_path):
 
 
 def _flag_pixels(px):
+    """Red-to-yellow pixels: red the largest channel, blue the smallest, clearly saturated (the default AgX
+    view transform desaturates, so no absolute thresholds); the neutral puppet and the sky are grey."""
     r, g, b = px[..., 0], px[..., 1], px[..., 2]
-    return (r > 0.35) & (b < 0.45 * r) & (g < 1.1 * r)
+    return (r >= g) & (g >= b - 0.02) & (r - b > 0.2)
 
 
 def _pixels(path):
