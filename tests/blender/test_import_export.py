@@ -110,6 +110,17 @@ def test_folder_import_takes_every_clip(blank):
     assert len(bpy.data.objects) == 1
 
 
+def test_operator_folder_import_and_an_asf_found_beside_the_amc(blank):
+    assert bpy.ops.naturalness.import_asf_amc(filepath=str(ASF), directory=str(SUBJECT), files=[{"name": ASF.name}],
+                                              all_clips=True) == {"FINISHED"}
+    assert len(bpy.data.actions) == 10 and len(bpy.data.objects) == 1
+    bpy.ops.wm.read_factory_settings(use_empty=True)
+    # only an AMC picked: its skeleton is the one ASF beside it
+    assert bpy.ops.naturalness.import_asf_amc(filepath=str(CLIP), directory=str(SUBJECT),
+                                              files=[{"name": CLIP.name}]) == {"FINISHED"}
+    assert [a.name for a in bpy.data.actions] == ["02_01"] and bpy.data.objects[0].name == "02"
+
+
 def test_subsampling_takes_every_nth_frame(blank):
     bpy.context.scene.render.fps = 30
     obj = import_asf_amc.load(asf_path=ASF, amc_paths=[CLIP]).armature
