@@ -10,6 +10,8 @@ The bpy module (no Blender binary) cannot parse ``-c``; ``python -m naturalness_
 from __future__ import annotations
 
 import argparse
+import contextlib
+import os
 import sys
 
 import bpy
@@ -70,12 +72,31 @@ def _raiser(exc):
     return load
 
 
+@contextlib.contextmanager
+def _stdout_to_stderr():
+    """Blender logs file loading on stdout (from C): send it to stderr, keeping stdout for the report."""
+    sys.stdout.flush()
+    saved = os.dup(1)
+    try:
+        os.dup2(2, 1)
+        yield
+    finally:
+        sys.stdout.flush()
+        os.dup2(saved, 1)
+        os.close(saved)
+
+
+def open_blend(path) -> None:
+    with _stdout_to_stderr():
+        bpy.ops.wm.open_mainfile(filepath=str(path), load_ui=False)
+
+
 def blend_items(path) -> list:
     """Items of every action in the .blend at ``path`` (opened read-only: never saved)."""
     from ..core.errors import NaturalnessError
 
     try:
-        bpy.ops.wm.open_mainfile(filepath=str(path), load_ui=False)
+        open_blend(path)
     except RuntimeError as exc:
         raise NaturalnessError(f"{path}: expected a .blend file Blender can open, found: {exc}") from None
     return current_file_items(str(path))
@@ -189,7 +210,7 @@ def main(argv=None) -> int:
     ``blender -b [file.blend] -c naturalness validate ...`` (open the file, register, run the callback)."""
     argv = list(sys.argv[1:] if argv is None else argv)
     if argv and argv[0].lower().endswith(".blend"):
-        bpy.ops.wm.open_mainfile(filepath=argv.pop(0), load_ui=False)
+        open_blend(argv.pop(0))
     import naturalness_addon
 
     naturalness_addon.register()

@@ -37,7 +37,7 @@ def import_clip(context, models):
     obj = import_asf_amc.load(context, asf_path=subject / f"{NATURAL.split('_')[0]}.asf",
                               amc_paths=[subject / f"{NATURAL}.amc.xz"], frame_rate_mode="SET_SCENE_FPS").armature
     s = context.scene.naturalness_scoring
-    s.model_source, s.user_models_dir, s.method = "USER", str(models), "ens-hmm"
+    s.model_source, s.user_models_dir, s.method = "USER", str(models or ""), "ens-hmm"
     return obj
 
 
@@ -367,4 +367,28 @@ def test_train_models_from_the_panel_on_own_clips(tmp_path):
     (tmp_path / "empty").mkdir()
     assert "expected" in reported_error(bpy.ops.naturalness.train_models)
     assert s.train_status.startswith("Failed: expected")
+    fresh()
+
+
+def test_shipped_models_flag_the_corrupted_limb_of_a_held_out_subject():
+    """The shipped ens-hmm (subject 02 is one of its test subjects, never trained on) through the operator."""
+    context = fresh()
+    obj = import_clip(context, models=None)
+    context.scene.naturalness_scoring.model_source = "SHIPPED"
+    assert bpy.ops.naturalness.score() == {"FINISHED"}
+    clean = results.get(obj.animation_data.action)
+    assert clean.natural and clean.method == "ens-hmm" and clean.models_dir == ""
+    # a natural clip may still have a flagged window (its bones are listed); never the untouched left arm
+    assert not {b.name for b in clean.bones} & set(LEFT_ARM)
+    corrupt_in_blender(obj)
+    assert bpy.ops.naturalness.score() == {"FINISHED"}
+    stored = results.get(obj.animation_data.action)
+    assert not stored.natural
+    flagged = {b.name for b in stored.bones}
+    assert flagged and flagged <= set(LEFT_ARM)
+    assert set(bone_colours.coloured_bones(obj)) == flagged
+    assert all(pb.color.palette == "DEFAULT" for pb in obj.pose.bones if pb.name not in LEFT_ARM)
+    arm_ranges = [(r.start, r.end) for r in stored.ranges if set(r.bones.split(", ")) & set(LEFT_ARM)]
+    assert arm_ranges and all(a <= CORRUPT[1] and b >= CORRUPT[0] for a, b in arm_ranges)
+    assert set(arm_ranges) <= set(markers.flagged_frames(context.scene))
     fresh()
