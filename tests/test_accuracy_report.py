@@ -271,3 +271,15 @@ def test_window_variant_scores_the_worst_window():
     assert b["error"] and c["error"] == "too short"
     assert out["ens-hmm"] is records
     assert report.method_label("ens-hmm@windows") == "Ensemble HMM, windows"
+
+
+def test_by_subject_auc(scored):
+    _, manifest, results, summary, paths = scored
+    entries = {c["id"]: c for c in manifest["clips"]}
+    for subject, b in summary["ens-hmm"]["by_subject"].items():
+        recs = [r for r in results["ens-hmm"] if entries[r["id"]]["subject"] == subject]
+        labels = [int(entries[r["id"]]["natural"]) for r in recs]
+        assert b["n_natural"] == sum(labels) and b["n_unnatural"] == len(labels) - sum(labels)
+        if 0 < sum(labels) < len(labels):
+            assert b["auc"] == pytest.approx(roc_auc_score(labels, [r["score"] for r in recs]))
+    assert "subject 02" in paths["markdown"].read_text()

@@ -191,6 +191,14 @@ def summarise(manifest: dict, results: dict[str, list[dict]], *, infos: dict | N
                     item["by_severity"][str(s)] = {"n": int(ms.sum()), "auc": _auc(positives, scores[ms]),
                                                    "accuracy_at_eer": _share(correct[ms])}
             summary["by_kind"][kind] = item
+        subjects = np.array([entries[r["id"]]["subject"] for r in ok])
+        summary["by_subject"] = {
+            subj: {"n_natural": int(((subjects == subj) & (labels == 1)).sum()),
+                   "n_unnatural": int(((subjects == subj) & (labels == 0)).sum()),
+                   "auc": _auc(scores[(subjects == subj) & (labels == 1)], scores[(subjects == subj) & (labels == 0)]),
+                   "natural_median_score": float(np.median(scores[(subjects == subj) & (labels == 1)]))
+                   if ((subjects == subj) & (labels == 1)).any() else None}
+            for subj in sorted(set(subjects.tolist()))}
         summary["paired"] = _paired(ok, entries)
         summary["limiting_members_natural"] = _limiting_members(ok, entries)
         summary["localisation"] = _localisation(ok, entries)

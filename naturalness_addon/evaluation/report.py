@@ -242,6 +242,18 @@ def render_markdown(manifest: dict, summary: dict, meta: dict, figures: dict) ->
             limiting = ", ".join(f"{g} {_pct(v)}" for g, v in list((s.get("limiting_members_natural") or {}).items())[:6])
             lines.append(f"| {method_label(m)} | {_pct(paired.get('share_below_source'))} | {by_kind or '—'} "
                          f"| {limiting or '—'} |")
+        subjects = sorted({subj for s in scored.values() for subj in s.get("by_subject", {})})
+        if subjects:
+            lines += ["", "Within each held-out subject (that subject's natural clips against its altered ones; the "
+                          "median natural score in parentheses): a method that separates within subjects but not "
+                          "across them is thrown by differences between people or behaviours.", "",
+                      "| Method | " + " | ".join(f"subject {x}" for x in subjects) + " |", "|" + "---|" * (len(subjects) + 1)]
+            for m, s in scored.items():
+                cells = []
+                for x in subjects:
+                    b = s.get("by_subject", {}).get(x)
+                    cells.append("—" if not b else f"{_num(b['auc'])} ({_num(b['natural_median_score'])})")
+                lines.append(f"| {method_label(m)} | " + " | ".join(cells) + " |")
         lines += ["", "## At the shipped thresholds", "",
                   "The thresholds that ship with each method (set on validation subjects at training time), "
                   "rather than the EER point of this suite: what a user of the add-on gets.", "",
