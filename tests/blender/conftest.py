@@ -18,6 +18,12 @@ def blank():
     bpy.ops.wm.read_factory_settings(use_empty=True)
 
 
+@pytest.fixture
+def state():
+    """``state()``: a snapshot of everything an import could leave behind, to compare before and after."""
+    return data_state
+
+
 def data_state() -> dict:
     """Everything an import could leave behind, by name."""
     return {kind: sorted(getattr(bpy.data, kind).keys())

@@ -7,7 +7,6 @@ import math
 import bpy
 import numpy as np
 import pytest
-from conftest import data_state
 
 from naturalness_addon.blender import export_amc, import_asf_amc
 from naturalness_addon.core import armature as arm
@@ -133,12 +132,12 @@ def test_subsampling_takes_every_nth_frame(blank):
     assert bpy.context.scene.render.fps == 30  # the scene keeps its rate
 
 
-def test_a_scene_rate_that_does_not_divide_120_is_refused(blank):
+def test_a_scene_rate_that_does_not_divide_120_is_refused(blank, state):
     bpy.context.scene.render.fps = 25
-    before = data_state()
+    before = state()
     with pytest.raises(import_asf_amc.ImportFailed, match="divides the clip's 120 Hz.*found 25 fps"):
         import_asf_amc.load(asf_path=ASF, amc_paths=[CLIP])
-    assert data_state() == before
+    assert state() == before
 
 
 # ------------------------------------------------------------------------------------------ export
@@ -165,6 +164,16 @@ def test_export_of_a_chosen_action_and_quaternion_keys(blank, tmp_path):
     assert_same_motion(parse_amc(path, skeleton), parse_amc(clips[1], skeleton))
 
 
+def test_export_of_a_subsampled_import_gives_the_kept_frames(blank, tmp_path):
+    bpy.context.scene.render.fps = 30
+    import_asf_amc.load(asf_path=ASF, amc_paths=[CLIP])
+    path = export_amc.save(filepath=tmp_path / "30fps.amc")
+    skeleton = parse_asf(ASF)
+    kept = parse_amc(CLIP, skeleton).take(slice(0, None, 4))
+    kept.frame_numbers = np.arange(1, kept.n_frames + 1)  # numbered afresh: an AMC has no frame rate
+    assert_same_motion(parse_amc(path, skeleton), kept)
+
+
 # --------------------------------------------------------------------------------------- bad input
 BAD_INPUT = {  # case -> what the error must say
     "truncated": r"cut\.amc:\d+: expected",
@@ -175,7 +184,7 @@ BAD_INPUT = {  # case -> what the error must say
 
 
 @pytest.mark.parametrize("case", sorted(BAD_INPUT))
-def test_bad_input_is_reported_and_leaves_nothing(blank, tmp_path, case):
+def test_bad_input_is_reported_and_leaves_nothing(blank, state, tmp_path, case):
     asf, amc = tmp_path / "02.asf", tmp_path / CLIP.name
     asf.write_bytes(ASF.read_bytes())
     amc.write_bytes(CLIP.read_bytes())
@@ -191,16 +200,16 @@ def test_bad_input_is_reported_and_leaves_nothing(blank, tmp_path, case):
     else:
         amc = tmp_path / "nowhere.amc"
     import_asf_amc.load(asf_path=ASF, amc_paths=[SUBJECT / "02_03.amc.xz"])  # something already there survives
-    before = data_state()
+    before = state()
     with pytest.raises(RuntimeError, match=BAD_INPUT[case]):  # how bpy.ops surfaces a reported error
         bpy.ops.naturalness.import_asf_amc(filepath=str(asf), directory=str(tmp_path),
                                            files=[{"name": asf.name}, {"name": amc.name}])
-    assert data_state() == before
+    assert state() == before
 
 
-def test_a_failure_while_building_removes_everything(blank, monkeypatch):
+def test_a_failure_while_building_removes_everything(blank, state, monkeypatch):
     import_asf_amc.load(asf_path=ASF, amc_paths=[CLIP])  # something already there must survive
-    before = data_state()
+    before = state()
 
     def explode(obj, clip, rest, frame_start):
         if clip.name == "02_02":
@@ -211,7 +220,7 @@ def test_a_failure_while_building_removes_everything(blank, monkeypatch):
     monkeypatch.setattr(import_asf_amc, "_build_action", explode)
     with pytest.raises(MemoryError):
         import_asf_amc.load(asf_path=ASF, amc_paths=[SUBJECT / "02_01.amc.xz", SUBJECT / "02_02.amc.xz"])
-    assert data_state() == before
+    assert state() == before
 
 
 def test_export_needs_an_imported_armature(blank, tmp_path):
