@@ -4,7 +4,7 @@
    requirements-dev.txt; not NumPy, which Blender ships) for CPython 3.11 (Blender 4.4-5.0) and 3.13
    (Blender 5.1+) are fetched with ``pip download`` into ``wheels/`` (git-ignored, reused: a build with
    ``wheels/`` already filled needs no network).
-2. The extension is staged in ``build/extension/``: the root ``__init__.py``, ``blender_manifest.toml``
+2. The extension is staged in a fresh folder under ``build/``: the root ``__init__.py``, ``blender_manifest.toml``
    with its ``platforms`` and ``wheels`` filled in for this build, ``naturalness_addon/``, ``models/``
    (a placeholder README.md if it is empty) and the wheels.
 3. Blender's own packager (``bl_pkg/cli/blender_ext.py build``, found beside the ``bpy`` module) writes
@@ -21,6 +21,7 @@ import re
 import shutil
 import subprocess
 import sys
+import tempfile
 import tomllib
 from pathlib import Path
 
@@ -200,9 +201,15 @@ def build(platforms=None, *, output_dir: Path = REPO / "dist", wheels_dir: Path 
     manifest_text = manifest_with((REPO / MANIFEST).read_text(), platforms, wheels)
     if every and manifest_text != (REPO / MANIFEST).read_text():
         (REPO / MANIFEST).write_text(manifest_text)  # the repository's manifest lists what a full build ships
-    staging = REPO / "build" / "extension"
-    stage(staging, manifest_text, wheels)
     output_dir = Path(output_dir)
+    (REPO / "build").mkdir(exist_ok=True)
+    with tempfile.TemporaryDirectory(prefix="extension-", dir=REPO / "build") as tmp:  # one per build: runs can overlap
+        staging = Path(tmp) / "naturalness"
+        stage(staging, manifest_text, wheels)
+        return _package(staging, manifest_text, platforms, output_dir)
+
+
+def _package(staging: Path, manifest_text: str, platforms, output_dir: Path) -> list[Path]:
     output_dir.mkdir(parents=True, exist_ok=True)
     version = tomllib.loads(manifest_text)["version"]
     ident = tomllib.loads(manifest_text)["id"]
