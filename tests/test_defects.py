@@ -228,3 +228,14 @@ def test_pops_last_one_frame_at_30_hz():
     assert len(result.truth.frames) == 3
     for a, b in result.truth.frames:
         assert b - a + 1 == 4  # every 4-frame run holds exactly one frame of every decimation phase
+
+
+def test_donors_too_short_are_passed_over():
+    skeleton, motion = _clip("02_05")
+    short, long_ = motion.take(slice(0, 100)), _donors("02_05")[0]
+    for seed in range(4):
+        for kind in ("bad_transition", "limb_transplant"):
+            result = d.make_defect(kind, skeleton, motion, 2, np.random.default_rng(seed), donors=[short, long_])
+            assert result.truth.params["donor"] == long_.path
+    with pytest.raises(d.DefectError, match="donor clip of at least"):
+        d.make_defect("limb_transplant", skeleton, motion, 2, np.random.default_rng(0), donors=[short])

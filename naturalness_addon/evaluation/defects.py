@@ -444,14 +444,10 @@ def bad_transition(skeleton, motion, severity, rng, donors=()) -> Defect:
     defect is the blend window; the donor motion after it is a documented knock-on change.
     """
     severity = _check_severity(severity)
-    if not donors:
-        raise DefectError("expected at least one donor clip for a transition, found none")
-    donor = donors[int(rng.integers(len(donors)))]
     n, rate = motion.n_frames, motion.frame_rate
     t = int(rng.integers(n // 3, max(n // 3 + 1, 2 * n // 3)))
     rest = n - t
-    if donor.n_frames < rest + 2:
-        raise DefectError(f"expected a donor clip of at least {rest + 2} frames, found {donor.n_frames}")
+    donor = _pick_donor(rng, donors, rest + 2 + 60)
     pa, pb = _pose_vectors(motion), _pose_vectors(donor)
     va = pa[min(t + 2, n - 1)] - pa[max(t - 2, 0)]
     vb = pb[2:] - pb[:-2]
@@ -480,6 +476,15 @@ def bad_transition(skeleton, motion, severity, rng, donors=()) -> Defect:
                                          "why": "the donor's motion after the blend"}],
                               donor=donor.path, donor_frame=int(donor.frame_numbers[u]), blend_frames=blend,
                               pose_distance_deg=float(np.sqrt(np.sum(wrap_deg(pb[u] - pa[t]) ** 2)))))
+
+
+def _pick_donor(rng, donors, frames: int) -> Motion:
+    """A random donor clip among those of at least ``frames`` frames."""
+    long_enough = [m for m in donors if m.n_frames >= frames]
+    if not long_enough:
+        raise DefectError(f"expected a donor clip of at least {frames} frames, found "
+                          f"{'none' if not donors else 'only ' + ', '.join(str(m.n_frames) for m in donors[:5])}")
+    return long_enough[int(rng.integers(len(long_enough)))]
 
 
 def _align_root(skeleton: Skeleton, part: Motion, motion: Motion, t: int) -> Motion:
@@ -690,15 +695,11 @@ def limb_transplant(skeleton, motion, severity, rng, donors=()) -> Defect:
     """One limb's channels replaced by the same limb of a donor clip for 1, 2 or 4 s, cross-faded over
     0.1 s at both ends (a copy-paste across clips)."""
     severity = _check_severity(severity)
-    if not donors:
-        raise DefectError("expected at least one donor clip for a limb transplant, found none")
-    donor = donors[int(rng.integers(len(donors)))]
-    limb, bones = _pick_limb(rng, motion, ARM_LEG_LIMBS + ("head_neck",))
     rate, n = motion.frame_rate, motion.n_frames
     longest = _frames(4.0, rate)
+    donor = _pick_donor(rng, donors, longest)
+    limb, bones = _pick_limb(rng, motion, ARM_LEG_LIMBS + ("head_neck",))
     start = _span(rng, n, longest)
-    if donor.n_frames < longest:
-        raise DefectError(f"expected a donor clip of at least {longest} frames, found {donor.n_frames}")
     offset = int(rng.integers(0, donor.n_frames - longest + 1))
     length = _frames((1.0, 2.0, 4.0)[severity - 1], rate)
     env = _envelope(length, _frames(0.1, rate))

@@ -290,15 +290,19 @@ def render_markdown(manifest: dict, summary: dict, meta: dict, figures: dict) ->
                 if key in figures:
                     lines += [f"![{method_label(m)} {caption}]({figures[key]})", "",
                               f"*{method_label(m)}: {caption}.*", ""]
-    errors = {m: s["n_errors"] for m, s in summary.items() if s.get("n_errors")}
-    if errors or manifest.get("skipped"):
-        lines += ["## Notes", ""]
-        for m, n in errors.items():
-            first = summary[m]["errors"][0]["error"] if summary[m]["errors"] else ""
-            lines.append(f"- {method_label(m)}: {n} clips could not be scored (first: {first}).")
-        refused = [s for s in manifest.get("skipped", []) if s.get("source") is None]
-        if refused:
-            for s in refused:
-                lines.append(f"- {s['kind']} severity {s['severity']}: {s['reason']}.")
-        lines.append("")
+    notes = []
+    for m, s in summary.items():
+        if s.get("n_errors"):
+            first = s["errors"][0]["error"] if s["errors"] else ""
+            notes.append(f"- {method_label(m)}: {s['n_errors']} clips could not be scored (first: {first}).")
+    skipped = manifest.get("skipped", [])
+    for item in (x for x in skipped if x.get("source") is None):
+        notes.append(f"- {item['kind']} severity {item['severity']}: {item['reason']}.")
+    retried = [x for x in skipped if x.get("source") is not None]
+    if retried:
+        reasons = sorted({x["reason"].split(",")[0] for x in retried})
+        notes.append(f"- {len(retried)} clips could not take a defect and the next clip was used instead "
+                     f"({'; '.join(reasons[:3])}{' ...' if len(reasons) > 3 else ''}).")
+    if notes:
+        lines += ["## Notes", ""] + notes + [""]
     return "\n".join(lines)

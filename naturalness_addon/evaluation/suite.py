@@ -199,9 +199,11 @@ def generate_suite(data_dir, out_dir, config: SuiteConfig | None = None, *, mode
         others = [m for p, m in trials.items() if p.parent.name == src.subject and p != src.amc]
         if others:
             return others
-        # a subject with one trial: the rest of that trial, the source clip cut out
+        # a subject with one trial: the parts of that trial before and after the source clip (not joined:
+        # the join would be a jump of its own)
         whole = trials[src.amc]
-        return [whole.take(np.r_[0:src.first, src.last + 1:whole.n_frames])]
+        parts = [whole.take(slice(0, src.first)), whole.take(slice(src.last + 1, whole.n_frames))]
+        return [p for p in parts if p.n_frames > 0]
 
     entries, skipped = [], []
     rng_noise = np.random.default_rng(_stable_seed(config.seed, "small-noise"))
