@@ -46,3 +46,17 @@ def test_errors_fall_to_zero_with_every_component(clip):
     assert np.all(np.diff(errors["markers"]) <= 1e-12)  # PCA in marker space: more components, never worse
     with pytest.raises(cp.CorpusError, match="representation"):
         cp.encode(skeleton, poses, "rodrigues")
+
+
+def test_chunked_fit_equals_one_pass(clip, monkeypatch):
+    skeleton, motion = clip
+    poses = corpus.pose_vectors(skeleton, motion)
+    ref = cp.encoding_info(skeleton, poses, "quaternion")["reference"]
+    from naturalness_addon.core.rotations import quat_mean
+    q = cp._joint_quaternions(skeleton, poses)
+    np.testing.assert_allclose(np.abs(np.sum(ref * np.stack([quat_mean(q[:, j]) for j in range(20)]), 1)), 1, atol=1e-9)
+    whole = cp.compression_errors(skeleton, poses, 10, 50, representations=("quaternion", "markers"))
+    monkeypatch.setattr(cp, "CHUNK", 37)
+    chunked = cp.compression_errors(skeleton, poses, 10, 50, representations=("quaternion", "markers"))
+    for rep in whole:
+        np.testing.assert_allclose(chunked[rep], whole[rep], rtol=1e-6, atol=1e-9)

@@ -111,6 +111,8 @@ def run_analysis(data_dir, subset: str | None = None, trials=None, *, estimator:
     for name, groups in SYNERGY_SETS.items():
         if name not in sets or not sets[name]:
             continue
+        if name == "all" and subset is not None:
+            groups = SYNERGY_SETS.get(subset, 4)  # a behaviour: the thesis's four groups (walking, jumping)
         x = np.concatenate([poses[k] for k in sets[name]])
         m = synergies.mutual_information_matrix(x, estimator)
         labels = synergies.normalized_cut(m, groups)

@@ -20,10 +20,10 @@ import numpy as np
 
 from ..core.asf import Skeleton
 from ..core.kinematics import axis_matrices, virtual_marker_offsets
-from ..core.rotations import (euler_to_matrix, expmap_to_quat, matrix_to_quat, quat_align_hemisphere, quat_mean,
-                              quat_to_expmap, quat_to_matrix)
+from ..core.rotations import (euler_to_matrix, expmap_to_quat, matrix_to_quat, quat_align_hemisphere, quat_to_expmap,
+                              quat_to_matrix)
 from .corpus import POSE_BONES, POSE_DOFS, CorpusError
-from .pca import fit_pca
+from .pca import CovarianceAccumulator, pca_from_covariance
 
 REPRESENTATIONS = ("markers", "euler", "normalized_euler", "expmap", "quaternion")
 
@@ -84,26 +84,49 @@ def pose_markers(skeleton: Skeleton, rotations: dict[str, np.ndarray]) -> np.nda
     return np.stack([markers[b] for b in POSE_BONES], axis=1)
 
 
-def encode(skeleton: Skeleton, poses: np.ndarray, representation: str, reference=None) -> tuple[np.ndarray, dict]:
-    """(F, D) data in ``representation`` and what decoding needs (quaternion hemisphere, z-scores)."""
-    poses = np.asarray(poses, dtype=np.float64)
-    if representation == "euler":
-        return poses, {}
-    if representation == "normalized_euler":
-        mean, std = poses.mean(0), poses.std(0)
-        std = np.where(std > 1e-12, std, 1.0)
-        return (poses - mean) / std, {"mean": mean, "std": std}
+CHUNK = 50_000  # frames encoded at a time: the marker representation of the whole corpus would take GBs
+
+
+def _joint_quaternions(skeleton: Skeleton, poses: np.ndarray) -> np.ndarray:
     rotations = joint_matrices(skeleton, poses)
-    if representation == "markers":
-        return pose_markers(skeleton, rotations).reshape(len(poses), -1), {}
-    q = np.stack([matrix_to_quat(rotations[b]) for b in POSE_BONES], axis=1)  # (F, 20, 4)
-    if representation == "expmap":
-        return quat_to_expmap(q).reshape(len(poses), -1), {}
+    return np.stack([matrix_to_quat(rotations[b]) for b in POSE_BONES], axis=1)  # (F, 20, 4)
+
+
+def encoding_info(skeleton: Skeleton, poses: np.ndarray, representation: str, chunk: int = CHUNK) -> dict:
+    """What a representation needs from the whole data set: z-scores, or each joint's mean quaternion."""
+    if representation not in REPRESENTATIONS:
+        raise CorpusError(f"expected a representation among {', '.join(REPRESENTATIONS)}, found {representation!r}")
+    if representation == "normalized_euler":
+        std = poses.std(0)
+        return {"mean": poses.mean(0), "std": np.where(std > 1e-12, std, 1.0)}
     if representation == "quaternion":
-        ref = np.stack([quat_mean(q[:, j]) for j in range(q.shape[1])]) if reference is None else reference
-        q = np.stack([quat_align_hemisphere(q[:, j], ref[j]) for j in range(q.shape[1])], axis=1)
-        return q.reshape(len(poses), -1), {"reference": ref}
-    raise CorpusError(f"expected a representation among {', '.join(REPRESENTATIONS)}, found {representation!r}")
+        # Markley's mean (core.rotations.quat_mean) from the summed outer products, chunk by chunk
+        scatter = np.zeros((len(POSE_BONES), 4, 4))
+        for f0 in range(0, len(poses), chunk):
+            q = _joint_quaternions(skeleton, poses[f0:f0 + chunk])
+            scatter += np.einsum("fji,fjk->jik", q, q)
+        ref = np.linalg.eigh(scatter)[1][:, :, -1]
+        return {"reference": np.where(ref[:, :1] < 0, -ref, ref)}
+    return {}
+
+
+def encode(skeleton: Skeleton, poses: np.ndarray, representation: str, info: dict | None = None) -> tuple[np.ndarray, dict]:
+    """(F, D) data in ``representation`` and what decoding needs (``info``: from :func:`encoding_info`
+    of the whole data set; computed from ``poses`` when not given)."""
+    poses = np.asarray(poses, dtype=np.float64)
+    info = encoding_info(skeleton, poses, representation) if info is None else info
+    if representation == "euler":
+        return poses, info
+    if representation == "normalized_euler":
+        return (poses - info["mean"]) / info["std"], info
+    if representation == "markers":
+        return pose_markers(skeleton, joint_matrices(skeleton, poses)).reshape(len(poses), -1), info
+    q = _joint_quaternions(skeleton, poses)
+    if representation == "expmap":
+        return quat_to_expmap(q).reshape(len(poses), -1), info
+    ref = info["reference"]
+    q = np.stack([quat_align_hemisphere(q[:, j], ref[j]) for j in range(q.shape[1])], axis=1)
+    return q.reshape(len(poses), -1), info
 
 
 def decode_markers(skeleton: Skeleton, data: np.ndarray, representation: str, info: dict) -> np.ndarray:
@@ -126,7 +149,7 @@ def compression_errors(skeleton: Skeleton, poses: np.ndarray, max_components: in
                        eval_frames: int = 1000, seed: int = 0, representations=REPRESENTATIONS) -> dict:
     """representation -> (max_components,) mean marker error (m) with 1..max_components eigenposes.
 
-    PCA is fitted on all ``poses``; errors are measured on a random subset of ``eval_frames`` of them.
+    PCA is fitted on all ``poses`` (encoded CHUNK frames at a time); errors are measured on a random subset of ``eval_frames`` of them.
     """
     poses = np.asarray(poses, dtype=np.float64)
     if poses.ndim != 2 or poses.shape[1] != len(POSE_DOFS) or poses.shape[0] < 2:
@@ -136,11 +159,18 @@ def compression_errors(skeleton: Skeleton, poses: np.ndarray, max_components: in
     truth = pose_markers(skeleton, joint_matrices(skeleton, poses[pick]))
     out = {}
     for rep in representations:
-        data, info = encode(skeleton, poses, rep)
-        model = fit_pca(data)
+        info = encoding_info(skeleton, poses, rep)
+        acc = None
+        for f0 in range(0, len(poses), CHUNK):
+            data, _ = encode(skeleton, poses[f0:f0 + CHUNK], rep, info)
+            if acc is None:
+                acc = CovarianceAccumulator(data.shape[1])
+            acc.add(data)
+        model = pca_from_covariance(*acc.finish())
+        data, _ = encode(skeleton, poses[pick], rep, info)
         errors = []
         for k in range(1, max_components + 1):
-            recon = model.reconstruct(data[pick], min(k, data.shape[1]))
+            recon = model.reconstruct(data, min(k, data.shape[1]))
             markers = decode_markers(skeleton, recon, rep, info)
             errors.append(float(np.linalg.norm(markers - truth, axis=-1).mean()))
         out[rep] = np.array(errors)

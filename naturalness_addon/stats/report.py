@@ -183,6 +183,7 @@ def markdown_report(results) -> str:
                 "Mean virtual-marker error in cm after reconstructing from k eigenposes (PCA in each representation):", ""]
         ks = [1, 3, 6, 10, 15, 20, 25, 30, 35, 42]
         for name, c in results.compression.items():
+            name = results.name if name == "all" else name
             out += [f"**{name}** ({c['trials']} clips)" if not isinstance(c["trials"], list) else f"**{name}** (clip {c['trials'][0]})",
                     "", "| representation | " + " | ".join(f"k={k}" for k in ks) + " |", "|---|" + "---|" * len(ks)]
             for rep, e in c["errors"].items():
@@ -207,6 +208,7 @@ def markdown_report(results) -> str:
                     f"{check['mean_ratio']:.2f}x ours, adjusted Rand index of the two normalized cuts "
                     f"{check['adjusted_rand']:.2f} (1 = the same groups).", ""]
         for name, s in results.synergies.items():
+            name = results.name if name == "all" else name
             out += [f"**{name}**: {s['trials']} clips, {s['frames']} frames, ncut {s['ncut']:.3f}", ""]
             for g in range(s["groups"]):
                 members = [_dof_name(i) for i in np.flatnonzero(s["labels"] == g)]
