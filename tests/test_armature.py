@@ -224,3 +224,27 @@ def test_near_gimbal_lock_float32_keys_need_precision_anchors():
     # the identity, whichever of its Euler solutions the anchors pick
     rotations = euler_to_matrix(np.radians(back.channels["rhumerus"]), "XYZ")
     np.testing.assert_allclose(rotations, np.broadcast_to(np.eye(3), rotations.shape), atol=1e-9)
+
+
+def test_a_rotated_offset_root_and_radians_give_the_same_joints():
+    skeleton, motion = load_trial("02_01")
+    root = dataclasses.replace(skeleton.root, orientation=(10.0, -25.0, 40.0), position=(3.0, -1.0, 2.0))
+    skeleton = dataclasses.replace(skeleton, root=root, children={})
+    motion = motion.take(slice(0, 200))
+    radians = motion.copy()
+    radians.angle_unit = "rad"
+    for bone, dofs in radians.dofs.items():
+        for i, d in enumerate(dofs):
+            if d.startswith("r"):
+                radians.channels[bone][:, i] = np.radians(radians.channels[bone][:, i])
+    rest = A.rest_pose(skeleton)
+    starts, ends = scipy_fk(skeleton, motion)
+    for m in (motion, radians):
+        heads, _ = A.pose_heads(rest, A.motion_to_pose(skeleton, m, rest))
+        for name in skeleton.bones:
+            np.testing.assert_allclose(heads[name], starts[name] @ G.T * skeleton.units.to_metres, atol=5e-7)
+    back = A.pose_to_motion(skeleton, A.motion_to_pose(skeleton, radians, rest), rest, angle_unit="rad",
+                            anchors=A.export_anchors(skeleton, radians, A.motion_to_pose(skeleton, radians, rest), rest),
+                            bone_order=list(radians.channels))
+    for bone, values in radians.channels.items():
+        np.testing.assert_allclose(back.channels[bone], values, atol=1e-9, err_msg=bone)
