@@ -294,14 +294,16 @@ def _widget_material():
     material = bpy.data.materials.get(name)
     if material is not None:
         return material
-    material = bpy.data.materials.new(name)
-    material.use_nodes = True
+    material = bpy.data.materials.new(name)  # Blender 5 materials come with a node tree
     tree = material.node_tree
     bsdf = next(n for n in tree.nodes if n.type == "BSDF_PRINCIPLED")
     attribute = tree.nodes.new("ShaderNodeAttribute")
     attribute.attribute_name = "density"
     tree.links.new(attribute.outputs["Color"], bsdf.inputs["Base Color"])
     bsdf.inputs["Roughness"].default_value = 0.7
+    bsdf.inputs["Alpha"].default_value = 0.75  # see the bone through its widget
+    material.surface_render_method = "DITHERED"
+    material.diffuse_color = (0.9, 0.8, 0.3, 0.75)  # Workbench and the solid viewport
     return material
 
 
