@@ -192,7 +192,12 @@ def write_outputs(results: Results, out_dir) -> list[Path]:
     for q in joint_stats.QUANTITIES:
         counts, edges = j.histogram(q)
         hist[f"{q}_counts"], hist[f"{q}_edges"] = counts, edges
-        image(f"hist_{q}.png", figures.log_density_columns(counts))
+        # the picture spans the 0.01th..99.99th percentile of all DOFs (Euler flips in a few clips make
+        # accelerations of 10^4 rad/s^2 that would stretch it to thousands of rows); the arrays span it all
+        width = joint_stats.BIN_WIDTHS[q]
+        lo, hi = np.percentile(j.samples[q], [0.01, 99.99])
+        lo, hi = np.floor(lo / width) * width, np.ceil(hi / width) * width
+        image(f"hist_{q}.png", figures.log_density_columns(j.histogram(q, lo=lo, hi=hi)[0]))
     arrays("joint_histograms.npz", **hist)
     for name, stats in results.behaviour_stats.items():
         text(f"joint_stats_{name}.csv", joint_stats.csv_text(stats))

@@ -11,8 +11,8 @@ _UNITS = {"angle": "rad", "velocity": "rad/s", "acceleration": "rad/s^2"}
 _FIGURES = [
     ("hist_angle.png, hist_velocity.png, hist_acceleration.png",
      "Fig. 4.2: one column per DOF (Table 4.1 order, left to right), value upwards, colour = log(1 + count) "
-     "(jet: dark blue empty, dark red the fullest bin); bins 0.015 rad, 0.165 rad/s, 3 rad/s^2 "
-     "(arrays: joint_histograms.npz)"),
+     "(jet: dark blue empty, dark red the fullest bin); bins 0.015 rad, 0.165 rad/s, 3 rad/s^2, "
+     "drawn over the 0.01th-99.99th percentile of all DOFs (arrays over the full range: joint_histograms.npz)"),
     ("hist_angle_<behaviour>.png", "Fig. 4.3: joint angles of a behaviour, bins 0.03 rad over [-pi, pi]"),
     ("twist.png", "Fig. 4.4-4.7 twist: one column per joint (the 20 Table 4.1 bones), bins 0.03 rad over [-pi, pi]"),
     ("swing.png", "Fig. 4.4-4.7 swing: one 2-D histogram per joint (rows of five, Table 4.1 order), e1 (X) to "
