@@ -239,3 +239,18 @@ def test_donors_too_short_are_passed_over():
             assert result.truth.params["donor"] == long_.path
     with pytest.raises(d.DefectError, match="donor clip of at least"):
         d.make_defect("limb_transplant", skeleton, motion, 2, np.random.default_rng(0), donors=[short])
+
+
+def test_euler_flip_keeps_the_rotation_between_the_whirls():
+    from naturalness_addon.core.rotations import euler_to_matrix
+
+    skeleton, motion = _clip("49_01")
+    result = d.euler_flip(skeleton, motion, 2, np.random.default_rng(2))
+    bone = result.truth.bones[0]
+    rot = lambda m: euler_to_matrix(np.radians(m.channels[bone]), "XYZ")  # noqa: E731
+    same = np.all(np.abs(rot(result.motion) - rot(motion)) < 1e-9, axis=(1, 2))
+    truth = _frame_mask(motion, result.truth.frames)
+    knock_on = _frame_mask(motion, result.truth.knock_on[0]["frames"])
+    assert knock_on.sum() > 100 and np.all(same[knock_on])  # other channel values, the same rotation
+    assert not np.any(same[truth])  # the whirls: really other rotations
+    assert np.all(same[~truth])

@@ -586,6 +586,43 @@ def flipped_joint(skeleton, motion, severity, rng, donors=()) -> Defect:
     return Defect(out, _truth("flipped_joint", severity, (bone,), _ranges(index, motion), twist_deg=180.0))
 
 
+def euler_flip(skeleton, motion, severity, rng, donors=()) -> Defect:
+    """A second of a 3-dof joint written as its other Euler triple (rx+180, 180-ry, rz+180: the same
+    rotation), then a moving-average filter of 5, 9 or 17 frames run over the raw channels (a cleaning
+    step that ignores Euler flips): at both ends of the stretch the joint whirls through unrelated poses.
+
+    Ground truth: the frames around both ends where the rotation really changed; the stretch between them
+    holds the same rotation in other channel values (a documented knock-on change, invisible)."""
+    severity = _check_severity(severity)
+    candidates = [b for b in ("rhumerus", "lhumerus", "rfemur", "lfemur", "head") if len(_rotation_columns(motion, b)) == 3]
+    if not candidates:
+        raise DefectError("expected a joint with three rotation dofs (humerus, femur or head), found none")
+    bone = candidates[int(rng.integers(len(candidates)))]
+    rate, n = motion.frame_rate, motion.n_frames
+    widest = 8
+    length = _frames(1.0, rate)
+    a = _span(rng, n, length, margin=widest + 1)
+    b = a + length - 1  # the flipped stretch is a .. b
+    half = (2, 4, 8)[severity - 1]
+    cols = _rotation_columns(motion, bone)
+    values = motion.channels[bone][:, cols].copy()
+    flipped = values.copy()
+    flipped[a:b + 1, 0] += 180.0
+    flipped[a:b + 1, 1] = 180.0 - flipped[a:b + 1, 1]
+    flipped[a:b + 1, 2] += 180.0
+    zones = np.r_[np.arange(a - half, a + half), np.arange(b - half + 1, b + half + 1)]
+    filtered = flipped.copy()
+    for t in zones:  # only where the filter's window straddles an end of the stretch
+        filtered[t] = flipped[t - half:t + half + 1].mean(axis=0)
+    out = motion.copy()
+    out.channels[bone][:, cols] = filtered
+    interior = np.setdiff1d(np.arange(a, b + 1), zones)
+    return Defect(out, _truth("euler_flip", severity, (bone,), _ranges(zones, motion),
+                              knock_on=[{"bones": (bone,), "frames": _ranges(interior, motion),
+                                         "why": "the same rotation written as the other Euler triple"}],
+                              filter_frames=2 * half + 1))
+
+
 def _axis_angle_matrix(axis: np.ndarray, angle: float) -> np.ndarray:
     axis = axis / np.linalg.norm(axis)
     k = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])
@@ -799,6 +836,7 @@ DEFECTS: dict[str, DefectSpec] = {s.kind: s for s in (
     DefectSpec("knee_swing_out", CATEGORY_BAD_CAPTURE, False, knee_swing_out),
     DefectSpec("pops", CATEGORY_BAD_CAPTURE, False, pops),
     DefectSpec("flipped_joint", CATEGORY_BAD_CAPTURE, False, flipped_joint),
+    DefectSpec("euler_flip", CATEGORY_BAD_CAPTURE, False, euler_flip),
     DefectSpec("slowed", CATEGORY_SLOWED, False, slowed),
     DefectSpec("frozen_joint", CATEGORY_OTHER, False, frozen_joint),
     DefectSpec("foot_skating", CATEGORY_OTHER, False, foot_skating),
