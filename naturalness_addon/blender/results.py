@@ -87,9 +87,10 @@ def store(action, result, source, *, obj, models_dir: str, colours: dict, curve_
     stored.last_frame = int(frames[-1]) if len(frames) else 0
     stored.curve_property = curve_property
     named = {b["bone"]: b["score"] for b in result.flagged_bones}
-    for asf_bone, colour in colours.items():  # the coloured bones: flagged ones, or the worst window's
+    for asf_bone in colours:  # the coloured bones: flagged ones, or else the worst window's
         if asf_bone not in named:
-            named[asf_bone] = result.window_threshold
+            named[asf_bone] = min((w["score"] for w in result.windows if asf_bone in w["bones"]),
+                                  default=result.window_threshold)
     for asf_bone, score in sorted(named.items(), key=lambda kv: kv[1]):
         item = stored.bones.add()
         item.asf_bone = asf_bone

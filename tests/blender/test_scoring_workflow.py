@@ -392,3 +392,52 @@ def test_shipped_models_flag_the_corrupted_limb_of_a_held_out_subject():
     assert arm_ranges and all(a <= CORRUPT[1] and b >= CORRUPT[0] for a, b in arm_ranges)
     assert set(arm_ranges) <= set(markers.flagged_frames(context.scene))
     fresh()
+
+
+class _Layout:
+    """Stands in for ``UILayout`` in headless draw calls: every ``prop`` must name a real property and every
+    ``operator`` a registered operator; everything else returns another stub."""
+
+    def __init__(self, calls):
+        self._calls = calls
+
+    def __getattr__(self, name):
+        def call(*args, **kwargs):
+            self._calls.append((name, args, kwargs))
+            if name == "prop":
+                data, prop = args[0], args[1]
+                assert prop in data.bl_rna.properties, f"no property {prop!r} on {data!r}"
+            elif name == "operator":
+                module, op = args[0].split(".")
+                assert hasattr(getattr(bpy.ops, module), op) and getattr(getattr(bpy.ops, module), op).idname()
+            elif name == "template_list":
+                _, _, data, prop, active, index = args[:6]
+                assert prop in data.bl_rna.properties and index in active.bl_rna.properties
+            return _Layout(self._calls)
+        return call
+
+
+def _draw(panel_cls, context):
+    calls = []
+    fake = type("Fake", (), {"layout": _Layout(calls)})()
+    if getattr(panel_cls, "poll", None) is None or panel_cls.poll(context):
+        panel_cls.draw(fake, context)
+    return calls
+
+
+def test_panels_draw_with_real_properties_and_operators(scored):
+    from naturalness_addon.blender import panel_scoring
+
+    context, obj = scored
+    context.scene.naturalness_scoring.limits_file = ""
+    labels = []
+    for cls in panel_scoring.CLASSES:
+        if issubclass(cls, bpy.types.Panel):
+            labels += [c[2].get("text", "") for c in _draw(cls, context) if c[0] == "label"]
+    assert "Unnatural" in labels and any(t.startswith("Score ") for t in labels)
+    assert any(t.startswith(("lradius", "lwrist", "lhumerus", "Select a joint")) for t in labels)
+    stored = results.get(obj.animation_data.action)
+    rows = []
+    panel_scoring.NATURALNESS_UL_bones.draw_item(None, context, _Layout(rows), stored, stored.bones[0], 0, stored,
+                                                 "bone_index")
+    assert any(c[0] == "label" and c[2].get("text") == stored.bones[0].name for c in rows)
