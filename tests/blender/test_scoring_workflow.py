@@ -253,15 +253,7 @@ def _foreign_copy(context, obj, roll_degrees=30.0, rename=True):
     """A CMU-BVH-named copy of ``obj`` with other bone rolls and the same motion, keyed as quaternions."""
     from naturalness_addon.core.rotations import matrix_to_quat
 
-    bvh = {"root": "Hips", "lhipjoint": "LHipJoint", "lfemur": "LeftUpLeg", "ltibia": "LeftLeg", "lfoot": "LeftFoot",
-           "ltoes": "LeftToeBase", "rhipjoint": "RHipJoint", "rfemur": "RightUpLeg", "rtibia": "RightLeg",
-           "rfoot": "RightFoot", "rtoes": "RightToeBase", "lowerback": "LowerBack", "upperback": "Spine",
-           "thorax": "Spine1", "lowerneck": "Neck", "upperneck": "Neck1", "head": "Head",
-           "lclavicle": "LeftShoulder", "lhumerus": "LeftArm", "lradius": "LeftForeArm", "lwrist": "LeftHand",
-           "lhand": "LeftFingerBase", "lfingers": "LeftHandIndex1", "lthumb": "LThumb",
-           "rclavicle": "RightShoulder", "rhumerus": "RightArm", "rradius": "RightForeArm", "rwrist": "RightHand",
-           "rhand": "RightFingerBase", "rfingers": "RightHandIndex1", "rthumb": "RThumb"}
-    assert all(action_source.BVH_NAMES[v.lower()] == k for k, v in bvh.items())
+    bvh = {asf: name for name, asf in _BVH_SPELLING.items()}
     data = bpy.data.armatures.new("BVH")
     copy = bpy.data.objects.new("BVH", data)
     context.scene.collection.objects.link(copy)
@@ -441,3 +433,52 @@ def test_panels_draw_with_real_properties_and_operators(scored):
     panel_scoring.NATURALNESS_UL_bones.draw_item(None, context, _Layout(rows), stored, stored.bones[0], 0, stored,
                                                  "bone_index")
     assert any(c[0] == "label" and c[2].get("text") == stored.bones[0].name for c in rows)
+
+
+def test_a_cmu_bvh_through_blenders_own_bvh_importer_scores_like_the_asf(models, tmp_path):
+    """Blender's BVH exporter writes the imported clip (joints renamed as in the CMU BVH conversions, in
+    tmp only); Blender's BVH importer reads it back as a foreign armature, which is mapped and scored."""
+    import re
+
+    import addon_utils
+
+    context = fresh()
+    addon_utils.enable("io_anim_bvh", default_set=False)
+    obj = import_clip(context, models)
+    assert bpy.ops.naturalness.score() == {"FINISHED"}
+    want = results.get(obj.animation_data.action).score
+    context.scene.frame_end = 1854
+    plain = tmp_path / "plain.bvh"
+    bpy.ops.export_anim.bvh(filepath=str(plain), frame_start=1, frame_end=1854, root_transform_only=True)
+    bvh_name = {asf: bvh for bvh, asf in _BVH_SPELLING.items()}
+    assert all(action_source.BVH_NAMES[bvh.lower()] == asf for bvh, asf in _BVH_SPELLING.items())
+    text = re.sub(r"^(\s*(?:ROOT|JOINT) )(\w+)", lambda m: m.group(1) + bvh_name[m.group(2)], plain.read_text(),
+                  flags=re.M)
+    renamed = tmp_path / "cmu_style.bvh"
+    renamed.write_text(text)
+    bpy.ops.import_anim.bvh(filepath=str(renamed), update_scene_fps=False, update_scene_duration=False)
+    foreign = context.active_object
+    assert foreign is not obj and "naturalness_asf" not in foreign.data and "LeftUpLeg" in foreign.data.bones
+    source = action_source.action_source(foreign)
+    assert source.kind == "mapped" and source.bones["lfemur"] == "LeftUpLeg"
+    ours = action_source.action_source(obj)
+    from naturalness_addon.core.cmu import JOINTS
+    from naturalness_addon.core.kinematics import joint_quaternions
+
+    q_ours = joint_quaternions(ours.skeleton, ours.motion, JOINTS)
+    q_bvh = joint_quaternions(source.skeleton, source.motion, JOINTS)
+    angle = np.degrees(2 * np.arccos(np.clip(np.abs(np.sum(q_ours * q_bvh, axis=-1)), 0.0, 1.0)))
+    assert angle.max() < 1.0  # every joint's dof rotation within a degree, every frame
+    assert bpy.ops.naturalness.score() == {"FINISHED"}
+    assert results.get(foreign.animation_data.action).score == pytest.approx(want, abs=0.05)
+    fresh()
+
+
+_BVH_SPELLING = {"Hips": "root", "LHipJoint": "lhipjoint", "LeftUpLeg": "lfemur", "LeftLeg": "ltibia",
+                 "LeftFoot": "lfoot", "LeftToeBase": "ltoes", "RHipJoint": "rhipjoint", "RightUpLeg": "rfemur",
+                 "RightLeg": "rtibia", "RightFoot": "rfoot", "RightToeBase": "rtoes", "LowerBack": "lowerback",
+                 "Spine": "upperback", "Spine1": "thorax", "Neck": "lowerneck", "Neck1": "upperneck", "Head": "head",
+                 "LeftShoulder": "lclavicle", "LeftArm": "lhumerus", "LeftForeArm": "lradius", "LeftHand": "lwrist",
+                 "LeftFingerBase": "lhand", "LeftHandIndex1": "lfingers", "LThumb": "lthumb",
+                 "RightShoulder": "rclavicle", "RightArm": "rhumerus", "RightForeArm": "rradius",
+                 "RightHand": "rwrist", "RightFingerBase": "rhand", "RightHandIndex1": "rfingers", "RThumb": "rthumb"}
