@@ -150,3 +150,26 @@ def test_bad_requests_raise_clear_errors(tmp_path, cmu_dir):
     (tmp_path / "bad.json").write_text(json.dumps({"schema": "other"}))
     with pytest.raises(s.SuiteError, match="schema"):
         s.load_manifest(tmp_path / "bad.json")
+
+
+def test_a_failed_generation_leaves_nothing_and_other_folders_are_not_replaced(tmp_path, cmu_dir, monkeypatch):
+    def boom(*args, **kwargs):
+        raise RuntimeError("disk full")
+
+    monkeypatch.setattr(s, "_write_clip", boom)
+    with pytest.raises(RuntimeError):
+        s.generate_suite(cmu_dir, tmp_path / "suite", _config(kinds=("jitter",), n_sources=2))
+    assert list(tmp_path.iterdir()) == []
+    monkeypatch.undo()
+    precious = tmp_path / "mine"
+    precious.mkdir()
+    (precious / "notes.txt").write_text("keep")
+    with pytest.raises(s.SuiteError, match="previous suite"):
+        s.generate_suite(cmu_dir, precious, _config(kinds=("jitter",), n_sources=2))
+    assert (precious / "notes.txt").read_text() == "keep"
+    # a previous suite is replaced whole
+    s.generate_suite(cmu_dir, tmp_path / "again", _config(kinds=("jitter",), n_sources=2))
+    (tmp_path / "again" / "clips" / "stale.amc").write_text("old")
+    s.generate_suite(cmu_dir, tmp_path / "again", _config(kinds=("jitter",), n_sources=2))
+    assert not (tmp_path / "again" / "clips" / "stale.amc").exists()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["again", "mine"]

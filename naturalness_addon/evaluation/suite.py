@@ -21,7 +21,9 @@ on; without model files it falls back to ``FALLBACK_TEST_SUBJECTS``.
 from __future__ import annotations
 
 import json
+import os
 import shutil
+import tempfile
 import time
 import zlib
 from dataclasses import asdict, dataclass, field
@@ -178,6 +180,46 @@ def generate_suite(data_dir, out_dir, config: SuiteConfig | None = None, *, mode
     started = time.time()
     for subject in subjects:
         trials_of(data_dir, subject)  # a clear error for a subject that is not in the corpus
+    _check_replaceable(out_dir)
+    final_dir = out_dir
+    # built beside the target and moved into place at the end: a failure leaves no half-written suite
+    out_dir = Path(tempfile.mkdtemp(prefix=f".{final_dir.name}.partial-", dir=_ensure_parent(final_dir)))
+    os.chmod(out_dir, 0o755)  # mkdtemp's folder is private; a suite is meant to be read by any tool
+    try:
+        manifest = _generate(data_dir, out_dir, config, subjects, provenance, started, progress)
+    except BaseException:
+        shutil.rmtree(out_dir, ignore_errors=True)
+        raise
+    if final_dir.exists():
+        shutil.rmtree(final_dir)
+    os.replace(out_dir, final_dir)
+    return manifest
+
+
+def _ensure_parent(path: Path) -> Path:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    return path.parent
+
+
+def _check_replaceable(out_dir: Path) -> None:
+    """Only an empty folder or a previous suite (a manifest of this schema) may be replaced."""
+    if not out_dir.exists():
+        return
+    if not out_dir.is_dir():
+        raise SuiteError(f"expected a folder for the suite at {out_dir}, found a file")
+    contents = list(out_dir.iterdir())
+    if not contents:
+        return
+    try:
+        previous = json.loads((out_dir / "manifest.json").read_text(encoding="utf-8")).get("schema")
+    except (OSError, ValueError, AttributeError):
+        previous = None
+    if previous != SCHEMA:
+        raise SuiteError(f"expected an empty folder or a previous suite at {out_dir} (it is replaced), "
+                         f"found {len(contents)} other entries there")
+
+
+def _generate(data_dir: Path, out_dir: Path, config: SuiteConfig, subjects, provenance, started, progress) -> dict:
     skeletons = {s: parse_asf(data_dir / "subjects" / s / f"{s}.asf") for s in subjects}
     trials: dict[Path, Motion] = {}
     for s in subjects:
@@ -208,23 +250,16 @@ def generate_suite(data_dir, out_dir, config: SuiteConfig | None = None, *, mode
     entries, skipped = [], []
     rng_noise = np.random.default_rng(_stable_seed(config.seed, "small-noise"))
     noisy = set(rng_noise.permutation(len(sources))[: int(round(config.small_noise_share * len(sources)))].tolist())
-    jobs = [(i, "natural", 1) for i in range(len(sources))]
-    jobs += [(i, "small_noise", 1) for i in sorted(noisy)]
+    # (kind, severity, sources to try in order, how many clips to make)
+    jobs = [("natural", 1, [i], 1) for i in range(len(sources))]
+    jobs += [("small_noise", 1, [i], 1) for i in sorted(noisy)]
     pick = np.random.default_rng(_stable_seed(config.seed, "negatives"))
     for kind in config.kinds:
         for severity in config.severities:
-            order = pick.permutation(len(sources)).tolist()
-            jobs.append(("negative", kind, severity, order))
-    total = sum(1 if len(j) == 3 else config.per_kind_severity for j in jobs)
+            jobs.append((kind, severity, pick.permutation(len(sources)).tolist(), config.per_kind_severity))
+    total = sum(job[3] for job in jobs)
     done = 0
-    for job in jobs:
-        if len(job) == 3:
-            i, kind, severity = job
-            attempts = [i]
-            wanted = 1
-        else:
-            _, kind, severity, attempts = job
-            wanted = config.per_kind_severity
+    for kind, severity, attempts, wanted in jobs:
         made = 0
         for i in attempts:
             if made == wanted:
