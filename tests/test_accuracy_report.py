@@ -283,3 +283,25 @@ def test_by_subject_auc(scored):
         if 0 < sum(labels) < len(labels):
             assert b["auc"] == pytest.approx(roc_auc_score(labels, [r["score"] for r in recs]))
     assert "subject 02" in paths["markdown"].read_text()
+
+
+def test_paired_same_and_member_shares(scored):
+    _, manifest, results, summary, _ = scored
+    entries = {c["id"]: c for c in manifest["clips"]}
+    recs = results["ens-hmm"]
+    source = {(entries[r["id"]]["source_trial"], tuple(entries[r["id"]]["source_frames"])): r
+              for r in recs if entries[r["id"]]["kind"] == "natural"}
+    same, member = [], []
+    for r in recs:
+        e = entries[r["id"]]
+        if e["natural"]:
+            continue
+        src = source[(e["source_trial"], tuple(e["source_frames"]))]
+        same.append(r["score"] == src["score"])
+        joints = [b for b in e["truth"]["bones"] if b in r["models"]]
+        if e["truth"]["localised_bones"] and joints:
+            member.append(min(r["models"][b] - src["models"][b] for b in joints) < 0)
+    paired = summary["ens-hmm"]["paired"]
+    assert paired["share_same_as_source"] == pytest.approx(np.mean(same))
+    assert paired["altered_members_cases"] == len(member) > 0
+    assert paired["altered_members_lower"] == pytest.approx(np.mean(member))

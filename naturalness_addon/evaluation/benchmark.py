@@ -218,17 +218,30 @@ def _source_key(entry: dict) -> tuple:
 
 
 def _paired(records: list[dict], entries: dict) -> dict:
-    """Each altered clip against its own natural source clip: the share that scores lower. Free of the
-    spread between natural clips (people, behaviours), it says whether a method sees the defect at all."""
-    natural = {_source_key(entries[r["id"]]): r["score"] for r in records if entries[r["id"]]["kind"] == "natural"}
+    """Each altered clip against its own natural source clip. Free of the spread between natural clips
+    (people, behaviours), it says whether a method sees a defect at all: the share of altered clips that
+    score lower than their source, the share that score exactly the same (the defect changed nothing the
+    clip score looks at: e.g. eq. 3.2's minimum is set by a member the defect does not touch), and, for
+    defects on a few joints, the share where the altered joints' own members score lower."""
+    natural = {_source_key(entries[r["id"]]): r for r in records if entries[r["id"]]["kind"] == "natural"}
     lower: dict[str, list[bool]] = {}
+    same, member_lower = [], []
     for r in records:
         e = entries[r["id"]]
-        if e["kind"] == "natural" or _source_key(e) not in natural:
+        source = natural.get(_source_key(e))
+        if e["kind"] == "natural" or source is None:
             continue
-        lower.setdefault(e["kind"], []).append(r["score"] < natural[_source_key(e)])
+        lower.setdefault(e["kind"], []).append(r["score"] < source["score"])
+        if e["natural"]:
+            continue
+        same.append(r["score"] == source["score"])
+        members = [b for b in e["truth"]["bones"] if b in r["models"] and b in source["models"]]
+        if e["truth"]["localised_bones"] and members and len(r["models"]) > 1:
+            member_lower.append(min(r["models"][b] - source["models"][b] for b in members) < 0)
     negatives = [x for k, v in lower.items() if not dfx.DEFECTS[k].natural for x in v]
-    return {"n": len(negatives), "share_below_source": float(np.mean(negatives)) if negatives else None,
+    mean = lambda v: float(np.mean(v)) if len(v) else None  # noqa: E731
+    return {"n": len(negatives), "share_below_source": mean(negatives), "share_same_as_source": mean(same),
+            "altered_members_lower": mean(member_lower), "altered_members_cases": len(member_lower),
             "by_kind": {k: float(np.mean(v)) for k, v in lower.items()}}
 
 

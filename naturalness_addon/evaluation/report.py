@@ -232,15 +232,19 @@ def render_markdown(manifest: dict, summary: dict, meta: dict, figures: dict) ->
             lines.append(f"- `{kind}` ({spec.category}): {spec.description}")
         lines += ["", "## Diagnostics", "",
                   "Paired: the share of altered clips that score below their own natural source clip (a method "
-                  "that sees a defect at all lowers the score, whatever the clip). Limiting members: on natural "
+                  "that sees a defect at all lowers the score, whatever the clip); Same: the share whose clip "
+                  "score is exactly their source's (nothing the score looks at changed); Members: for defects on "
+                  "a few joints, the share where those joints' own members score lower. Limiting members: on natural "
                   "clips, the members whose score is the clip's minimum (eq. 3.2), most often first; a member that "
                   "limits many natural clips of unseen subjects sets the false-alarm rate.", "",
-                  "| Method | Paired, all defects | Paired by kind | Limiting members on natural clips |", "|---|---|---|---|"]
+                  "| Method | Paired, all defects | Same | Members | Paired by kind | Limiting members on natural clips |",
+                  "|---|---|---|---|---|---|"]
         for m, s in scored.items():
             paired = s.get("paired") or {}
             by_kind = ", ".join(f"{k} {_pct(v)}" for k, v in (paired.get("by_kind") or {}).items())
             limiting = ", ".join(f"{g} {_pct(v)}" for g, v in list((s.get("limiting_members_natural") or {}).items())[:6])
-            lines.append(f"| {method_label(m)} | {_pct(paired.get('share_below_source'))} | {by_kind or '—'} "
+            lines.append(f"| {method_label(m)} | {_pct(paired.get('share_below_source'))} | "
+                         f"{_pct(paired.get('share_same_as_source'))} | {_pct(paired.get('altered_members_lower'))} | {by_kind or '—'} "
                          f"| {limiting or '—'} |")
         subjects = sorted({subj for s in scored.values() for subj in s.get("by_subject", {})})
         if subjects:
