@@ -158,7 +158,9 @@ def format_table(report: dict, *, width: int = 28) -> str:
         frames = ",".join(f"{w['start']}-{w['end']}" for w in e["windows"][:3]) or "-"
         lines.append(f"{verdict:9s} {e['score']:7.2f}  {name:{width}s} {bones[:24]:24s} {frames}")
     s = report["summary"]
-    lines.append(f"{s['items']} scored with {report['method']} (threshold {report['threshold']}): "
+    threshold = report["threshold"]
+    shown = f"{threshold:.3f}" if isinstance(threshold, (int, float)) else str(threshold)
+    lines.append(f"{s['items']} scored with {report['method']} (threshold {shown}): "
                  f"{s['natural']} natural, {s['unnatural']} unnatural, {s['errors']} errors")
     return "\n".join(lines)
 
