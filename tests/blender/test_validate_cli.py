@@ -103,3 +103,18 @@ def test_python_cli_reads_blend_files_with_the_bpy_module(blend, tmp_path):
     assert run.returncode == 1, run.stderr[-2000:]
     report = json.loads(run.stdout)
     assert report["summary"] == {"items": 2, "natural": 1, "unnatural": 1, "errors": 0}
+
+
+def test_validate_all_actions_operator_writes_the_report(blend, tmp_path):
+    path, models = blend
+    bpy.ops.wm.open_mainfile(filepath=str(path))
+    if not registration._done:
+        naturalness_addon.register()
+    s = bpy.context.scene.naturalness_scoring
+    s.model_source, s.user_models_dir = "USER", str(models)
+    out = tmp_path / "from_panel.json"
+    assert bpy.ops.naturalness.validate_file(filepath=str(out)) == {"FINISHED"}
+    report = json.loads(out.read_text())
+    assert report["summary"] == {"items": 2, "natural": 1, "unnatural": 1, "errors": 0}
+    bpy.ops.wm.read_factory_settings(use_empty=True)
+    assert not bpy.ops.naturalness.validate_file.poll()  # nothing to validate in an empty file
