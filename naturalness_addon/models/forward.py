@@ -1,10 +1,14 @@
-"""The forward recursion and Gaussian emissions in NumPy alone (what scoring inside Blender runs).
+"""The forward recursion, forward-backward and Gaussian emissions in NumPy alone.
 
-The recursion is the scaled one (Rabiner): alpha_t is kept normalised, and the normaliser
-c_t = p(x_t | x_<t) is the frame's likelihood. Emissions enter as exp(log b_t - max_k log b_t) so that no
-frame underflows whatever its distance from the model; the subtracted maximum is added back in log space.
-One call runs M models with the same state count K over W windows at once: each time step is one batched
-matrix product (M, W, K) @ (M, K, K), so Python loops over steps, never over models or windows.
+Scoring (what runs inside Blender) is the scaled forward recursion (Rabiner): alpha_t is kept normalised,
+and the normaliser c_t = p(x_t | x_<t) is the frame's likelihood. Emissions enter as
+exp(log b_t - max_k log b_t) so that no frame underflows whatever its distance from the model; the
+subtracted maximum is added back in log space. One call runs M models with the same state count K over W
+windows at once: each time step is one batched matrix product (M, W, K) @ (M, K, K), so Python loops over
+steps, never over models or windows (``frame_log_likelihood_many``, ``score_windows_many``).
+
+Training (``forward_backward``) is the same recursion and its backward twin over all training sequences
+at once, in a time-major row order (``TimeMajorLayout``) so that each step works on contiguous slices.
 """
 from __future__ import annotations
 

@@ -95,8 +95,7 @@ class Design:
             self.products = {(0, 0): x1 * x1, (0, 1): x1 * x2, (1, 1): x2 * x2, (0, 2): np.ascontiguousarray(x1),
                              (1, 2): np.ascontiguousarray(x2)}
             self.with_y = (x1 * self.y, x2 * self.y)
-        else:
-            self.z = _regressors(rows, d)
+        self.z = _regressors(rows, d)
 
 
 def new_statistics(k: int, d: int, diagonal: bool) -> dict[str, np.ndarray]:
@@ -179,11 +178,10 @@ def maximise(stats: dict, d: int, ridge: float, min_covar: float) -> dict[str, n
             "init_variances": init_variances}
 
 
-def log_emissions(rows: np.ndarray, begins: np.ndarray, d: int, params: dict, *, out=None) -> np.ndarray:
+def log_emissions(design: Design, begins: np.ndarray, params: dict, *, out=None) -> np.ndarray:
     """(N, K) log emission of every lifted row: the pair Gaussian at ``begins``, the AR density elsewhere."""
-    out = ar_log_emissions(rows[:, :d], _regressors(rows, d), params["coefficients"], params["noise_variances"],
-                           out=out)
-    out[begins] = log_diag_gaussian(_pairs(rows[begins], d), params["init_means"], params["init_variances"])
+    out = ar_log_emissions(design.y, design.z, params["coefficients"], params["noise_variances"], out=out)
+    out[begins] = log_diag_gaussian(design.pair[begins], params["init_means"], params["init_variances"])
     return out
 
 
@@ -238,7 +236,7 @@ class SLDS(MarkovSwitchingModel):
         ws = Workspace(rows.shape[0], k)
         history: list[float] = []
         for _ in range(int(self.n_iter)):
-            emission = log_emissions(rows, begins, d, params, out=ws.emission)
+            emission = log_emissions(design, begins, params, out=ws.emission)
             post = forward_backward(params["startprob"], params["transmat"], emission, layout, ws)
             history.append(post.log_likelihood)
             stats = new_statistics(k, d, bool(self.diagonal))
