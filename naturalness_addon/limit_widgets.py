@@ -28,7 +28,7 @@ import numpy as np
 from .core.errors import NaturalnessError
 from .core.fileio import atomic_write_text
 from .core.rotations import expmap_to_quat, quat_to_matrix
-from .stats.twist_swing import decompose, swing_basis
+from .stats.twist_swing import decompose
 
 SCHEMA = "naturalness.joint_limits"
 SCHEMA_VERSION = 1

@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import math
 
-import bpy
 import numpy as np
 from bpy_extras import anim_utils
 
