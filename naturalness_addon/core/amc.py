@@ -1,9 +1,12 @@
 """Acclaim Motion Capture (AMC) files: parse and write.
 
 Parsing has two paths. The fast path assumes the regular layout every CMU file has (the same bone lines
-in the same order in every frame) and converts each bone's column of lines with one NumPy call. Anything
-irregular falls back to a line-by-line reader that either copes (bones in another order, blank lines) or
-raises a :class:`ParseError` naming the file, the line, what was expected and what was found.
+in the same order in every frame, one space after each name) and converts each bone's column of lines
+with one NumPy call; a NaN marker after every line proves each line had exactly its bone's number of
+values. Anything irregular or invalid falls back to a line-by-line reader that either copes (bones in
+another order, blank lines, comments, tabs) or raises a :class:`ParseError` naming the file, the line,
+what was expected and what was found. The fast path never accepts what the line-by-line reader would
+reject (tests/test_parser_properties.py checks this on damaged files).
 """
 from __future__ import annotations
 
