@@ -2,10 +2,13 @@
 
 EM starts from a k-means initialisation on a subsample (means, per-cluster variances, and transition counts
 of the k-means labels, so EM starts near a good solution instead of at hmmlearn's random transition
-matrix); a variance floor ``min_covar`` is applied after every M-step, and EM stops when the log-likelihood
+matrix); a variance floor is applied after every M-step (``min_covar`` times each feature's variance over
+the training data: PCA'd features differ in scale by orders of magnitude, so hmmlearn's absolute floor
+would flatten the small ones), and EM stops when the log-likelihood
 gain falls below ``tol`` relative to the log-likelihood.
 
-Two engines run the same EM (hmmlearn's M-step formulas, its default priors: ``covars_prior`` 1e-2):
+Two engines run the same EM (hmmlearn's M-step formulas with its default priors, except that
+``covars_prior`` (1e-2) is, like the floor, relative to each feature's variance):
 ``engine="hmmlearn"`` is hmmlearn's ``GaussianHMM(covariance_type="diag")`` fit; ``engine="numpy"`` (the
 default) is ``forward.forward_backward``, which advances all training sequences together with one matrix
 product per time step and never underflows. Tests check that one EM iteration of each gives the same
@@ -59,6 +62,11 @@ def chain_from_labels(labels: np.ndarray, lengths: np.ndarray, n_states: int) ->
     return start / start.sum(), trans / trans.sum(axis=1, keepdims=True)
 
 
+def variance_floor(X: np.ndarray, relative: float) -> np.ndarray:
+    """(D,) ``relative`` times each feature's variance over X (at least 1e-12: constant features)."""
+    return np.maximum(relative * X.var(axis=0), 1e-12)
+
+
 def relative_monitor(tol: float, n_iter: int):
     """An hmmlearn ConvergenceMonitor that stops when the gain is below ``tol * |log-likelihood|``."""
     from hmmlearn.base import ConvergenceMonitor
@@ -84,7 +92,7 @@ def _floored_hmmlearn_class():
 
         def _do_mstep(self, stats):
             super()._do_mstep(stats)
-            self._covars_ = np.maximum(self._covars_, self.min_covar)
+            self._covars_ = np.maximum(self._covars_, self.variance_floor_)
             self.transmat_ = floor_distribution(self.transmat_)
             self.startprob_ = floor_distribution(self.startprob_)
 
@@ -118,6 +126,8 @@ class GaussianHMM(MarkovSwitchingModel):
                                   f"n_components >= 1), found {X.shape[0]}")
         if self.engine not in ("numpy", "hmmlearn"):
             raise ModelInputError(f"GaussianHMM: expected engine 'numpy' or 'hmmlearn', found {self.engine!r}")
+        self.variance_floor_ = variance_floor(X, self.min_covar)
+        self.covars_prior_ = self.covars_prior * X.var(axis=0)
         initial = self.initial_parameters(X, lengths)
         if self.engine == "numpy":
             return self._fit_numpy(X, lengths, initial)
@@ -134,7 +144,7 @@ class GaussianHMM(MarkovSwitchingModel):
         self.startprob_ = floor_distribution(model.startprob_)
         self.transmat_ = floor_distribution(model.transmat_)
         self.means_ = np.array(model.means_)
-        self.variances_ = np.maximum(np.array(model._covars_), self.min_covar)
+        self.variances_ = np.maximum(np.array(model._covars_), self.variance_floor_)
         self.n_features_ = X.shape[1]
         return self
 
@@ -157,7 +167,7 @@ class GaussianHMM(MarkovSwitchingModel):
             obs = post.gamma.T @ X
             means = obs / np.maximum(weight, _TINY)
             spread = post.gamma.T @ x2 - 2.0 * means * obs + means * means * weight
-            variances = np.maximum((self.covars_prior + spread) / np.maximum(weight, 1e-5), self.min_covar)
+            variances = np.maximum((self.covars_prior_ + spread) / np.maximum(weight, 1e-5), self.variance_floor_)
             if len(history) >= 2 and history[-1] - history[-2] < self.tol * abs(history[-2]):
                 break
         self.monitor_history_ = history
@@ -181,7 +191,7 @@ class GaussianHMM(MarkovSwitchingModel):
             var = sq / counts[:, None] - mean * mean
         # Clusters of fewer than 2 frames borrow the overall variance.
         var = np.where(counts[:, None] >= 2, var, overall)
-        var = np.maximum(var, self.min_covar)
+        var = np.maximum(var, self.variance_floor_)
         startprob, transmat = chain_from_labels(labels, lengths, k)
         return {"startprob": startprob, "transmat": transmat, "means": centres, "variances": var}
 
@@ -191,9 +201,10 @@ class GaussianHMM(MarkovSwitchingModel):
         model = _floored_hmmlearn_class()(
             n_components=int(self.n_components), covariance_type="diag", min_covar=self.min_covar,
             n_iter=int(self.n_iter), tol=self.tol, random_state=self.random_state, init_params="",
-            covars_prior=self.covars_prior,
+            covars_prior=self.covars_prior_,
             implementation=implementation or self.implementation)
         model.monitor_ = relative_monitor(self.tol, int(self.n_iter))
+        model.variance_floor_ = self.variance_floor_
         model.startprob_ = init["startprob"]
         model.transmat_ = init["transmat"]
         model.means_ = init["means"]

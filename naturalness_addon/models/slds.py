@@ -9,7 +9,8 @@ come from a Gaussian mixture over the pair [x_1, x_2] (component k = the state a
 There is no hidden continuous state (the thesis models the features directly), so this is an
 autoregressive HMM and EM is exact: the E-step is the HMM forward-backward over the steps (pair, x_3, ...,
 x_T); the M-step is a weighted least-squares fit per state with a ridge that shrinks towards "x_t = x_{t-1}"
-(``ridge``, relative to the state's frame count), and a noise variance floor ``min_covar``.
+(``ridge``, relative to the state's frame count and the data's mean square), and variance floors of
+``min_covar`` times each feature's variance over the training data.
 
 One deliberate departure: each state's pair Gaussian is estimated from *all* consecutive pairs weighted by
 that state's posterior, not only from the first pair of each training clip. Training clips are few (a few
@@ -36,7 +37,7 @@ import numpy as np
 from . import serialization as ser
 from .base import MarkovSwitchingModel, ModelInputError, check_sequences
 from .forward import _LOG_2PI, TimeMajorLayout, Workspace, forward_backward, log_diag_gaussian, logsumexp
-from .hmm import chain_from_labels, floor_distribution, kmeans_labels, relative_monitor
+from .hmm import chain_from_labels, floor_distribution, kmeans_labels, relative_monitor, variance_floor
 
 #: Elements of the (rows x states x features) residuals formed at once: 8 MB, small enough for the
 #: allocator to reuse (fresh large arrays cost page faults on every chunk otherwise).
@@ -142,18 +143,21 @@ def accumulate_statistics(stats: dict, design: Design, gamma: np.ndarray, ar_row
                 stats["ar_zy"][k] += zg.T @ yc
 
 
-def maximise(stats: dict, d: int, ridge: float, min_covar: float) -> dict[str, np.ndarray]:
-    """The M-step for the emissions: pair Gaussians, ridge-regularised AR coefficients, noise variances."""
+def maximise(stats: dict, d: int, ridge: float, floor: np.ndarray, ridge_scale: float = 1.0) -> dict[str, np.ndarray]:
+    """The M-step for the emissions: pair Gaussians, ridge-regularised AR coefficients, noise variances.
+
+    ``floor`` (D,) bounds every variance from below; the ridge is ``ridge * ridge_scale`` per frame of the
+    state (``ridge_scale`` = the data's mean square, so that the ridge does not depend on units)."""
     k = stats["pair_weight"].shape[0]
     p = 2 * d + 1
     w = np.maximum(stats["pair_weight"], 1e-10)[:, None]
     init_means = stats["pair_sum"] / w
-    init_variances = np.maximum(stats["pair_sq"] / w - init_means ** 2, min_covar)
+    init_variances = np.maximum(stats["pair_sq"] / w - init_means ** 2, np.concatenate([floor, floor]))
     coefficients = np.zeros((k, p, d))
     noise = np.empty((k, d))
     for j in range(k):
         n = stats["ar_weight"][j]
-        lam = ridge * (n + 1.0)                  # ridge towards persistence, x_t = x_{t-1}
+        lam = ridge * ridge_scale * (n + 1.0)    # ridge towards persistence, x_t = x_{t-1}
         if "diag_zz" in stats:
             zz, zy = stats["diag_zz"][j], stats["diag_zy"][j]           # (D, 3, 3), (D, 3)
             target = np.zeros((d, 3))
@@ -173,7 +177,7 @@ def maximise(stats: dict, d: int, ridge: float, min_covar: float) -> dict[str, n
             # Weighted residual sum of squares from the moments: y'y - 2 w'z'y + w'z'z w.
             rss = stats["ar_yy"][j] - 2.0 * np.einsum("pd,pd->d", coef, zy) + np.einsum("pd,pq,qd->d", coef, zz, coef)
             coefficients[j] = coef
-        noise[j] = np.maximum(rss / max(n, 1e-10), min_covar)
+        noise[j] = np.maximum(rss / max(n, 1e-10), floor)
     return {"coefficients": coefficients, "noise_variances": noise, "init_means": init_means,
             "init_variances": init_variances}
 
@@ -190,7 +194,7 @@ class SLDS(MarkovSwitchingModel):
     MIN_FRAMES = 3
 
     def __init__(self, *, n_components: int = 5, random_state: int = 0, n_iter: int = 30, tol: float = 1e-4,
-                 min_covar: float = 1e-5, ridge: float = 1e-3, diagonal: bool = False, init_samples: int = 20000,
+                 min_covar: float = 1e-6, ridge: float = 1e-3, diagonal: bool = False, init_samples: int = 20000,
                  engine: str = "numpy"):
         self.n_components = n_components
         self.random_state = random_state
@@ -214,6 +218,9 @@ class SLDS(MarkovSwitchingModel):
                                   f"n_components >= 1), found {rows.shape[0]}")
         if self.engine not in ("numpy", "hmmlearn"):
             raise ModelInputError(f"SLDS: expected engine 'numpy' or 'hmmlearn', found {self.engine!r}")
+        frames = np.concatenate(seqs)
+        self.variance_floor_ = variance_floor(frames, self.min_covar)
+        self.ridge_scale_ = float(np.mean(frames * frames)) or 1.0
         initial = self.initial_parameters(rows, lengths, d)
         if self.engine == "numpy":
             return self._fit_numpy(rows, lengths, d, initial)
@@ -241,7 +248,7 @@ class SLDS(MarkovSwitchingModel):
             history.append(post.log_likelihood)
             stats = new_statistics(k, d, bool(self.diagonal))
             accumulate_statistics(stats, design, post.gamma, ar_rows)
-            params.update(maximise(stats, d, self.ridge, self.min_covar))
+            params.update(maximise(stats, d, self.ridge, self.variance_floor_, self.ridge_scale_))
             params["startprob"] = floor_distribution(post.start / post.start.sum())
             params["transmat"] = floor_distribution(post.trans / np.maximum(post.trans.sum(axis=1, keepdims=True),
                                                                             1e-300))
@@ -259,6 +266,8 @@ class SLDS(MarkovSwitchingModel):
                                        n_iter=int(self.n_iter), tol=self.tol, ridge=self.ridge,
                                        min_covar=self.min_covar, diagonal=bool(self.diagonal))
         model.monitor_ = relative_monitor(self.tol, int(self.n_iter))
+        model.variance_floor_ = getattr(self, "variance_floor_", np.full(d, 1e-12))
+        model.ridge_scale_ = getattr(self, "ridge_scale_", 1.0)
         return model
 
     def initial_parameters(self, rows, lengths, d) -> dict[str, np.ndarray]:
@@ -273,7 +282,7 @@ class SLDS(MarkovSwitchingModel):
         ar_rows = np.ones(rows.shape[0], dtype=bool)
         ar_rows[np.cumsum(lengths) - lengths] = False
         accumulate_statistics(stats, Design(rows, d, bool(self.diagonal)), posteriors, ar_rows)
-        params = maximise(stats, d, self.ridge, self.min_covar)
+        params = maximise(stats, d, self.ridge, self.variance_floor_, self.ridge_scale_)
         params.update(startprob=startprob, transmat=transmat)
         return params
 
@@ -356,7 +365,7 @@ def _hmmlearn_slds_class():
         """
 
         def __init__(self, n_components=5, n_features_per_frame=1, n_iter=30, tol=1e-4, ridge=1e-3,
-                     min_covar=1e-5, diagonal=False, implementation="log"):
+                     min_covar=1e-6, diagonal=False, implementation="log"):
             super().__init__(n_components=n_components, n_iter=n_iter, tol=tol, params="sta", init_params="",
                              implementation=implementation)
             self.n_features_per_frame = n_features_per_frame
@@ -393,7 +402,8 @@ def _hmmlearn_slds_class():
             super()._do_mstep(stats)
             self.transmat_ = floor_distribution(self.transmat_)
             self.startprob_ = floor_distribution(self.startprob_)
-            for name, value in maximise(stats, self.n_features_per_frame, self.ridge, self.min_covar).items():
+            for name, value in maximise(stats, self.n_features_per_frame, self.ridge, self.variance_floor_,
+                                        self.ridge_scale_).items():
                 setattr(self, name + "_", value)
 
     return HmmlearnSLDS
