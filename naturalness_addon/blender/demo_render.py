@@ -18,7 +18,7 @@ def _scene_frame(result, clip_frame: int, step: int) -> int:
 
 
 def render_demo(asf: Path, clips: dict, results: dict, out: Path, *, engine: str = "workbench",
-                resolution=(960, 640)) -> Path:
+                resolution=(840, 560)) -> Path:
     bpy.ops.wm.read_factory_settings(use_empty=True)
     scene = bpy.context.scene
     scene.render.fps, scene.render.fps_base = SCENE_FPS, 1.0

@@ -172,6 +172,7 @@ def render_still(scene, filepath, *, engine: str = "workbench", resolution=(640,
     scene.render.resolution_x, scene.render.resolution_y = resolution
     scene.render.resolution_percentage = 100
     scene.render.image_settings.file_format = "PNG"
+    scene.render.image_settings.compression = 90
     scene.render.film_transparent = False
     if engine == "workbench":
         shading = scene.display.shading
