@@ -21,8 +21,9 @@ def _clip(trial):
 
 
 def _donors(trial):
-    skeleton, motion = load_trial("49_02" if trial.startswith("49") else "02_07")
-    return [motion.take(slice(0, 1200))]
+    """Other trials of the same subject (the suite passes every other trial of the clip's subject)."""
+    others = ("49_02", "49_03", "49_04", "49_05") if trial.startswith("49") else ("02_07", "02_08", "02_09", "02_10")
+    return [load_trial(t)[1] for t in others if t != trial]
 
 
 def _changes(before, after):
@@ -54,7 +55,7 @@ def _magnitude(before, after):
 
 
 @pytest.mark.parametrize("trial", CLIPS)
-@pytest.mark.parametrize("kind", d.NEGATIVE_KINDS + ("small_noise",))
+@pytest.mark.parametrize("kind", d.NEGATIVE_KINDS + ("small_noise", "good_transition"))
 def test_generator_changes_exactly_its_ground_truth(kind, trial):
     skeleton, motion = _clip(trial)
     before = motion.copy()
@@ -83,7 +84,7 @@ def test_generator_changes_exactly_its_ground_truth(kind, trial):
     assert truth_mask.sum() > 0
     assert np.all(any_change[truth_mask]), f"{kind}: {int((~any_change[truth_mask]).sum())} truth frames unchanged"
     assert truth.category in d.CATEGORIES
-    assert truth.natural == (kind == "small_noise")
+    assert truth.natural == (kind in ("small_noise", "good_transition"))
 
 
 def _pose_speed(motion):
@@ -232,7 +233,7 @@ def test_pops_last_one_frame_at_30_hz():
 
 def test_donors_too_short_are_passed_over():
     skeleton, motion = _clip("02_05")
-    short, long_ = motion.take(slice(0, 100)), _donors("02_05")[0]
+    short, long_ = motion.take(slice(0, 100)), _donors("02_05")[0].take(slice(0, 1500))
     for seed in range(4):
         for kind in ("bad_transition", "limb_transplant"):
             result = d.make_defect(kind, skeleton, motion, 2, np.random.default_rng(seed), donors=[short, long_])
@@ -254,3 +255,15 @@ def test_euler_flip_keeps_the_rotation_between_the_whirls():
     assert knock_on.sum() > 100 and np.all(same[knock_on])  # other channel values, the same rotation
     assert not np.any(same[truth])  # the whirls: really other rotations
     assert np.all(same[~truth])
+
+
+def test_good_transitions_are_gentler_than_bad_ones():
+    peaks = {"good_transition": [], "bad_transition": []}
+    for trial in CLIPS:
+        skeleton, motion = _clip(trial)
+        for kind, severity in (("good_transition", 1), ("bad_transition", 3)):
+            result = d.make_defect(kind, skeleton, motion, severity, np.random.default_rng(21), donors=_donors(trial))
+            (a, b), = result.truth.frames
+            peaks[kind].append(_pose_speed(result.motion)[a - 2:b].max())
+            assert result.truth.natural == (kind == "good_transition")
+    assert np.mean(peaks["good_transition"]) < 0.75 * np.mean(peaks["bad_transition"])

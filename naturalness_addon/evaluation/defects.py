@@ -57,6 +57,9 @@ SMALL_NOISE_DEG = 0.25
 #: ... and the documented visibility threshold the tests check it against (metres, any joint, any frame):
 #: well under the 14 mm diameter of a CMU marker, the capture's own resolution.
 INVISIBLE_DISPLACEMENT_M = 0.01
+#: A good transition's poses differ by at most this root-sum-square over the 18 joints' rotation channels
+#: (degrees): about 9 degrees per channel, blended over a second with matching velocities.
+GOOD_TRANSITION_MAX_DISTANCE_DEG = 60.0
 
 
 class DefectError(NaturalnessError, ValueError):
@@ -444,20 +447,55 @@ def bad_transition(skeleton, motion, severity, rng, donors=()) -> Defect:
     defect is the blend window; the donor motion after it is a documented knock-on change.
     """
     severity = _check_severity(severity)
+    return _transition("bad_transition", severity, skeleton, motion, rng, donors,
+                       quantile=(0.5, 0.8, 0.97)[severity - 1], blend_seconds=(0.5, 0.3, 0.15)[severity - 1])
+
+
+def good_transition(skeleton, motion, severity=1, rng=None, donors=()) -> Defect:
+    """A positive: the same blend into a donor clip, but at the pair of frames (clip frame in the middle
+    third, donor frame) whose poses and velocities match best among those within ``GOOD_TRANSITION_MAX_DISTANCE_DEG`` of the pose, and over 1 s: what the
+    commonly accepted metric of thesis §3.1 passes (joint-angle change below a threshold); the thesis
+    counts the transitions judged good among its positives. No donor frame close enough: a DefectError."""
+    severity = _check_severity(severity)
+    rng = np.random.default_rng() if rng is None else rng
+    return _transition("good_transition", severity, skeleton, motion, rng, donors, quantile=0.0, blend_seconds=1.0,
+                       max_distance=GOOD_TRANSITION_MAX_DISTANCE_DEG, search=True)
+
+
+def _transition(kind, severity, skeleton, motion, rng, donors, *, quantile: float, blend_seconds: float,
+                max_distance: float = np.inf, search: bool = False) -> Defect:
+    """Blend at frame ``t`` of the middle third (random, or with ``search`` the best-matching one on a
+    4-frame grid) into the donor frame, over all donors long enough, at ``quantile`` of (pose distance +
+    velocity disagreement, each normalised by its median) among the frames within ``max_distance``."""
     n, rate = motion.n_frames, motion.frame_rate
-    t = int(rng.integers(n // 3, max(n // 3 + 1, 2 * n // 3)))
-    rest = n - t
-    donor = _pick_donor(rng, donors, rest + 2 + 60)
-    pa, pb = _pose_vectors(motion), _pose_vectors(donor)
-    va = wrap_deg(pa[min(t + 1, n - 1)] - pa[t - 1])  # central differences over two frames, both clips
-    vb = wrap_deg(pb[2:] - pb[:-2])  # vb[k] is centred on donor frame k + 1
-    candidates = np.arange(1, donor.n_frames - rest)
-    dist = np.sqrt(np.sum(wrap_deg(pb[candidates] - pa[t]) ** 2, 1))
-    disagree = np.sqrt(np.sum((vb[candidates - 1] - va) ** 2, 1))
+    lo, hi = n // 3, max(n // 3 + 1, 2 * n // 3)
+    t_random = int(rng.integers(lo, hi))
+    times = np.arange(lo, hi, 4) if search else np.array([t_random])
+    longest_rest = n - int(times.min())
+    usable = [m for m in donors if m.n_frames >= longest_rest + 2 + 60]
+    if not usable:
+        _pick_donor(rng, donors, longest_rest + 2 + 60)  # raises the clear error
+    pa = _pose_vectors(motion)
+    dist, disagree, where = [], [], []
+    for t in times:
+        va = wrap_deg(pa[min(t + 1, n - 1)] - pa[t - 1])  # central differences over two frames, both clips
+        for j, donor in enumerate(usable):
+            pb = _pose_vectors(donor)
+            vb = wrap_deg(pb[2:] - pb[:-2])  # vb[k] is centred on donor frame k + 1
+            candidates = np.arange(1, donor.n_frames - longest_rest)
+            dist.append(np.sqrt(np.sum(wrap_deg(pb[candidates] - pa[t]) ** 2, 1)))
+            disagree.append(np.sqrt(np.sum(wrap_deg(vb[candidates - 1] - va) ** 2, 1)))
+            where.append(np.stack([np.full(candidates.size, t), np.full(candidates.size, j), candidates], 1))
+    dist, disagree, where = np.concatenate(dist), np.concatenate(disagree), np.concatenate(where)
     badness = dist / (np.median(dist) + 1e-9) + disagree / (np.median(disagree) + 1e-9)
-    q = (0.5, 0.8, 0.97)[severity - 1]
-    u = int(candidates[np.argsort(badness, kind="stable")[int(q * (candidates.size - 1))]])
-    blend = min(_frames((0.5, 0.3, 0.15)[severity - 1], rate), rest - 1)
+    close = np.flatnonzero(dist <= max_distance)
+    if close.size == 0:
+        raise DefectError(f"expected a donor pose within {max_distance:g} degrees (root-sum-square over the joints' "
+                          f"channels) of the clip's middle third, found none nearer than {dist.min():.0f}")
+    pick = int(close[np.argsort(badness[close], kind="stable")[int(quantile * (close.size - 1))]])
+    t, donor, u = int(where[pick, 0]), usable[int(where[pick, 1])], int(where[pick, 2])
+    rest = n - t
+    blend = min(_frames(blend_seconds, rate), rest - 1)
     aligned = _align_root(skeleton, donor.take(np.arange(u, u + rest)), motion, t)
     out = motion.copy()
     weight = np.ones(rest)
@@ -471,11 +509,11 @@ def bad_transition(skeleton, motion, severity, rng, donors=()) -> Defect:
         out.channels[bone][t:] = a + weight[:, None] * diff
     window = np.arange(t, t + blend)
     bones = _changed_bones(motion, out, motion.channels)
-    return Defect(out, _truth("bad_transition", severity, bones, _ranges(window, motion), localised_bones=False,
+    return Defect(out, _truth(kind, severity, bones, _ranges(window, motion), localised_bones=False,
                               knock_on=[{"bones": bones, "frames": _ranges(np.arange(t + blend, n), motion),
                                          "why": "the donor's motion after the blend"}],
                               donor=donor.path, donor_frame=int(donor.frame_numbers[u]), blend_frames=blend,
-                              pose_distance_deg=float(np.sqrt(np.sum(wrap_deg(pb[u] - pa[t]) ** 2)))))
+                              pose_distance_deg=float(dist[pick]), velocity_disagreement_deg=float(disagree[pick])))
 
 
 def _pick_donor(rng, donors, frames: int) -> Motion:
@@ -827,6 +865,7 @@ class DefectSpec:
 DEFECTS: dict[str, DefectSpec] = {s.kind: s for s in (
     DefectSpec("natural", CATEGORY_POSITIVE, True, natural),
     DefectSpec("small_noise", CATEGORY_POSITIVE, True, small_noise),
+    DefectSpec("good_transition", CATEGORY_POSITIVE, True, good_transition, needs_donor=True),
     DefectSpec("ik_limb_edit", CATEGORY_EDITED, False, ik_limb_edit),
     DefectSpec("keyframed", CATEGORY_KEYFRAMED, False, keyframed),
     DefectSpec("sinusoidal_noise", CATEGORY_NOISE, False, sinusoidal_noise),

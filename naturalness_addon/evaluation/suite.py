@@ -4,8 +4,9 @@
 ``config.clip_seconds``, keeps ``config.n_sources`` of them (round-robin over subjects and trials, in a
 seeded order), and writes for each clip:
 
-- the natural clip itself (a positive) and, for a share of them, a version with small invisible noise
-  (``defects.small_noise``, also a positive, as in thesis §3.1);
+- the natural clip itself (a positive) and, for shares of them, a version with small invisible noise
+  (``defects.small_noise``) and one with a good transition into another clip (``defects.good_transition``),
+  also positives, as in thesis §3.1;
 - for every defect kind and severity, ``config.per_kind_severity`` defective versions of different clips
   (negatives), each with its ground truth.
 
@@ -58,6 +59,7 @@ class SuiteConfig:
     clip_seconds: float = 6.0
     n_sources: int = 60  # natural clips cut from the held-out trials
     small_noise_share: float = 0.5  # of the natural clips, also given small invisible noise
+    good_transition_share: float = 0.25  # ... and also given a good transition into another clip
     per_kind_severity: int = 4  # defective clips per defect kind and severity
     kinds: tuple[str, ...] = dfx.NEGATIVE_KINDS
     severities: tuple[int, ...] = dfx.SEVERITIES
@@ -253,6 +255,9 @@ def _generate(data_dir: Path, out_dir: Path, config: SuiteConfig, subjects, prov
     # (kind, severity, sources to try in order, how many clips to make)
     jobs = [("natural", 1, [i], 1) for i in range(len(sources))]
     jobs += [("small_noise", 1, [i], 1) for i in sorted(noisy)]
+    rng_good = np.random.default_rng(_stable_seed(config.seed, "good-transition"))
+    good = rng_good.permutation(len(sources))[: int(round(config.good_transition_share * len(sources)))]
+    jobs += [("good_transition", 1, [int(i)], 1) for i in sorted(good.tolist())]
     pick = np.random.default_rng(_stable_seed(config.seed, "negatives"))
     for kind in config.kinds:
         for severity in config.severities:
