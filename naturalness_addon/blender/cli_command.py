@@ -111,6 +111,9 @@ def execute(argv) -> int:
     p = sub.add_parser("validate", help=validate.HELP, description=validate.HELP)
     validate.add_arguments(p)
     p._actions[[a.dest for a in p._actions].index("inputs")].nargs = "*"  # the open file when none given
+    from . import summary_ops  # summary images (thesis 4.5)
+
+    summary_ops.add_arguments(sub.add_parser("summary", help=summary_ops.HELP, description=summary_ops.HELP))
     try:
         args = parser.parse_args(list(argv))
     except SystemExit as exc:
@@ -118,6 +121,8 @@ def execute(argv) -> int:
     if args.command is None:
         parser.print_help()
         return 2
+    if args.command == "summary":
+        return summary_ops.run(args)
     from .. import validation
 
     if not args.inputs:
