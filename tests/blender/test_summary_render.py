@@ -1,0 +1,123 @@
+"""Summary images rendered by Blender (headless): a still pose's summary is its silhouette, counts add up
+exactly, the renders agree with the NumPy rasteriser on a real clip, every engine renders in background
+mode, and the panel operator and the CLI write the PNGs and leave nothing behind."""
+import numpy as np
+import pytest
+
+import bpy
+from naturalness_addon.blender import cli_command, summary_render as sr
+from naturalness_addon.stats import corpus, summary_images as si
+from naturalness_addon import summary_geometry as sg
+
+
+@pytest.fixture(scope="module")
+def clip(cmu_dir):
+    c = next(corpus.iter_clips(cmu_dir, ["02_01"]))
+    return c.skeleton, c.motion
+
+
+def iou(a, b):
+    return ((a > 0) & (b > 0)).sum() / ((a > 0) | (b > 0)).sum()
+
+
+def posed_figure_mask(skeleton, motion, view, frame):
+    """One Workbench render of the posed 3-D capsule figure, in place over the whole frame."""
+    starts, ends, radii, _ = si.posed_segments(skeleton, motion)
+    scale = frame.size / frame.span
+    with sr.SummaryRenderer("workbench", frame, (view,), figure="capsule") as renderer:
+        return renderer.render_mask(sg.view_points(starts, view, frame), sg.view_points(ends, view, frame),
+                                    radii * scale, frame.size, frame.size)
+
+
+def test_still_pose_summary_is_the_posed_figures_silhouette(blank, clip, state):
+    skeleton, motion = clip
+    before = state()
+    still = motion.take(np.full(3, 150))
+    result, stats = sr.render_summary([(skeleton, still)], size=192)
+    assert result.frames == 3 and stats.renders == 1 and stats.figures == 6
+    frame = result.frame
+    for view in si.VIEWS:
+        counts = result.counts[view]
+        assert set(np.unique(counts)) == {0, 3}  # every pixel covered by all three copies or by none
+        mask = posed_figure_mask(skeleton, motion.take([150]), view, frame)
+        assert 1000 < mask.sum() < 0.5 * mask.size
+        assert iou(counts, mask) > 0.98
+        image = result.image(view)
+        assert np.all(image[counts == 0] == 255) and np.all(image[counts > 0] == [128, 0, 0])
+    assert state() == before  # the private scene, its camera, world, material and meshes are gone
+
+
+def test_two_poses_count_one_and_two(blank, clip):
+    skeleton, motion = clip
+    a, _ = sr.render_summary([(skeleton, motion.take([10]))], size=160)
+    b, _ = sr.render_summary([(skeleton, motion.take([200]))], size=160)
+    both, _ = sr.render_summary([(skeleton, motion.take([10, 200]))], size=160)
+    for view in si.VIEWS:
+        ca, cb, cab = a.counts[view], b.counts[view], both.counts[view]
+        assert ca.max() == 1 and cb.max() == 1
+        assert (cab == 2).sum() > 100 and ((ca > 0) ^ (cb > 0)).sum() > 100  # the poses overlap, not entirely
+        np.testing.assert_array_equal(cab, ca + cb)
+        np.testing.assert_allclose(both.mean(view), (ca + cb) / 2)
+
+
+def test_agrees_with_the_numpy_rasteriser_on_a_real_clip(blank, clip):
+    skeleton, motion = clip
+    result, stats = sr.render_summary([(skeleton, motion)], size=256, step=4, atlas=1024)
+    reference = si.SummaryAccumulator(si.Frame(size=256))
+    reference.add(skeleton, motion, 4)
+    assert result.frames == reference.frames == 86 and stats.renders > 1  # several atlases of 1024
+    for view in si.VIEWS:
+        ours, theirs = result.counts[view], reference.counts[view]
+        assert ours.max() == theirs.max()
+        assert iou(ours, theirs) > 0.98
+        both = (ours > 0) & (theirs > 0)
+        assert np.corrcoef(np.log(ours[both]), np.log(theirs[both]))[0, 1] > 0.98
+        assert abs(ours.sum() / theirs.sum() - 1) < 0.02
+
+
+@pytest.mark.parametrize("engine", ["eevee", "cycles"])
+def test_each_engine_renders_headless(blank, clip, engine):
+    skeleton, motion = clip
+    poses = motion.take([40, 120, 250])
+    workbench, _ = sr.render_summary([(skeleton, poses)], size=96)
+    other, stats = sr.render_summary([(skeleton, poses)], engine=engine, size=96)
+    assert stats.renders == 1
+    for view in si.VIEWS:
+        assert other.counts[view].max() == 3
+        assert iou(other.counts[view], workbench.counts[view]) > 0.95
+        assert np.mean(other.counts[view] == workbench.counts[view]) > 0.97
+
+
+def test_bad_requests_are_refused(blank, clip):
+    skeleton, motion = clip
+    with pytest.raises(sr.SummaryRenderError, match="engine"):
+        sr.SummaryRenderer("povray")
+    with pytest.raises(sr.SummaryRenderError, match="at least one frame"):
+        sr.render_summary([], size=64)
+    with pytest.raises(sr.SummaryRenderError, match="step"):
+        sr.render_summary([(skeleton, motion)], size=64, step=0)
+    assert not [s for s in bpy.data.scenes if sr.TAG in s]
+
+
+def test_panel_operator_writes_and_loads_the_images(blank, tmp_path, cmu_dir):
+    s = bpy.context.scene.naturalness_summary
+    s.source, s.trials, s.data_dir = "TRIALS", "02_01", str(cmu_dir)
+    s.size, s.step, s.output_dir = 64, 30, str(tmp_path)
+    assert bpy.ops.naturalness.render_summary() == {"FINISHED"}
+    for view in si.VIEWS:
+        assert (tmp_path / f"summary_02_01_{view}.png").is_file()
+        image = bpy.data.images[f"summary_02_01_{view}.png"]
+        assert tuple(image.size) == (64, 64)
+    s.source = "ACTION"  # no active armature: a clear error, nothing written
+    with pytest.raises(RuntimeError, match="expected an active armature"):
+        bpy.ops.naturalness.render_summary()
+    assert hasattr(bpy.types, "NATURALNESS_PT_summary")
+
+
+def test_cli_summary_of_a_subset(blank, tmp_path, cmu_dir, capsys):
+    status = cli_command.execute(["summary", "--data", str(cmu_dir), "--subset", "forward_jump", "--step", "60",
+                                  "--size", "64", "--out", str(tmp_path)])
+    assert status == 0
+    printed = capsys.readouterr().out.split()
+    assert printed == [str(tmp_path / f"summary_forward_jump_{v}.png") for v in si.VIEWS]
+    assert cli_command.execute(["summary", "--data", str(tmp_path), "--all", "--out", str(tmp_path)]) == 2
