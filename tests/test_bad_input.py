@@ -227,7 +227,7 @@ def test_amc_with_a_million_character_lines(tiny, tmp_path):
     cases = [("shin 11.5", "shin " + "1" * 1_000_000, "finite values for shin", "111"),
              ("shin 11.5", "x" * 1_000_000, "a bone of skeleton tiny", "xxx"),
              ("shin 11.5", "shin" + " 1" * 500_000, "1 value for shin", "500000"),
-             ("\n1\n", "\n" + "1" * 1_000_000 + "\n", "a frame number", "111")]
+             ("\n1\n", "\n" + "1" * 1_000_000 + "\n", "a first frame number of at most 15 digits", "1000000 characters")]
     for old, new, expected, found in cases:
         path = tmp_path / "long.amc"
         path.write_text(good.replace(old, new, 1))

@@ -135,8 +135,12 @@ def _header(lines: list[bytes], path, default_angle: str):
             else:
                 raise ParseError(path, i + 1, ":FULLY-SPECIFIED, :DEGREES or :RADIANS", shorten(line))
             continue
-        if _frame_number(line) is None or _frame_number(line) is _TOO_LONG:
+        first = _frame_number(line)
+        if first is None:
             raise ParseError(path, i + 1, "a frame number (a whole number) to begin the first frame", shorten(line))
+        if first is _TOO_LONG:
+            raise ParseError(path, i + 1, f"a first frame number of at most {MAX_FRAME_DIGITS} digits",
+                             f"{len(line)} characters: {shorten(line)}")
         angle = "rad" if ":RADIANS" in units else "deg" if ":DEGREES" in units else default_angle
         return comments, angle, fully, i
     raise ParseError(path, max(len(lines), 1), "at least one frame (a frame number, then a line per bone)",
