@@ -81,6 +81,9 @@ def main() -> None:
     gz = bytearray(gzip.compress(amc_text, mtime=0))
     gz[-8] ^= 0xFF  # the CRC
     files["bad_crc.amc.gz"] = bytes(gz)
+    deflate = bytearray(gzip.compress(amc_text * 50, mtime=0))
+    deflate[len(deflate) // 2] ^= 0xFF  # inside the deflate stream: zlib itself fails
+    files["damaged_deflate.amc.gz"] = bytes(deflate)
 
     # ------------------------------------------------------------------------------------- ASF
     hierarchy = line_no(asf, ":hierarchy")
