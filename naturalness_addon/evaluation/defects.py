@@ -464,27 +464,28 @@ def good_transition(skeleton, motion, severity=1, rng=None, donors=()) -> Defect
 
 def _transition(kind, severity, skeleton, motion, rng, donors, *, quantile: float, blend_seconds: float,
                 max_distance: float = np.inf, search: bool = False) -> Defect:
-    """Blend at frame ``t`` of the middle third (random, or with ``search`` the best-matching one on a
-    4-frame grid) into the donor frame, over all donors long enough, at ``quantile`` of (pose distance +
+    """Blend at frame ``t`` of the middle third (random, or with ``search`` the best-matching one on an
+    8-frame grid) into the donor frame, over all donors long enough, at ``quantile`` of (pose distance +
     velocity disagreement, each normalised by its median) among the frames within ``max_distance``."""
     n, rate = motion.n_frames, motion.frame_rate
     lo, hi = n // 3, max(n // 3 + 1, 2 * n // 3)
     t_random = int(rng.integers(lo, hi))
-    times = np.arange(lo, hi, 4) if search else np.array([t_random])
+    times = np.arange(lo, hi, 8) if search else np.array([t_random])
     longest_rest = n - int(times.min())
     usable = [m for m in donors if m.n_frames >= longest_rest + 2 + 60]
     if not usable:
         _pick_donor(rng, donors, longest_rest + 2 + 60)  # raises the clear error
     pa = _pose_vectors(motion)
     dist, disagree, where = [], [], []
-    for t in times:
-        va = wrap_deg(pa[min(t + 1, n - 1)] - pa[t - 1])  # central differences over two frames, both clips
-        for j, donor in enumerate(usable):
-            pb = _pose_vectors(donor)
-            vb = wrap_deg(pb[2:] - pb[:-2])  # vb[k] is centred on donor frame k + 1
-            candidates = np.arange(1, donor.n_frames - longest_rest)
-            dist.append(np.sqrt(np.sum(wrap_deg(pb[candidates] - pa[t]) ** 2, 1)))
-            disagree.append(np.sqrt(np.sum(wrap_deg(vb[candidates - 1] - va) ** 2, 1)))
+    for j, donor in enumerate(usable):
+        candidates = np.arange(1, donor.n_frames - longest_rest, 2 if search else 1)  # 60 Hz is fine enough
+        pose = _pose_vectors(donor)
+        pb = pose[candidates]
+        vb = wrap_deg(pose[candidates + 1] - pose[candidates - 1])
+        for t in times:
+            va = wrap_deg(pa[min(t + 1, n - 1)] - pa[t - 1])  # central differences over two frames, both clips
+            dist.append(np.sqrt(np.sum(wrap_deg(pb - pa[t]) ** 2, 1)))
+            disagree.append(np.sqrt(np.sum(wrap_deg(vb - va) ** 2, 1)))
             where.append(np.stack([np.full(candidates.size, t), np.full(candidates.size, j), candidates], 1))
     dist, disagree, where = np.concatenate(dist), np.concatenate(disagree), np.concatenate(where)
     badness = dist / (np.median(dist) + 1e-9) + disagree / (np.median(disagree) + 1e-9)
