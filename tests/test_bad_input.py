@@ -86,7 +86,7 @@ AMC_CASES = [
     ("truncated.amc.xz", None, "undamaged compressed stream", "damaged"),
     ("damaged.amc.xz", None, "undamaged compressed stream", "damaged"),
     ("bad_crc.amc.gz", None, "undamaged compressed stream", "crc"),
-    ("damaged_deflate.amc.gz", None, "undamaged compressed stream", "invalid distance"),
+    ("damaged_deflate.amc.gz", None, "undamaged compressed stream", "damaged"),
 ]
 
 ASF_CASES = [
