@@ -106,6 +106,9 @@ def run(args) -> int:
             print(f"generating the suite into {out / 'suite'} ...", file=sys.stderr)
             suite.generate_suite(args.data, out / "suite", config, models_dir=args.models_dir, progress=_progress)
             manifest = suite.load_manifest(out / "suite")
+            refused = [x for x in manifest["skipped"] if x.get("source") is not None]
+            print(f"  {len(manifest['clips'])} clips written ({len(refused)} clips could not take a defect, "
+                  f"see the manifest's 'skipped')", file=sys.stderr)
         print(f"scoring {len(manifest['clips'])} clips with {', '.join(methods)} ...", file=sys.stderr)
         scorers = benchmark.method_scorers(methods, args.models_dir)
         results = benchmark.score_suite(manifest, {m: s for m, (s, _) in scorers.items()}, progress=_progress)
