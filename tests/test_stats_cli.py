@@ -60,3 +60,6 @@ def test_comparisons_of_a_few_clips(cmu_dir, tmp_path):
     report = (tmp_path / "report.md").read_text()
     assert "Cross-check with the `ksg` estimator" in report and "**salsa_clip** (clip 60_01)" in report
     assert (tmp_path / "compression_salsa.csv").read_text().startswith("k,markers,euler")
+    with np.load(tmp_path / "behaviour_histograms.npz", allow_pickle=False) as h:
+        assert h["walk_angle_counts"].shape == (h["angle_edges"].size - 1, 42)
+        assert h["walk_angle_counts"].sum() == 42 * results.behaviour_stats["walk"].counts["angle"]

@@ -199,10 +199,14 @@ def write_outputs(results: Results, out_dir) -> list[Path]:
         lo, hi = np.floor(lo / width) * width, np.ceil(hi / width) * width
         image(f"hist_{q}.png", figures.log_density_columns(j.histogram(q, lo=lo, hi=hi)[0]))
     arrays("joint_histograms.npz", **hist)
+    behaviour_hist = {}
     for name, stats in results.behaviour_stats.items():
         text(f"joint_stats_{name}.csv", joint_stats.csv_text(stats))
-        counts, _ = stats.histogram("angle", 0.03, lo=-np.pi, hi=np.pi)
+        counts, edges = stats.histogram("angle", 0.03, lo=-np.pi, hi=np.pi)
+        behaviour_hist[f"{name}_angle_counts"], behaviour_hist["angle_edges"] = counts, edges
         image(f"hist_angle_{name}.png", figures.log_density_columns(counts))
+    if behaviour_hist:
+        arrays("behaviour_histograms.npz", **behaviour_hist)
 
     text("range_of_motion.json", json.dumps(results.range_of_motion, indent=1))
     rom = results.rom_accumulator

@@ -13,7 +13,8 @@ _FIGURES = [
      "Fig. 4.2: one column per DOF (Table 4.1 order, left to right), value upwards, colour = log(1 + count) "
      "(jet: dark blue empty, dark red the fullest bin); bins 0.015 rad, 0.165 rad/s, 3 rad/s^2, "
      "drawn over the 0.01th-99.99th percentile of all DOFs (arrays over the full range: joint_histograms.npz)"),
-    ("hist_angle_<behaviour>.png", "Fig. 4.3: joint angles of a behaviour, bins 0.03 rad over [-pi, pi]"),
+    ("hist_angle_<behaviour>.png", "Fig. 4.3: joint angles of a behaviour, bins 0.03 rad over [-pi, pi] "
+     "(arrays: behaviour_histograms.npz)"),
     ("twist.png", "Fig. 4.4-4.7 twist: one column per joint (the 20 Table 4.1 bones), bins 0.03 rad over [-pi, pi]"),
     ("swing.png", "Fig. 4.4-4.7 swing: one 2-D histogram per joint (rows of five, Table 4.1 order), e1 (X) to "
      "the right, e2 (Z) upwards, [-pi, pi]^2, bins 0.05 rad"),
@@ -124,8 +125,8 @@ def markdown_report(results) -> str:
            "about 1.1-1.5x (table below): the thesis's derivative tables are most likely computed at 30 Hz, where a "
            "five-frame window spans 1/6 s instead of 1/24 s. High-frequency capture noise dominates accelerations "
            "at 120 Hz.",
-           "- **Percentiles.** p1/p99 are the 1st/99th percentiles of all samples (linear interpolation); sigma is the "
-           "maximum-likelihood fit (ddof 0).",
+           "- **Percentiles.** p1/p99 are the 1st/99th percentiles of all samples (linear interpolation, samples kept as "
+           "float32, so about 7 significant digits); sigma is the maximum-likelihood fit (ddof 0).",
            "- **Eigen-analysis.** PCA of the 42 Euler angles (not normalised), population covariance of every frame; "
            "the number of dimensions for 95%/99% depends on the behaviour mix, so it is expected to move with the corpus.",
            "- **Angles wrapped.** Angles are taken into (-pi, pi] before any statistic (some CMU clips carry the "
