@@ -305,3 +305,13 @@ def test_paired_same_and_member_shares(scored):
     assert paired["share_same_as_source"] == pytest.approx(np.mean(same))
     assert paired["altered_members_cases"] == len(member) > 0
     assert paired["altered_members_lower"] == pytest.approx(np.mean(member))
+
+
+def test_every_thesis_method_has_a_row(scored):
+    _, _, _, _, paths = scored
+    table = paths["markdown"].read_text().split("## Per defect kind")[0]
+    for label in report.METHOD_LABELS.values():
+        assert f"| {label} | thesis |" in table
+    assert "| SLDS | ours |" in table and "not run (not trained or not asked for)" in table
+    order = [table.index(f"| {label} | thesis |") for label in report.METHOD_LABELS.values()]
+    assert order == sorted(order)  # Table 3.1's order

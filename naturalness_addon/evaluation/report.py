@@ -184,9 +184,19 @@ def render_markdown(manifest: dict, summary: dict, meta: dict, figures: dict) ->
     lines += [header, "|" + "---|" * (len(cols) + 5),
               "| *(thesis test set)* | | " + " | ".join(f"({THESIS_COUNTS[c]})" if c in THESIS_COUNTS else "—"
                                                     for c in cols) + " | | | |"]
-    for m, s in summary.items():
+    # every method of Table 3.1 appears: ours where it was run (with its windowed variant), else a dash
+    rows = list(summary)
+    for name in METHOD_LABELS:
+        if not any(r.partition("@")[0] == name for r in rows):
+            rows.append(name)
+    rows.sort(key=lambda r: (list(METHOD_LABELS).index(r.partition("@")[0]) if r.partition("@")[0] in METHOD_LABELS
+                             else len(METHOD_LABELS), r))
+    for m in rows:
+        s = summary.get(m)
         label = method_label(m)
-        if "error" in s:
+        if s is None:
+            lines.append(f"| {label} | ours | " + " | ".join("—" for _ in cols) + " | not run (not trained or not asked for) | | |")
+        elif "error" in s:
             lines.append(f"| {label} | ours | " + " | ".join("—" for _ in cols) + f" | not scored: {s['error']} | | |")
         else:
             ci = s["auc_interval"]
