@@ -196,21 +196,32 @@ class SummaryRenderer:
         return self.accumulator
 
     # ------------------------------------------------------------------------------------ rendering
+    @property
+    def channels(self) -> int:
+        """Silhouettes per cell: 3 with Workbench's flat figures (one per colour channel: Workbench blends
+        transparent surfaces order-independently, so a channel is lit exactly where its figure is), else 1."""
+        return 3 if self.engine == "workbench" and self.figure == "stadium" else 1
+
     def _layout(self):
+        """(boxes (N, 4), cell of each figure (N,), placements of the cells): figures in cells of
+        ``channels`` consecutive figures (consecutive poses of a view: similar boxes), cells packed."""
         p = self._pending
         boxes = sg.cell_boxes(np.array(p.starts), np.array(p.ends), np.array(p.radii))
         sizes = np.stack([boxes[:, 2] - boxes[:, 0], boxes[:, 3] - boxes[:, 1]], axis=1)
-        return boxes, sg.pack_boxes(sizes, self.atlas, self.atlas)
+        cell = np.arange(len(boxes)) // self.channels
+        cell_sizes = np.zeros((cell[-1] + 1, 2), np.int64)
+        np.maximum.at(cell_sizes, cell, sizes)
+        return boxes, cell, sg.pack_boxes(cell_sizes, self.atlas, self.atlas)
 
     def _render_full_atlases(self):
         if not self._pending.starts:
             return
-        boxes, placements = self._layout()
+        boxes, cell, placements = self._layout()
         last = placements[-1].atlas
         if last == 0:
             return
-        self._render_atlases(boxes, placements, range(last))
-        keep = [i for i, pl in enumerate(placements) if pl.atlas == last]
+        self._render_atlases(boxes, cell, placements, range(last))
+        keep = [i for i, c in enumerate(cell) if placements[c].atlas == last]
         p = self._pending
         for name in ("starts", "ends", "views", "radii"):
             setattr(p, name, [getattr(p, name)[i] for i in keep])
@@ -218,43 +229,65 @@ class SummaryRenderer:
     def _flush(self):
         if not self._pending.starts:
             return
-        boxes, placements = self._layout()
-        self._render_atlases(boxes, placements, range(placements[-1].atlas + 1))
+        boxes, cell, placements = self._layout()
+        self._render_atlases(boxes, cell, placements, range(placements[-1].atlas + 1))
         self._pending = _Pending()
 
-    def _render_atlases(self, boxes, placements, atlases):
+    def _render_atlases(self, boxes, cell, placements, atlases):
         p = self._pending
         views = np.array(p.views)
-        atlas_of = np.array([pl.atlas for pl in placements])
+        figure_places = [placements[c] for c in cell]
+        atlas_of = np.array([pl.atlas for pl in figure_places])
+        channel = np.arange(len(cell)) % self.channels
         for atlas in atlases:
             members = np.flatnonzero(atlas_of == atlas)
-            shift = np.array([[placements[i].col - boxes[i, 0], placements[i].row - boxes[i, 1], 0] for i in members],
-                             float)
+            shift = np.array([[figure_places[i].col - boxes[i, 0], figure_places[i].row - boxes[i, 1], 0]
+                              for i in members], float)
             starts = np.array([p.starts[i] for i in members]) + shift[:, None, :]
             ends = np.array([p.ends[i] for i in members]) + shift[:, None, :]
-            used_w = max(placements[i].col + boxes[i, 2] - boxes[i, 0] for i in members)
-            used_h = max(placements[i].row + boxes[i, 3] - boxes[i, 1] for i in members)
+            used_w = max(figure_places[i].col + boxes[i, 2] - boxes[i, 0] for i in members)
+            used_h = max(figure_places[i].row + boxes[i, 3] - boxes[i, 1] for i in members)
             width, height = _even(used_w), _even(used_h)
-            mask = self.render_mask(starts, ends, np.array([p.radii[i] for i in members]), width, height)
+            masks = self.render_mask(starts, ends, np.array([p.radii[i] for i in members]), width, height,
+                                     channel[members] if self.channels > 1 else None)
             for view in self.accumulator.views:
-                mine = [k for k, i in enumerate(members) if views[i] == view]
-                sg.add_cells(self.accumulator.counts[view], mask, boxes[members[mine]],
-                             [placements[members[k]] for k in mine], atlas)
+                for ch in range(self.channels):
+                    mine = members[(views[members] == view) & (channel[members] == ch)]
+                    mask = masks[..., ch] if masks.ndim == 3 else masks
+                    sg.add_cells(self.accumulator.counts[view], mask, boxes[mine], [figure_places[i] for i in mine],
+                                 atlas)
             self.stats.figures += len(members)
 
-    def render_mask(self, starts_px, ends_px, radii_px, width: int, height: int) -> np.ndarray:
-        """(height, width) bool: one render of capsule figures given in atlas pixels (column, row, depth)."""
+    def render_mask(self, starts_px, ends_px, radii_px, width: int, height: int, channels=None) -> np.ndarray:
+        """One render of figures given in atlas pixels (column, row, depth): (height, width) bool, or with
+        ``channels`` (a colour channel 0-2 per figure, Workbench flat figures only) (height, width, 3)."""
         n, bones = starts_px.shape[:2]
         if self.figure == "stadium":
-            verts = sg.stadium_vertices(starts_px, ends_px, radii_px).reshape(-1, 3)
-            tris = sg.stadium_triangles(n, bones)
+            verts = sg.stadium_vertices(starts_px, ends_px, radii_px)
+            tris = sg.stadium_triangles(1, bones)
         else:
-            verts = sg.capsule_vertices(starts_px, ends_px, radii_px, self.template).reshape(-1, 3)
-            tris = sg.figure_triangles(n, bones, self.template)
-        world = np.stack([verts[:, 0], -verts[:, 2], -verts[:, 1]], axis=1)  # col -> X, depth -> -Y, row -> -Z
+            verts = sg.capsule_vertices(starts_px, ends_px, radii_px, self.template)
+            tris = sg.figure_triangles(1, bones, self.template)
+        verts = verts.reshape(n, -1, 3)
+        world = np.stack([verts[..., 0], -verts[..., 2], -verts[..., 1]], axis=-1)  # col X, depth -Y, row -Z
         scene = self._scene
-        obj = _replace_mesh(scene, world, tris, self._material)
+        groups = [np.arange(n)] if channels is None else [np.flatnonzero(channels == ch) for ch in range(3)]
+        objects = []
         try:
+            for ch, members in enumerate(groups):
+                if members.size == 0:
+                    continue
+                pts = world[members]
+                if channels is not None:
+                    pts = pts.copy()
+                    pts[..., 1] = 0.0  # one depth: the blend weighs every surface alike
+                faces = (tris[None] + (np.arange(members.size) * verts.shape[1])[:, None, None]).reshape(-1, 3)
+                obj = _replace_mesh(scene, pts.reshape(-1, 3), faces, self._material)
+                obj.color = (float(ch == 0), float(ch == 1), float(ch == 2), 0.5) if channels is not None else (1, 1, 1, 1)
+                objects.append(obj)
+            shading = scene.display.shading
+            shading.color_type = "OBJECT" if channels is not None else "SINGLE"
+            scene.render.image_settings.color_mode = "RGB" if channels is not None else "BW"
             cam = scene.camera
             cam.data.ortho_scale = float(width)  # sensor fit horizontal: the width spans ortho_scale units
             cam.location = (width / 2, -DEPTH, -height / 2)
@@ -266,14 +299,15 @@ class SummaryRenderer:
                 bpy.ops.render.render(write_still=True, scene=scene.name)
             self.stats.render_seconds += time.perf_counter() - t0
             self.stats.renders += 1
-            grey = read_tga(path)
+            pixels = read_tga(path)
         finally:
-            mesh = obj.data
-            bpy.data.objects.remove(obj)
-            bpy.data.meshes.remove(mesh)
-        if grey.shape != (height, width):
-            raise SummaryRenderError(f"expected a {width}x{height} render, found {grey.shape[1]}x{grey.shape[0]}")
-        return grey > 127
+            for obj in objects:
+                mesh = obj.data
+                bpy.data.objects.remove(obj)
+                bpy.data.meshes.remove(mesh)
+        if pixels.shape[:2] != (height, width):
+            raise SummaryRenderError(f"expected a {width}x{height} render, found {pixels.shape[1]}x{pixels.shape[0]}")
+        return pixels > 0 if channels is not None else pixels > 127
 
 
 def _even(n) -> int:
@@ -316,19 +350,21 @@ def _replace_mesh(scene, verts: np.ndarray, tris: np.ndarray, material):
 
 
 def read_tga(path) -> np.ndarray:
-    """(height, width) uint8 of an uncompressed 8-bit greyscale TGA (as Blender writes TARGA_RAW/BW),
-    rows from the top."""
+    """Pixels of an uncompressed TGA as Blender writes TARGA_RAW: (height, width) uint8 for 8-bit grey,
+    (height, width, 3) RGB for 24-bit colour; rows from the top."""
     data = np.fromfile(path, np.uint8)
-    if data.size < 18 or data[2] != 3 or data[16] != 8:
+    kinds = {(3, 8): 1, (2, 24): 3}  # (image type, bits per pixel) -> channels
+    if data.size < 18 or (int(data[2]), int(data[16])) not in kinds:
         found = f"type {data[2]}, {data[16]} bits" if data.size >= 18 else f"{data.size} bytes"
-        raise SummaryRenderError(f"{path}: expected an uncompressed 8-bit greyscale TGA, found {found}")
+        raise SummaryRenderError(f"{path}: expected an uncompressed 8-bit grey or 24-bit colour TGA, found {found}")
+    channels = kinds[int(data[2]), int(data[16])]
     width, height = int(data[12]) | int(data[13]) << 8, int(data[14]) | int(data[15]) << 8
     start = 18 + int(data[0])
-    pixels = data[start:start + width * height]
-    if pixels.size != width * height:
-        raise SummaryRenderError(f"{path}: expected {width * height} pixels, found {pixels.size}")
-    grey = pixels.reshape(height, width)
-    return grey if data[17] & 0x20 else grey[::-1]  # bit 5: rows stored from the top
+    pixels = data[start:start + width * height * channels]
+    if pixels.size != width * height * channels:
+        raise SummaryRenderError(f"{path}: expected {width * height} pixels, found {pixels.size // channels}")
+    image = pixels.reshape(height, width) if channels == 1 else pixels.reshape(height, width, 3)[..., ::-1]  # BGR
+    return image if data[17] & 0x20 else image[::-1]  # bit 5: rows stored from the top
 
 
 class _quiet:

@@ -62,10 +62,10 @@ def test_two_poses_count_one_and_two(blank, clip):
 
 def test_agrees_with_the_numpy_rasteriser_on_a_real_clip(blank, clip):
     skeleton, motion = clip
-    result, stats = sr.render_summary([(skeleton, motion)], size=256, step=4, atlas=1024)
+    result, stats = sr.render_summary([(skeleton, motion)], size=256, step=4, atlas=512)
     reference = si.SummaryAccumulator(si.Frame(size=256))
     reference.add(skeleton, motion, 4)
-    assert result.frames == reference.frames == 86 and stats.renders > 1  # several atlases of 1024
+    assert result.frames == reference.frames == 86 and stats.renders > 1  # several atlases of 512
     for view in si.VIEWS:
         ours, theirs = result.counts[view], reference.counts[view]
         assert ours.max() == theirs.max()
