@@ -121,3 +121,50 @@ def test_cli_summary_of_a_subset(blank, tmp_path, cmu_dir, capsys):
     printed = capsys.readouterr().out.split()
     assert printed == [str(tmp_path / f"summary_forward_jump_{v}.png") for v in si.VIEWS]
     assert cli_command.execute(["summary", "--data", str(tmp_path), "--all", "--out", str(tmp_path)]) == 2
+
+
+class _Recorder:
+    """A stand-in for a panel layout: records prop/operator calls and checks they name real things."""
+
+    def __init__(self, calls):
+        self.calls = calls
+
+    def __getattr__(self, name):
+        def call(*args, **kwargs):
+            if name == "prop":
+                assert args[1] in args[0].bl_rna.properties, args[1]
+            elif name == "operator":
+                group, op = args[0].split(".")
+                assert hasattr(getattr(bpy.ops, group), op), args[0]
+            self.calls.append((name, args, kwargs))
+            return _Recorder(self.calls)
+        return call
+
+
+def test_active_action_from_the_panel(blank, tmp_path, cmu_dir, clip):
+    from naturalness_addon.blender import import_asf_amc, summary_ops
+    from naturalness_addon.blender.action_source import action_source
+
+    imported = import_asf_amc.load(bpy.context, asf_path=cmu_dir / "subjects/02/02.asf",
+                                   amc_paths=[cmu_dir / "subjects/02/02_01.amc.xz"])
+    bpy.context.view_layer.objects.active = imported.armature
+    s = bpy.context.scene.naturalness_summary
+    s.source, s.size, s.step, s.output_dir = "ACTION", 128, 1, str(tmp_path)
+    for source in ("ACTION", "TRIALS", "SUBSET", "CORPUS"):
+        s.source = source
+        calls = []
+        summary_ops.NATURALNESS_PT_summary.draw(type("Panel", (), {"layout": _Recorder(calls)})(), bpy.context)
+        assert ("operator", ("naturalness.render_summary",), {"icon": "RENDER_STILL"}) in calls
+    s.source = "ACTION"
+    assert bpy.ops.naturalness.render_summary() == {"FINISHED"}
+    name = imported.actions[0].name
+    assert {p.name for p in tmp_path.iterdir()} == {f"summary_{name}_{v}.png" for v in si.VIEWS}
+    # the action's poses (the clip every 5th frame at 24 fps) give the NumPy rasteriser's image
+    source = action_source(imported.armature)
+    ours, _ = sr.render_summary([source], size=128)
+    skeleton, motion = clip
+    reference = si.SummaryAccumulator(si.Frame(size=128))
+    reference.add(skeleton, motion, 5)
+    assert ours.frames == reference.frames
+    for view in si.VIEWS:
+        assert iou(ours.counts[view], reference.counts[view]) > 0.98
