@@ -6,6 +6,9 @@ unnatural, 2 errors). Files are only read: nothing is saved.
 
 The bpy module (no Blender binary) cannot parse ``-c``; ``python -m naturalness_addon.blender.cli_command
 [file.blend] validate ...`` runs the same callback the same way for scripts and tests.
+
+``-c naturalness stats [options]`` runs ``python -m naturalness_addon stats`` (thesis chapter 4) inside Blender,
+where ``--render-eigenposes`` can render the mean pose and eigenposes.
 """
 from __future__ import annotations
 
@@ -114,6 +117,9 @@ def execute(argv) -> int:
     from . import summary_ops  # summary images (thesis 4.5)
 
     summary_ops.add_arguments(sub.add_parser("summary", help=summary_ops.HELP, description=summary_ops.HELP))
+    from ..cli import stats as stats_cli  # chapter 4 statistics, as `python -m naturalness_addon stats`
+
+    stats_cli.add_arguments(sub.add_parser("stats", help=stats_cli.HELP, description=stats_cli.HELP))
     try:
         args = parser.parse_args(list(argv))
     except SystemExit as exc:
@@ -123,6 +129,8 @@ def execute(argv) -> int:
         return 2
     if args.command == "summary":
         return summary_ops.run(args)
+    if args.command == "stats":
+        return stats_cli.run(args)
     from .. import validation
 
     if not args.inputs:

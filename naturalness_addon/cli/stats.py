@@ -27,6 +27,13 @@ def add_arguments(parser) -> None:
     parser.add_argument("--summary-size", type=int, default=256, help="summary image size in pixels (default 256)")
     parser.add_argument("--no-comparisons", action="store_true",
                         help="skip the behaviour comparisons and the compression study (faster)")
+    parser.add_argument("--render-eigenposes", action="store_true",
+                        help="also render the mean pose (Fig. 4.8) and the first six eigenposes (Fig. 4.10) with "
+                             "Blender (needs the bpy module): mean_pose.png and eigenposes.png in --out")
+    parser.add_argument("--engine", choices=("workbench", "eevee", "cycles"), default="workbench",
+                        help="Blender render engine for --render-eigenposes (default workbench)")
+    parser.add_argument("--pose-size", type=int, default=128, metavar="PX",
+                        help="pixels per pose tile for --render-eigenposes (default 128)")
 
 
 def _joint_only(args, trials):
@@ -43,14 +50,31 @@ def _joint_only(args, trials):
     return acc.finish()
 
 
+def _pose_render():
+    """``blender.pose_render``, imported only when poses are to be rendered; None (said on stderr) without bpy."""
+    try:
+        from ..blender import pose_render
+    except ImportError as exc:
+        if (exc.name or "").split(".")[0] not in ("bpy", "bpy_extras", "mathutils"):
+            raise
+        print("stats: --render-eigenposes renders with Blender: expected its Python module bpy (pip install "
+              "bpy==5.0.1, or run `blender -b -c naturalness stats ...`), found none", file=sys.stderr)
+        return None
+    return pose_render
+
+
 def run(args) -> int:
     from ..core.errors import NaturalnessError
     from ..stats import joint_stats
 
     trials = [t.strip() for t in args.trials.split(",") if t.strip()] if args.trials else None
     log = lambda message: print(message, file=sys.stderr)  # noqa: E731 - progress goes to stderr, JSON to stdout
+    render_poses = getattr(args, "render_eigenposes", False)
+    pose_render = _pose_render() if render_poses else None  # before the analysis: fail fast without bpy
+    if render_poses and pose_render is None:
+        return 1
     try:
-        if args.out is None and args.json:
+        if args.out is None and args.json and not render_poses:
             stats = _joint_only(args, trials)  # the table alone: no figures, no report
         else:
             from ..stats.analysis import run_analysis, write_outputs
@@ -60,7 +84,12 @@ def run(args) -> int:
             results = run_analysis(args.data, args.subset, trials, estimator=args.estimator,
                                    comparisons=not args.no_comparisons, summary_step=args.summary_step or None,
                                    summary_size=args.summary_size, log=log)
-            written = write_outputs(results, out)
+            rendered = []
+            if render_poses:
+                images = pose_render.render_pca_poses(results.pca, out, engine=args.engine, size=args.pose_size, log=log)
+                results.pose_images = {"engine": args.engine, **{k: p.name for k, p in images.items()}}
+                rendered = list(images.values())
+            written = write_outputs(results, out) + rendered
             m = results.pca
             log(f"{results.frames} frames, {len(results.trials)} clips: 95% in {m.dims_for(0.95)} dims, "
                 f"99% in {m.dims_for(0.99)}, six eigenposes {100 * m.cumulative[5]:.0f}%; "

@@ -43,6 +43,7 @@ class Results:
     clip_extremes: dict = field(default_factory=dict)  # "min"/"max" -> (clips, 42) angle extremes per clip
     summaries: dict = field(default_factory=dict)  # set -> summary_images.SummaryAccumulator
     estimator_check: dict = field(default_factory=dict)  # the other estimator on the whole set, compared
+    pose_images: dict = field(default_factory=dict)  # Blender renders (stats --render-eigenposes): name -> file, engine
 
 
 def run_analysis(data_dir, subset: str | None = None, trials=None, *, estimator: str = "binned",

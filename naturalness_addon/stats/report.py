@@ -178,6 +178,20 @@ def markdown_report(results) -> str:
             "| joint | dof | right | left | difference | thesis |", "|---|---|---|---|---|---|"]
     for r in results.symmetry:
         out.append(f"| {r['joint']} | {r['dof'][1].upper()} | {r['right']:.3f} | {r['left']:.3f} | {r['difference']:.3f} | {_f(r['thesis'], 3)} |")
+    images = getattr(results, "pose_images", None) or {}
+    if images:  # rendered by Blender: stats --render-eigenposes
+        sigmas = ", ".join(f"{s:+g}" for s in images.get("sigmas", (-2, -1, 0, 1, 2)))
+        out += ["", "### Mean pose and eigenposes (Fig. 4.8, 4.10)", "",
+                f"Rendered by Blender ({images.get('engine', 'workbench')}) on the project's reference skeleton "
+                "(`synth.demo_skeleton`, CMU bones and axes), every channel outside Table 4.1 zero (root, clavicles, "
+                "fingers, toes); right limbs warm, left limbs cool.", "",
+                f"![mean pose, front and side]({images['mean_pose']})", "",
+                f"`{images['mean_pose']}`: the mean pose from the front and from the figure's right side.", "",
+                f"![eigenposes]({images['eigenposes']})", "",
+                f"`{images['eigenposes']}`: one row per eigenpose (1 to {len(m.explained[:6])}: "
+                + ", ".join(f"{100 * v:.1f}%" for v in m.explained[:6]) + f" of the variance), columns at {sigmas} "
+                "sigma along it (at 0: the mean pose), seen three-quarter from the figure's right front, "
+                "one camera for the whole sheet."]
 
     if results.compression:
         out += ["", "### Compression by representation (Fig. 4.11)", "",
