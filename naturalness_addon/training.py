@@ -477,7 +477,16 @@ def model_card(models_dir) -> str:
                      f"{v.get('eer_accuracy', float('nan')):.3f} | {v.get('worst_window_auc', float('nan')):.3f} | "
                      f"{v.get('window_auc', float('nan')):.3f} |")
     lines += ["", "\"worst window\" scores each excerpt by its lowest window instead of as a whole (thesis §3.4);",
-              "\"window AUC\" compares natural windows with windows lying mostly inside a corruption.", ""]
+              "\"window AUC\" compares natural windows with windows lying mostly inside a corruption.", "",
+              "## Limitations", "",
+              "- These corruptions are hard for the thesis's recipe: a limb stuck at another real pose looks natural",
+              "  to every joint and limb model (AUC about 0.5), and a few seconds of defect in an 8 s excerpt moves",
+              "  the whole-excerpt score little. An equal-error threshold on such data also rejects a large share of",
+              "  natural held-out clips (the EER accuracy column is both rates). Treat `natural` as a first guess",
+              "  and the flagged bones and frame ranges as the useful part; the accuracy benchmark (issue 4)",
+              "  measures the methods on a real defect suite and test subjects.",
+              "- Motions unlike anything in the training subjects (acrobatics, falls) score as unnatural (thesis §3.4).",
+              "- Clips shorter than one window (2 s) are refused rather than scored.", ""]
     return "\n".join(lines)
 
 
