@@ -60,7 +60,8 @@ def _job(title, clips, size, step, engine, skip_numpy, parse_seconds=0.0):
           (f" (+ {parse_seconds:.1f} s parsing in each total)" if parse_seconds else ""), flush=True)
     result, stats = _blender(clips, size, step, engine)
     _row(f"blender {engine} ({stats.renders} renders)", result.frames, stats.seconds + parse_seconds,
-         f"rendering {stats.render_seconds:.1f} s, {stats.figures / max(stats.renders, 1):.0f} silhouettes/render")
+         f"rendering {stats.render_seconds:.1f} s, {stats.figures / max(stats.renders, 1):.0f} silhouettes/render, "
+         f"{stats.ambiguous_pixels} ambiguous pixels")
     if not skip_numpy:
         reference, seconds = _numpy(clips, size, step)
         agree = " ".join(f"{v}: IoU {i:.4f} corr {c:.4f}" for v in reference.views

@@ -1,17 +1,21 @@
 """Summary images (thesis §4.5) rendered by Blender's engines, headless: Workbench, Eevee or Cycles.
 
-How (and why it is exact): every pose, without global translation and yaw, becomes a capsule figure
-(``summary_geometry``: pure FK on NumPy, no armature evaluated per frame). Figures are laid out in cells
-of an atlas (one cell per pose and view, shifted by whole pixels), the atlas is one mesh in a private
-scene, and one orthographic render with a flat white-on-black material and no anti-aliasing draws many
-binary silhouettes at once. The render is saved as 8-bit greyscale TGA (raw, so reading it back is a
-header and a reshape), thresholded, and each cell is added back at its pose's place: per-pixel counts of
-how many poses cover each pixel, exact, because a cell holds exactly one pose. The summary is counts /
-poses, log intensity through the colour map (``stats.summary_images.log_intensity_image``), the same as
-the NumPy rasteriser's, which is the reference these renders are tested against.
+How, and why the counts are exact: every pose, without global translation and yaw, becomes a figure of
+one flat stadium per bone (a capsule's exact orthographic silhouette; ``summary_geometry``, pure FK on
+NumPy, no armature evaluated per frame). Figures go into cells of an atlas, shifted by whole pixels, the
+atlas is one mesh per colour channel in a private scene, and one orthographic render with flat shading
+and no anti-aliasing draws hundreds of binary silhouettes at once. A cell holds one figure per channel:
+Workbench draws the figures 50% transparent in pure red, green and blue, and its order-independent
+transparency makes a channel non-zero exactly where its own figure is, however the figures (and a
+figure's own bones) overlap. Eevee and Cycles draw one opaque white emission figure per cell. The render
+is saved as uncompressed half-float OpenEXR (linear, no colour management; reading it back is a header
+and a reshape), thresholded, and every cell channel is
+added back at its pose's place: per-pixel counts of the poses covering each pixel, exact, since each
+cell channel is exactly one pose's silhouette. The summary is counts / poses, log intensity through the
+colour map (``stats.summary_images``), as for the NumPy rasteriser, the reference these are tested against.
 
-Workbench samples pixel centres (as the reference does). Eevee and Cycles render an emission material
-with one sample per pixel; their sample may sit off the pixel centre, so a boundary pixel can differ.
+Workbench samples pixel centres (as the reference does). Eevee and Cycles take one sample per pixel,
+which may sit off the centre, so a boundary pixel can differ.
 """
 from __future__ import annotations
 
@@ -35,6 +39,7 @@ FIGURES = ("stadium", "capsule")
 ENGINES = {"workbench": "BLENDER_WORKBENCH", "eevee": "BLENDER_EEVEE", "cycles": "CYCLES"}
 TAG = "naturalness_summary"  # custom property on every data-block this module makes
 DEFAULT_ATLAS = 2048
+CHANNEL_THRESHOLD = 0.01  # see render_mask
 DEPTH = 10000.0  # camera distance in pixel units (the figures' depth is within a few hundred)
 
 
@@ -48,6 +53,7 @@ class RenderStats:
     figures: int = 0
     render_seconds: float = 0.0  # inside bpy.ops.render.render (drawing and saving the atlas)
     seconds: float = 0.0  # everything: FK, geometry, rendering, reading back and adding cells
+    ambiguous_pixels: int = 0  # channel values neither clearly lit nor clearly dark (0 in every run so far)
 
 
 @dataclass
@@ -118,8 +124,10 @@ class SummaryRenderer:
         render.film_transparent = False
         render.use_compositing = False
         render.use_sequencer = False
-        render.image_settings.file_format = "TARGA_RAW"
-        render.image_settings.color_mode = "BW"
+        render.image_settings.file_format = "OPEN_EXR"  # linear half floats: no colour management on saving
+        render.image_settings.color_mode = "RGB"
+        render.image_settings.color_depth = "16"
+        render.image_settings.exr_codec = "NONE"
         scene.view_settings.view_transform = "Standard"
         scene.view_settings.look = "None"
         scene.view_settings.exposure = 0.0
@@ -287,19 +295,18 @@ class SummaryRenderer:
                 objects.append(obj)
             shading = scene.display.shading
             shading.color_type = "OBJECT" if channels is not None else "SINGLE"
-            scene.render.image_settings.color_mode = "RGB" if channels is not None else "BW"
             cam = scene.camera
             cam.data.ortho_scale = float(width)  # sensor fit horizontal: the width spans ortho_scale units
             cam.location = (width / 2, -DEPTH, -height / 2)
             scene.render.resolution_x, scene.render.resolution_y = int(width), int(height)
-            path = Path(self._tmp.name) / "atlas.tga"
+            path = Path(self._tmp.name) / "atlas.exr"
             scene.render.filepath = str(path)
             t0 = time.perf_counter()
             with _quiet():
                 bpy.ops.render.render(write_still=True, scene=scene.name)
             self.stats.render_seconds += time.perf_counter() - t0
             self.stats.renders += 1
-            pixels = read_tga(path)
+            pixels = read_exr(path)
         finally:
             for obj in objects:
                 mesh = obj.data
@@ -307,7 +314,13 @@ class SummaryRenderer:
                 bpy.data.meshes.remove(mesh)
         if pixels.shape[:2] != (height, width):
             raise SummaryRenderError(f"expected a {width}x{height} render, found {pixels.shape[1]}x{pixels.shape[0]}")
-        return pixels > 0 if channels is not None else pixels > 127
+        if channels is None:
+            return pixels[..., 0] > 0.5
+        # a channel is about 0.05 or more where its figure is (its share of the overlapping fragments, times
+        # at least half coverage) and below 0.001 elsewhere (cross-channel rounding of the blend); values in
+        # between would make the threshold a guess, so they are counted (RenderStats.ambiguous_pixels)
+        self.stats.ambiguous_pixels += int(((pixels > 0.001) & (pixels < 0.04)).sum())
+        return pixels > CHANNEL_THRESHOLD
 
 
 def _even(n) -> int:
@@ -349,22 +362,40 @@ def _replace_mesh(scene, verts: np.ndarray, tris: np.ndarray, material):
     return obj
 
 
-def read_tga(path) -> np.ndarray:
-    """Pixels of an uncompressed TGA as Blender writes TARGA_RAW: (height, width) uint8 for 8-bit grey,
-    (height, width, 3) RGB for 24-bit colour; rows from the top."""
-    data = np.fromfile(path, np.uint8)
-    kinds = {(3, 8): 1, (2, 24): 3}  # (image type, bits per pixel) -> channels
-    if data.size < 18 or (int(data[2]), int(data[16])) not in kinds:
-        found = f"type {data[2]}, {data[16]} bits" if data.size >= 18 else f"{data.size} bytes"
-        raise SummaryRenderError(f"{path}: expected an uncompressed 8-bit grey or 24-bit colour TGA, found {found}")
-    channels = kinds[int(data[2]), int(data[16])]
-    width, height = int(data[12]) | int(data[13]) << 8, int(data[14]) | int(data[15]) << 8
-    start = 18 + int(data[0])
-    pixels = data[start:start + width * height * channels]
-    if pixels.size != width * height * channels:
-        raise SummaryRenderError(f"{path}: expected {width * height} pixels, found {pixels.size // channels}")
-    image = pixels.reshape(height, width) if channels == 1 else pixels.reshape(height, width, 3)[..., ::-1]  # BGR
-    return image if data[17] & 0x20 else image[::-1]  # bit 5: rows stored from the top
+_EXR_MAGIC = b"\x76\x2f\x31\x01"
+_EXR_BYTES = {1: 2, 2: 4}  # pixel type (HALF, FLOAT) -> bytes
+_EXR_DTYPE = {1: "<f2", 2: "<f4"}
+
+
+def read_exr(path) -> np.ndarray:
+    """(height, width, 3) float32 RGB of an uncompressed scanline OpenEXR file (as Blender writes with
+    codec NONE): header attributes, one offset per line, then lines of (y, size, channels in name order)."""
+    data = Path(path).read_bytes()
+    if data[:4] != _EXR_MAGIC:
+        raise SummaryRenderError(f"{path}: expected an OpenEXR file, found {data[:4]!r}")
+    pos, attrs = 8, {}
+    while data[pos] != 0:
+        name_end = data.index(b"\0", pos)
+        type_end = data.index(b"\0", name_end + 1)
+        size = int.from_bytes(data[type_end + 1:type_end + 5], "little")
+        attrs[data[pos:name_end].decode()] = data[type_end + 5:type_end + 5 + size]
+        pos = type_end + 5 + size
+    pos += 1
+    if attrs.get("compression", b"\xff")[0] != 0 or "tiles" in attrs:
+        raise SummaryRenderError(f"{path}: expected an uncompressed scanline OpenEXR, found another kind")
+    channels, c = [], 0
+    raw = attrs["channels"]
+    while raw[c] != 0:
+        end = raw.index(b"\0", c)
+        channels.append((raw[c:end].decode(), int.from_bytes(raw[end + 1:end + 5], "little")))
+        c = end + 17
+    x0, y0, x1, y1 = np.frombuffer(attrs["dataWindow"], "<i4")
+    width, height = int(x1 - x0 + 1), int(y1 - y0 + 1)
+    fields = [("y", "<i4"), ("size", "<i4")] + [(name, _EXR_DTYPE[kind], (width,)) for name, kind in channels]
+    lines = np.frombuffer(data, np.dtype(fields), count=height, offset=pos + 8 * height)
+    if not np.array_equal(lines["y"], np.arange(y0, y1 + 1)):
+        raise SummaryRenderError(f"{path}: expected scanlines in increasing order, found another order")
+    return np.stack([lines[ch].astype(np.float32) for ch in ("R", "G", "B")], axis=-1)
 
 
 class _quiet:

@@ -63,6 +63,7 @@ def test_two_poses_count_one_and_two(blank, clip):
 def test_agrees_with_the_numpy_rasteriser_on_a_real_clip(blank, clip):
     skeleton, motion = clip
     result, stats = sr.render_summary([(skeleton, motion)], size=256, step=4, atlas=512)
+    assert stats.ambiguous_pixels == 0
     reference = si.SummaryAccumulator(si.Frame(size=256))
     reference.add(skeleton, motion, 4)
     assert result.frames == reference.frames == 86 and stats.renders > 1  # several atlases of 512
@@ -168,3 +169,27 @@ def test_active_action_from_the_panel(blank, tmp_path, cmu_dir, clip):
     assert ours.frames == reference.frames
     for view in si.VIEWS:
         assert iou(ours.counts[view], reference.counts[view]) > 0.98
+
+
+def test_exr_reader_matches_blenders_loader(blank, tmp_path):
+    rng = np.random.default_rng(5)
+    h, w = 37, 53
+    values = rng.random((h, w, 4)).astype(np.float32)
+    image = bpy.data.images.new("exr_check", w, h, alpha=True, float_buffer=True)
+    image.pixels.foreach_set(values.ravel())  # rows from the bottom, as Blender stores them
+    scene = bpy.context.scene
+    settings = scene.render.image_settings
+    settings.file_format, settings.color_mode, settings.color_depth, settings.exr_codec = "OPEN_EXR", "RGB", "16", "NONE"
+    path = tmp_path / "check.exr"
+    image.save_render(str(path), scene=scene)
+    ours = sr.read_exr(path)
+    loaded = bpy.data.images.load(str(path))
+    theirs = np.empty(h * w * 4, np.float32)
+    loaded.pixels.foreach_get(theirs)
+    theirs = theirs.reshape(h, w, 4)[::-1, :, :3]
+    assert ours.shape == (h, w, 3)
+    np.testing.assert_allclose(ours, theirs, atol=1e-3)
+    np.testing.assert_allclose(ours, values[::-1, :, :3], atol=1e-3)
+    (tmp_path / "bad.exr").write_bytes(b"not an exr at all")
+    with pytest.raises(sr.SummaryRenderError, match="OpenEXR"):
+        sr.read_exr(tmp_path / "bad.exr")
