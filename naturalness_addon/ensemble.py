@@ -291,8 +291,6 @@ def method_path(models_dir, name: str) -> Path:
 
 def load(path) -> Method:
     """Read a method file (see the module docstring); never unpickles, never executes anything."""
-    from .models import load_model
-
     path = Path(path)
     if not path.is_file():
         raise MethodFileError(f"expected a method file at {path}, found none")

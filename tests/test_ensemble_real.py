@@ -69,3 +69,16 @@ def test_window_frames_are_the_clips_own_after_a_hemisphere_split(method, cmu_di
         assert any(s[0, 0] <= a and b <= s[-1, 1] for s in features.spans)
     for w in result.windows:
         assert 501 <= w["start"] <= w["end"] <= spun.frame_numbers[-1]
+
+
+@pytest.mark.parametrize("name", ["naive_bayes", "mog", "ens-mog", "hmm", "ens-hmm", "slds", "ens-slds"])
+def test_every_shipped_method_loads_and_scores(name, cmu_dir):
+    method = scoring.load_method(name, MODELS)
+    assert method.name == name and len(method.members) == (26 if name.startswith("ens-") else 1)
+    assert (MODELS / f"{name}.npz").stat().st_size < 5e6
+    assert np.isfinite(method.threshold) and np.isfinite(method.window_threshold)
+    skeleton, motion = load_trial("02_05")
+    result = scoring.score_motion(method, skeleton, motion)
+    assert np.isfinite(result.score) and result.models and result.curve.shape == (motion.n_frames,)
+    validation = method.info["validation"]
+    assert 0.0 <= validation["auc"] <= 1.0 and validation["excerpts"]["natural"] > 20
