@@ -145,6 +145,10 @@ class PoseRenderer:
             if node.type == "BACKGROUND":
                 node.inputs["Strength"].default_value = 1.0  # ...in Eevee and Cycles too (setup_stage: 0.8)
         sun.data.energy = 1.0  # the white sky lights the figure too: a weaker sun keeps its shading readable
+        eevee = self._scene.eevee  # headless Eevee: shadows and ray tracing cost ~4x per tile (measured), unseen
+        for attr in ("use_shadows", "use_raytracing"):
+            if hasattr(eevee, attr):
+                setattr(eevee, attr, False)
         for block in self._made:
             block[TAG] = True
 
