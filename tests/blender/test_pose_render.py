@@ -187,3 +187,11 @@ def test_blender_command_forwards_to_stats(cmu_dir, tmp_path, capsys):
     run = _run(["-m", "naturalness_addon.blender.cli_command", "stats", "--help"], tmp_path)
     assert run.returncode == 0, run.stderr[-2000:]
     assert "--render-eigenposes" in run.stdout and "--engine" in run.stdout
+    # what `blender -b -c naturalness stats ... --render-eigenposes --json` does: renders, and stdout stays JSON
+    out = tmp_path / "inside"
+    run = _run(["-m", "naturalness_addon.blender.cli_command", "stats", "--data", str(cmu_dir), "--trials", "02_01",
+                "--out", str(out), "--no-comparisons", "--render-eigenposes", "--pose-size", "32", "--json"], tmp_path)
+    assert run.returncode == 0, run.stderr[-2000:]
+    assert [json.loads(line)["id"] for line in run.stdout.splitlines()] == list(range(1, 43))
+    assert "rendered 32 poses with workbench" in run.stderr
+    assert (out / "eigenposes.png").is_file() and "eigenposes.png" in (out / "report.md").read_text()
