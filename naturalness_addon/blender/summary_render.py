@@ -368,7 +368,7 @@ _EXR_DTYPE = {1: "<f2", 2: "<f4"}
 
 
 def read_exr(path) -> np.ndarray:
-    """(height, width, 3) float32 RGB of an uncompressed scanline OpenEXR file (as Blender writes with
+    """(height, width, 3) RGB (the file's float type) of an uncompressed scanline OpenEXR file (as Blender writes with
     codec NONE): header attributes, one offset per line, then lines of (y, size, channels in name order)."""
     data = Path(path).read_bytes()
     if data[:4] != _EXR_MAGIC:
@@ -395,7 +395,7 @@ def read_exr(path) -> np.ndarray:
     lines = np.frombuffer(data, np.dtype(fields), count=height, offset=pos + 8 * height)
     if not np.array_equal(lines["y"], np.arange(y0, y1 + 1)):
         raise SummaryRenderError(f"{path}: expected scanlines in increasing order, found another order")
-    return np.stack([lines[ch].astype(np.float32) for ch in ("R", "G", "B")], axis=-1)
+    return np.stack([lines[ch] for ch in ("R", "G", "B")], axis=-1)
 
 
 class _quiet:
