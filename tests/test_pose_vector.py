@@ -72,3 +72,18 @@ def test_a_skeleton_without_the_table_dofs_is_refused():
     short = replace(SKELETON, bones=bones, children={})
     with pytest.raises(PoseVectorError, match="expected the 42 Table 4.1 dofs, found no rtibia.rx"):
         pose_vector_to_motion(short, np.zeros(42))
+
+
+def test_real_clip_through_pose_vectors_and_back(cmu_dir):
+    from naturalness_addon.core.asf import parse_asf
+    from naturalness_addon.stats.corpus import wrap_angles
+
+    skeleton = parse_asf(cmu_dir / "subjects" / "02" / "02.asf")
+    clip = parse_amc(cmu_dir / "subjects" / "02" / "02_01.amc.xz", skeleton)
+    v = pose_vectors(skeleton, clip)
+    motion = pose_vector_to_motion(skeleton, v, frame_rate=clip.frame_rate)
+    assert motion.n_frames == clip.n_frames and motion.frame_rate == clip.frame_rate
+    for bone, dof in POSE_DOFS:  # the clip's own channels, up to whole turns
+        diff = np.radians(motion.channel(bone, dof) - clip.channel(bone, dof))
+        np.testing.assert_allclose(wrap_angles(diff), 0, atol=1e-9)
+    np.testing.assert_allclose(pose_vectors(skeleton, motion), v, rtol=0, atol=1e-12)
