@@ -10,7 +10,7 @@ need it) and each method's time is its own plus the parse. Each row also gives t
 images (IoU of the supports, correlation of log densities). ``--compare-step N`` also rasterises the
 corpus with NumPy every N-th frame at 128 pixels, to say how the subsampling changes the image.
 
-``python -m bench summary_images [--size 512] [--step 64] [--engine workbench] [--skip-numpy]``
+``python -m bench summary_images [--size 512] [--step 96] [--engine workbench] [--skip-numpy]``
 """
 from __future__ import annotations
 
@@ -87,7 +87,7 @@ def _subsampling(clips, step, compare_step):
 def main(argv) -> int:
     p = argparse.ArgumentParser(prog="python -m bench summary_images")
     p.add_argument("--size", type=int, default=512)
-    p.add_argument("--step", type=int, default=64, help="corpus frame step (default 64)")
+    p.add_argument("--step", type=int, default=96, help="corpus frame step (default 96: the whole corpus in under 2 minutes here)")
     p.add_argument("--clip-step", type=int, default=1)
     p.add_argument("--engine", default="workbench", choices=("workbench", "eevee", "cycles"))
     p.add_argument("--skip-numpy", action="store_true", help="leave out the NumPy peer (it is slow on the corpus)")

@@ -193,3 +193,19 @@ def test_exr_reader_matches_blenders_loader(blank, tmp_path):
     (tmp_path / "bad.exr").write_bytes(b"not an exr at all")
     with pytest.raises(sr.SummaryRenderError, match="OpenEXR"):
         sr.read_exr(tmp_path / "bad.exr")
+
+
+def test_cli_summary_of_the_actions_in_a_blend_file(blank, tmp_path, cmu_dir, capsys):
+    from naturalness_addon.blender import import_asf_amc, summary_ops
+
+    import_asf_amc.load(bpy.context, asf_path=cmu_dir / "subjects/02/02.asf",
+                        amc_paths=[cmu_dir / "subjects/02/02_02.amc.xz"])
+    blend = tmp_path / "clip.blend"
+    bpy.ops.wm.save_as_mainfile(filepath=str(blend))
+    bpy.ops.wm.read_factory_settings(use_empty=True)
+    capsys.readouterr()  # Blender's "Saved" line
+    out = tmp_path / "out"
+    assert summary_ops.main([str(blend), "summary", "--action", "--size", "64", "--step", "10",
+                             "--out", str(out)]) == 0
+    assert capsys.readouterr().out.split() == [str(out / f"summary_actions_{v}.png") for v in si.VIEWS]
+    assert not [s for s in bpy.data.scenes if sr.TAG in s]
