@@ -93,21 +93,28 @@ def main(argv) -> int:
     p.add_argument("--skip-numpy", action="store_true", help="leave out the NumPy peer (it is slow on the corpus)")
     p.add_argument("--skip-corpus", action="store_true")
     p.add_argument("--compare-step", type=int, default=0, help="also measure the subsampling's effect (NumPy)")
+    p.add_argument("--out", type=Path, help="also write the Blender summary images (PNG) here")
     args = p.parse_args(argv)
     import bpy  # noqa: F401 - Blender as a module
 
     from naturalness_addon.stats import corpus
 
+    from naturalness_addon.blender.summary_render import write_summary_images
+
     clip = list(corpus.iter_clips(CMU, [CLIP]))
-    _job(f"clip {CLIP} ({clip[0].motion.n_frames} frames)", clip, args.size, args.clip_step, args.engine, False)
+    result = _job(f"clip {CLIP} ({clip[0].motion.n_frames} frames)", clip, args.size, args.clip_step, args.engine, False)
+    if args.out:
+        write_summary_images(result, args.out, f"{CLIP}_{args.engine}")
     if args.skip_corpus:
         return 0
     t = time.perf_counter()
     clips = list(corpus.iter_clips(CMU))
     parse = time.perf_counter() - t
     frames = sum(c.motion.n_frames for c in clips)
-    _job(f"corpus ({len(clips)} clips, {frames} frames)", clips, args.size, args.step, args.engine,
-         args.skip_numpy, parse)
+    result = _job(f"corpus ({len(clips)} clips, {frames} frames)", clips, args.size, args.step, args.engine,
+                  args.skip_numpy, parse)
+    if args.out:
+        write_summary_images(result, args.out, f"all_step{args.step}_{args.engine}")
     if args.compare_step:
         _subsampling(clips, args.step, args.compare_step)
     return 0

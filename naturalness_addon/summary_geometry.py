@@ -113,7 +113,8 @@ def stadium_vertices(starts: np.ndarray, ends: np.ndarray, radii: np.ndarray, ar
     ((N, B, 3) pixels; the depth is kept from the start), ``radii`` (B,) or (N, B).
 
     In an orthographic view a capsule's silhouette is exactly a stadium, so one flat convex polygon per
-    bone draws the same silhouette as a tessellated 3-D capsule with a tenth of the triangles. Each end is
+    bone (its vertices in order) draws the same silhouette as a tessellated 3-D capsule with a tenth of
+    the triangles. Each end is
     a half circle of ``arc`` edges; the radius is scaled so the whole outline (2 * arc edges) has the
     circle's perimeter, neither inside nor outside it on average."""
     a, b = starts[..., :2], ends[..., :2]
@@ -130,14 +131,6 @@ def stadium_vertices(starts: np.ndarray, ends: np.ndarray, radii: np.ndarray, ar
     outline = np.concatenate([around_b, around_a], axis=-2)  # counter-clockwise, convex
     depth = np.broadcast_to(starts[..., None, 2:3], outline.shape[:-1] + (1,))
     return np.concatenate([outline, depth], axis=-1)
-
-
-def stadium_triangles(n_figures: int, n_bones: int, arc: int = 8) -> np.ndarray:
-    """(n_figures * n_bones * (2 * arc), 3) fan triangles of as many stadium outlines, in order."""
-    v = 2 * arc + 2
-    fan = np.stack([np.zeros(v - 2, np.int64), np.arange(1, v - 1), np.arange(2, v)], axis=1)
-    base = np.arange(n_figures * n_bones)[:, None, None] * v
-    return (base + fan[None]).reshape(-1, 3)
 
 
 def figure_triangles(n_figures: int, n_bones: int, template: CapsuleTemplate) -> np.ndarray:

@@ -41,8 +41,6 @@ def test_stadium_is_the_2d_capsule():
     iou = (poly & exact).sum() / (poly | exact).sum()
     assert iou > 0.99
     assert abs(int(poly.sum()) - int(exact.sum())) < 0.01 * exact.sum()  # perimeter-matched radius
-    tris = sg.stadium_triangles(2, 3, arc=16)
-    assert tris.shape == (2 * 3 * 32, 3) and tris.max() == 2 * 3 * 34 - 1
 
 
 def test_degenerate_stadium_is_a_disc():

@@ -272,10 +272,10 @@ class SummaryRenderer:
         n, bones = starts_px.shape[:2]
         if self.figure == "stadium":
             verts = sg.stadium_vertices(starts_px, ends_px, radii_px)
-            tris = sg.stadium_triangles(1, bones)
+            polygons = np.arange(bones * verts.shape[2]).reshape(bones, -1)  # one convex outline per bone
         else:
             verts = sg.capsule_vertices(starts_px, ends_px, radii_px, self.template)
-            tris = sg.figure_triangles(1, bones, self.template)
+            polygons = sg.figure_triangles(1, bones, self.template)
         verts = verts.reshape(n, -1, 3)
         world = np.stack([verts[..., 0], -verts[..., 2], -verts[..., 1]], axis=-1)  # col X, depth -Y, row -Z
         scene = self._scene
@@ -289,8 +289,8 @@ class SummaryRenderer:
                 if channels is not None:
                     pts = pts.copy()
                     pts[..., 1] = 0.0  # one depth: the blend weighs every surface alike
-                faces = (tris[None] + (np.arange(members.size) * verts.shape[1])[:, None, None]).reshape(-1, 3)
-                obj = _replace_mesh(scene, pts.reshape(-1, 3), faces, self._material)
+                faces = (polygons[None] + (np.arange(members.size) * verts.shape[1])[:, None, None])
+                obj = _replace_mesh(scene, pts.reshape(-1, 3), faces.reshape(-1, polygons.shape[1]), self._material)
                 obj.color = (float(ch == 0), float(ch == 1), float(ch == 2), 0.5) if channels is not None else (1, 1, 1, 1)
                 objects.append(obj)
             shading = scene.display.shading
@@ -345,15 +345,16 @@ def _emission_material():
     return mat
 
 
-def _replace_mesh(scene, verts: np.ndarray, tris: np.ndarray, material):
+def _replace_mesh(scene, verts: np.ndarray, polygons: np.ndarray, material):
+    """A new object in ``scene`` of ``verts`` (V, 3) and ``polygons`` (P, k) vertex indices, k per polygon."""
     mesh = bpy.data.meshes.new("Naturalness Summary figures")
     mesh[TAG] = True
     mesh.vertices.add(len(verts))
-    mesh.vertices.foreach_set("co", verts.astype(np.float32).ravel())
-    mesh.loops.add(tris.size)
-    mesh.loops.foreach_set("vertex_index", tris.astype(np.int32).ravel())
-    mesh.polygons.add(len(tris))
-    mesh.polygons.foreach_set("loop_start", np.arange(0, tris.size, 3, dtype=np.int32))
+    mesh.vertices.foreach_set("co", np.ascontiguousarray(verts, np.float32).ravel())
+    mesh.loops.add(polygons.size)
+    mesh.loops.foreach_set("vertex_index", np.ascontiguousarray(polygons, np.int32).ravel())
+    mesh.polygons.add(len(polygons))
+    mesh.polygons.foreach_set("loop_start", np.arange(0, polygons.size, polygons.shape[1], dtype=np.int32))
     mesh.update()
     mesh.materials.append(material)
     obj = bpy.data.objects.new("Naturalness Summary figures", mesh)
