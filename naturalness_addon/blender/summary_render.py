@@ -7,7 +7,9 @@ atlas is one mesh per colour channel in a private scene, and one orthographic re
 and no anti-aliasing draws hundreds of binary silhouettes at once. A cell holds one figure per channel:
 Workbench draws the figures 50% transparent in pure red, green and blue, and its order-independent
 transparency makes a channel non-zero exactly where its own figure is, however the figures (and a
-figure's own bones) overlap. Eevee and Cycles draw one opaque white emission figure per cell. The render
+figure's own bones) overlap. Eevee and Cycles draw one opaque white emission figure per cell (three per
+cell through Cycles' transparency, emission added per surface, was measured 1.5x slower: rays then cross
+every outline). The render
 is saved as uncompressed half-float OpenEXR (linear, no colour management; reading it back is a header
 and a reshape), thresholded, and every cell channel is
 added back at its pose's place: per-pixel counts of the poses covering each pixel, exact, since each
@@ -145,6 +147,9 @@ class SummaryRenderer:
         elif self.engine == "eevee":
             scene.eevee.taa_render_samples = 1
             render.filter_size = 0.0
+            for attr in ("use_shadows", "use_raytracing"):  # nothing is lit: shadows and rays only cost time
+                if hasattr(scene.eevee, attr):
+                    setattr(scene.eevee, attr, False)
         else:
             scene.cycles.device = "CPU"
             scene.cycles.samples = 1
