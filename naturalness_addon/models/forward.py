@@ -16,6 +16,16 @@ import numpy as np
 
 _LOG_2PI = float(np.log(2.0 * np.pi))
 _TINY = np.finfo(np.float64).tiny
+#: Scaled log emissions are clipped from below at this (exp = 1e-100): that changes no likelihood by more
+#: than K * 1e-100 relative, and without it products of tiny emissions fall into the subnormal range, where
+#: x86 arithmetic is ~100x slower (a 180-state model on 25-D features spent 20 s per EM iteration there).
+LOG_NEGLIGIBLE = -230.0
+
+
+def _exp_scaled(a: np.ndarray) -> np.ndarray:
+    """exp(max(a, LOG_NEGLIGIBLE)) in place (a <= 0: emissions minus their row maximum)."""
+    np.maximum(a, LOG_NEGLIGIBLE, out=a)
+    return np.exp(a, out=a)
 
 
 def log_diag_gaussian(X: np.ndarray, means: np.ndarray, variances: np.ndarray, *, out: np.ndarray | None = None,
@@ -66,7 +76,7 @@ def forward_log_normalizers(startprob: np.ndarray, transmat: np.ndarray, first: 
     m, w, k = first.shape
     out = np.empty((n_steps, m, w))
     top = first.max(axis=2)                                          # (M, W)
-    alpha = startprob[:, None, :] * np.exp(first - top[..., None])
+    alpha = startprob[:, None, :] * _exp_scaled(first - top[..., None])
     scale = alpha.sum(axis=2)
     alpha /= np.maximum(scale, _TINY)[..., None]
     out[0] = np.log(np.maximum(scale, _TINY)) + top
@@ -74,7 +84,7 @@ def forward_log_normalizers(startprob: np.ndarray, transmat: np.ndarray, first: 
         return out
     rest_top = rest.max(axis=2)                                      # (R, M)
     rest -= rest_top[..., None]
-    rest_b = np.exp(rest, out=rest)
+    rest_b = _exp_scaled(rest)
     if w == 1:
         s = int(starts[0])
         steps_b = rest_b[s:s + n_steps - 1, :, None, :]             # (n_steps-1, M, 1, K)
@@ -156,10 +166,6 @@ class TimeMajorLayout:
         self.offsets = np.concatenate([[0], np.cumsum(self.running)]).astype(np.intp)
         self.n_sequences = int(lengths.shape[0])
         self.order = np.concatenate([sorted_begins[:m] + t for t, m in enumerate(self.running)])
-        # Rows with a successor in their sequence; their successors are rows offsets[1]: in order.
-        self.has_successor = np.concatenate(
-            [self.offsets[t] + np.arange(self.running[t + 1]) for t in range(self.n_steps - 1)]
-            or [np.zeros(0, dtype=np.intp)]).astype(np.intp)
 
     def block(self, t: int) -> slice:
         return slice(int(self.offsets[t]), int(self.offsets[t + 1]))
@@ -200,7 +206,7 @@ def forward_backward(startprob: np.ndarray, transmat: np.ndarray, log_emission: 
     top = log_emission.max(axis=1)
     b = log_emission
     b -= top[:, None]
-    np.exp(b, out=b)
+    _exp_scaled(b)
     first = layout.block(0)
     np.multiply(b[first], startprob, out=alpha[first])
     for t in range(layout.n_steps):
@@ -214,8 +220,11 @@ def forward_backward(startprob: np.ndarray, transmat: np.ndarray, log_emission: 
         np.maximum(c, _TINY, out=c)   # only a model with forbidden transitions reaches 0
         scale[rows] = c
         current /= c[:, None]
-    # Backward; once block t+1's beta is known, b there becomes beta * b / scale (what step t needs).
+    # Backward; once block t+1's beta is known, b there becomes beta * b / scale (what step t needs), and
+    # the expected transitions gain sum over rows r of block t (with a successor s) of
+    # alpha_r[i] A[i, j] (beta * b / scale)_s[j]: one (K, m) @ (m, K) product per step.
     transmat_t = np.ascontiguousarray(transmat.T)
+    pairs = np.zeros((k, k))
     for t in range(layout.n_steps - 1, -1, -1):
         rows = layout.block(t)
         current = beta[rows]
@@ -223,13 +232,11 @@ def forward_backward(startprob: np.ndarray, transmat: np.ndarray, log_emission: 
         if done:
             nxt = layout.block(t + 1)
             np.matmul(b[nxt], transmat_t, out=current[:done])
+            pairs += alpha[rows][:done].T @ b[nxt]
         current[done:] = 1.0            # sequences whose last row is t
         b[rows] *= current
         b[rows] /= scale[rows][:, None]
-    # Expected transitions: sum over (row, successor) of alpha_row[i] A[i, j] weighted_successor[j].
-    m = layout.has_successor.shape[0]
-    np.take(alpha, layout.has_successor, axis=0, out=gamma[:m])
-    trans = transmat * (gamma[:m].T @ b[offsets[1] if layout.n_steps > 1 else n:])
+    trans = transmat * pairs
     np.multiply(alpha, beta, out=gamma)
     gamma /= gamma.sum(axis=1, keepdims=True)
     log_likelihood = float(np.log(scale).sum() + top.sum())
