@@ -17,6 +17,9 @@ varied length), at the feature sizes of the PCA'd groups; ``--cmu`` uses the rea
 ``naturalness_addon.features`` (all trials of ../shared/data/cmu, PCA per group as in §3.2).
 
     python -m bench training_speed [--frames 150000] [--jobs 2] [--n-iter 20] [--tol 1e-4] [--cmu] [--full-peer]
+
+Runtime: dominated by measuring hmmlearn on the full-body model (k-means with 10 restarts and one
+log-space EM iteration of 180 states): several minutes at 150k frames; ``--frames 50000`` is quicker.
 """
 from __future__ import annotations
 
