@@ -38,9 +38,9 @@ EXCERPT_SECONDS = 8.0
 PROFILES: dict[str, dict[str, tuple[int, int]]] = {
     "thesis": {"naive_bayes": (300, 300), "mog": (500, 500), "hmm": (180, 60), "slds": (50, 5)},
     # what this 2-core machine trains in reasonable time (see models/MODEL_CARD.md)
-    # (scikit-learn's 500-component spherical mixture on 70k x 151 did not finish in 40 minutes on the shared
-    # machine, so the mixtures are smaller; the HMMs and the ensemble SLDS have the thesis's sizes)
-    "default": {"naive_bayes": (300, 300), "mog": (100, 20), "hmm": (180, 60), "slds": (10, 5)},
+    # (the shipped files: the thesis's sizes except the ensemble's mixtures, 20 components each instead of
+    # 500; one 500-component mixture takes about 18 minutes on one core, 26 of them would take hours)
+    "default": {"naive_bayes": (300, 300), "mog": (500, 20), "hmm": (180, 60), "slds": (50, 5)},
     "quick": {"naive_bayes": (50, 50), "mog": (4, 3), "hmm": (4, 3), "slds": (2, 2)},
 }
 
@@ -453,9 +453,9 @@ def model_card(models_dir) -> str:
         "Thesis sizes (`--profile thesis`): MoG 500 spherical components, HMM 180 states full body / 60 per group,",
         "SLDS 50 switching states full body / 5 per group, naive Bayes 300 buckets. `--profile default` is what",
         "ships where the thesis's sizes did not fit the 2-core machine this was trained on; the table says which:",
-        "the 500-component spherical mixture over 151 features did not finish within 40 minutes on the shared",
-        "machine (load about 9 on 2 cores), so the mixtures are smaller. Training times are wall-clock seconds",
-        "on one core of that loaded machine (fit, normalisation and validation together).",
+        "one 500-component spherical mixture over 151 features takes about 18 minutes on one core (scikit-learn),",
+        "so the ensemble's 26 mixtures have 20 components each. Training times are wall-clock seconds on one core",
+        "of a shared, busy machine (fit, normalisation and validation together).",
         "",
         "## Scores and thresholds", "",
         "Per member: eq. 3.1 (log-likelihood per frame over the clip), normalised by the trimmed (5% each side)",
