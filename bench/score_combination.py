@@ -15,7 +15,7 @@ test subjects), and cached in ``--cache`` (default /tmp/score_combination_cache)
 - ``val-p-min``: empirical-CDF p-value on validation clips, min over members (Bonferroni: K * min p);
 - ``val-fisher``: Fisher's sum of log p (Gaussian p of the val-z), all members' evidence pooled;
 - ``val-mean``: mean of the val-z over members;
-- ``val-z-drop``: val-z min without the members whose validation spread exceeds 3x their training spread;
+- ``val-z-drop``: val-z min without the members whose validation spread exceeds 2x their training spread;
 - ``selfref``: per member, worst window minus median window of the same clip, val-z'd, min over members;
 - ``selfref+val-z``: min over members of both the val-z clip score and the val-z self-referenced score;
 - ``selfref+val-fisher``: Fisher over both statistics of every member;
@@ -47,7 +47,7 @@ DEFAULT_METHODS = ("ens-hmm", "ens-slds", "naive_bayes")
 CLIP_SECONDS = 6.0  # as the suite's clips
 SKIP_SECONDS = 0.5
 CMU_RATE = 120.0
-DROP_SPREAD_RATIO = 3.0
+DROP_SPREAD_RATIO = 2.0
 BOOTSTRAP, BOOTSTRAP_SEED = 200, 2006  # paired, stratified bootstrap of the AUC difference
 FUSED = ("thesis", "selfref+val-z", "val-2sided", "2sided+selfref", "mahal", "mahal+selfref")
 
@@ -473,7 +473,11 @@ def main(argv) -> int:
             print(_markdown(header, rows), flush=True)
     names = list(per_method)
     if len(names) >= 2:
-        fused = {}
+        from naturalness_addon.evaluation.metrics import roc_auc
+
+        labels = np.array([bool(c["natural"]) for c in manifest["clips"]]).astype(int)
+        best = max(names, key=lambda n: roc_auc(labels, per_method[n]["thesis"][0]))
+        fused = {f"{best} thesis (best single method, the reference row)": per_method[best]["thesis"][0]}
         for combo in FUSED:
             for i in range(len(names)):
                 for j in range(i + 1, len(names)):
