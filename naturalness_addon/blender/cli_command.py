@@ -13,11 +13,11 @@ where ``--render-eigenposes`` can render the mean pose and eigenposes.
 from __future__ import annotations
 
 import argparse
-import contextlib
-import os
 import sys
 
 import bpy
+
+from .stdout import stdout_to_stderr
 
 COMMAND = "naturalness"
 _handle = None
@@ -75,22 +75,8 @@ def _raiser(exc):
     return load
 
 
-@contextlib.contextmanager
-def _stdout_to_stderr():
-    """Blender logs file loading on stdout (from C): send it to stderr, keeping stdout for the report."""
-    sys.stdout.flush()
-    saved = os.dup(1)
-    try:
-        os.dup2(2, 1)
-        yield
-    finally:
-        sys.stdout.flush()
-        os.dup2(saved, 1)
-        os.close(saved)
-
-
 def open_blend(path) -> None:
-    with _stdout_to_stderr():
+    with stdout_to_stderr():
         bpy.ops.wm.open_mainfile(filepath=str(path), load_ui=False)
 
 

@@ -11,8 +11,6 @@ from __future__ import annotations
 
 import contextlib
 import math
-import os
-import sys
 import tempfile
 from pathlib import Path
 
@@ -30,6 +28,7 @@ from ..stats import figures
 from ..stats.png import write_png
 from . import render
 from .import_asf_amc import load
+from .stdout import stdout_to_stderr
 
 TAG = "naturalness_pose_render"  # custom property on every data-block this module makes
 #: camera yaw from the front (degrees, towards the figure's right) and elevation (degrees)
@@ -62,20 +61,6 @@ def contact_sheet(tiles: np.ndarray, gap: int = GAP) -> np.ndarray:
         raise PoseRenderError(f"expected uint8 tiles of shape (rows, columns, h, w, 3), found {t.dtype} {t.shape}")
     rows, columns = t.shape[:2]
     return figures.tile([t[r, c] for r in range(rows) for c in range(columns)], columns=columns, gap=gap)
-
-
-@contextlib.contextmanager
-def _stdout_to_stderr():
-    """Blender logs each saved render on stdout (from C); stdout may carry JSON lines, so send it to stderr."""
-    sys.stdout.flush()
-    saved = os.dup(1)
-    try:
-        os.dup2(2, 1)
-        yield
-    finally:
-        sys.stdout.flush()
-        os.dup2(saved, 1)
-        os.close(saved)
 
 
 def _window():
@@ -247,7 +232,7 @@ class PoseRenderer:
             path = Path(self._tmp.name) / "pose.png"
             for i, f in enumerate(frames):
                 self._scene.frame_set(f)
-                with _stdout_to_stderr():
+                with stdout_to_stderr():
                     render.render_still(self._scene, path, engine=self.engine, resolution=(size, size),
                                         samples=self.samples)
                 out[i] = read_rgb(path)

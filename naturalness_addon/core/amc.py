@@ -11,17 +11,15 @@ reject (tests/test_parser_properties.py checks this on damaged files).
 from __future__ import annotations
 
 import math
-import os
 import re
 import warnings
 from dataclasses import dataclass, field
-from pathlib import Path
 
 import numpy as np
 
 from .asf import Skeleton
 from .errors import InvalidDataError, ParseError, SkeletonMismatchError, shorten
-from .fileio import atomic_write_bytes, compress_for, line_of_offset, read_maybe_compressed
+from .fileio import atomic_write_bytes, compress_for, line_of_offset, source_bytes
 
 CMU_FRAME_RATE = 120.0
 
@@ -76,18 +74,6 @@ class Motion:
 #: frame numbers are whole numbers well inside int64 (and exact as float64, which the fast path uses)
 MAX_FRAME_DIGITS = 15
 _WHOLE_NUMBER = re.compile(rb"[+-]?[0-9]+")
-
-
-def _source_bytes(source, path):
-    """(bytes, path) of a path to ``.amc``/``.amc.gz``/``.amc.xz``, AMC text (a str with a newline) or bytes."""
-    if isinstance(source, (bytes, bytearray, memoryview)):
-        return bytes(source), path
-    if isinstance(source, str) and ("\n" in source or "\r" in source):
-        return source.encode("utf-8"), path
-    if isinstance(source, (str, os.PathLike)):
-        path = Path(source)
-        return read_maybe_compressed(path), path
-    raise TypeError(f"expected a path, AMC text or bytes, found {type(source).__name__}")
 
 
 def _check_text(data: bytes, path) -> None:
@@ -155,7 +141,7 @@ def parse_amc(source, skeleton: Skeleton, *, path=None, frame_rate: float = CMU_
     the skeleton's unit. Anything else raises :class:`ParseError` naming the file, the line, what was
     expected and what was found.
     """
-    data, path = _source_bytes(source, path)
+    data, path = source_bytes(source, path, kind="AMC")
     if data.startswith(b"\xef\xbb\xbf"):
         data = data[3:]  # a UTF-8 byte order mark
     if not data.strip():

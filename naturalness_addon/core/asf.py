@@ -6,12 +6,11 @@ reproduces the file; helpers convert to radians and metres where the kinematics 
 from __future__ import annotations
 
 import math
-import os
 import re
 from dataclasses import dataclass, field
-from pathlib import Path
 
 from .errors import InvalidDataError, ParseError, shorten
+from .fileio import atomic_write_text, line_of_offset, source_bytes
 
 #: One CMU length unit is 1/0.45 inch: metres = value * (1 / length) * 0.0254.
 INCH = 0.0254
@@ -408,34 +407,18 @@ def _check_tree(path, parent: dict[str, str], edge_line: dict[str, int], bones: 
         reaches_root.update(chain)
 
 
-def _source_bytes(source, path):
-    """(bytes, path) of a path, ASF text (a str with a newline) or bytes."""
-    if isinstance(source, (bytes, bytearray, memoryview)):
-        return bytes(source), path
-    if isinstance(source, str) and ("\n" in source or "\r" in source):
-        return source.encode("utf-8"), path
-    if isinstance(source, (str, os.PathLike)):
-        from .fileio import read_maybe_compressed
-
-        path = Path(source)
-        return read_maybe_compressed(path, max_bytes=MAX_ASF_BYTES), path
-    raise TypeError(f"expected a path, ASF text or bytes, found {type(source).__name__}")
-
-
 def parse_asf(source, *, path=None) -> Skeleton:
     """Parse an ASF file (a path, also ``.asf.gz``/``.asf.xz``), ASF text (a ``str``) or bytes.
 
     Raises :class:`ParseError` on bad input, naming the file, the line, what was expected and what was found.
     """
-    data, path = _source_bytes(source, path)
+    data, path = source_bytes(source, path, kind="ASF", max_bytes=MAX_ASF_BYTES)
     if data.startswith(b"\xef\xbb\xbf"):
         data = data[3:]  # a UTF-8 byte order mark, as some Windows editors write
     if len(data) > MAX_ASF_BYTES:
         raise ParseError(path, None, f"an ASF file under {MAX_ASF_BYTES // 2**20} MB", f"{len(data)} bytes")
     nul = data.find(b"\x00")
     if nul >= 0:
-        from .fileio import line_of_offset
-
         raise ParseError(path, line_of_offset(data, nul), "a text ASF file", f"binary data (a NUL byte at offset {nul})")
     lines = _Lines(data, path)
     if not lines.items:
@@ -605,6 +588,4 @@ def format_asf(skeleton: Skeleton) -> str:
 
 def write_asf(path, skeleton: Skeleton) -> None:
     """Write atomically (``.gz``/``.xz`` suffixes compress): a failure leaves any existing file untouched."""
-    from .fileio import atomic_write_text
-
     atomic_write_text(path, format_asf(skeleton))

@@ -110,3 +110,16 @@ def _read_umask() -> int:
 
 
 _UMASK = _read_umask()
+
+
+def source_bytes(source, path=None, *, kind: str, max_bytes: int = MAX_MOTION_BYTES):
+    """(bytes, path) of a parser's input: a path (``.gz``/``.xz`` decompressed), text (a str holding a newline)
+    or bytes. ``kind`` names the format in the error for anything else (e.g. "AMC")."""
+    if isinstance(source, (bytes, bytearray, memoryview)):
+        return bytes(source), path
+    if isinstance(source, str) and ("\n" in source or "\r" in source):
+        return source.encode("utf-8"), path
+    if isinstance(source, (str, os.PathLike)):
+        path = Path(source)
+        return read_maybe_compressed(path, max_bytes=max_bytes), path
+    raise TypeError(f"expected a path, {kind} text or bytes, found {type(source).__name__}")
