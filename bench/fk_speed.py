@@ -41,7 +41,6 @@ def batched_matmul_fk(skeleton, motion):
     local = kin.local_rotation_matrices(skeleton, motion)
     axes = kin.axis_matrices(skeleton)
     scale = skeleton.units.to_metres
-    n = motion.n_frames
     root = np.stack([motion.channel("root", d) for d in ("tx", "ty", "tz")], axis=1) * scale
     w = {"root": axes["root"] @ local["root"]}
     end = {"root": root}

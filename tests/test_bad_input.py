@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from naturalness_addon.core.amc import Motion, format_amc, parse_amc, write_amc
+from naturalness_addon.core.amc import format_amc, parse_amc, write_amc
 from naturalness_addon.core.asf import MAX_BONES, format_asf, parse_asf, write_asf
 from naturalness_addon.core.errors import InvalidDataError, NaturalnessError, ParseError
 from naturalness_addon.core.fileio import atomic_write_bytes, read_maybe_compressed

@@ -4,7 +4,6 @@ import pytest
 
 from naturalness_addon import ensemble, training
 from naturalness_addon.core.cmu import LIMBS
-from naturalness_addon.features import quaternion_features as qf
 
 from .conftest import load_trial
 

@@ -39,7 +39,7 @@ def _dof_name(j: int) -> str:
 def _joint_table(stats: joint_stats.JointStats, quantity: str) -> list[str]:
     t, th = stats.table[quantity], THESIS[quantity]
     digits = 2 if quantity != "acceleration" else 1
-    lines = [f"| id | DOF | min | p1 | p99 | max | mean | sigma |", "|---:|---|---|---|---|---|---|---|"]
+    lines = ["| id | DOF | min | p1 | p99 | max | mean | sigma |", "|---:|---|---|---|---|---|---|---|"]
     for j in range(42):
         cells = [f"{_f(t[s][j], digits)} ({_f(th[s][j], digits)})" for s in ("min", "p1", "p99", "max", "mean", "sigma")]
         lines.append(f"| {j + 1} | {_dof_name(j)} | " + " | ".join(cells) + " |")
