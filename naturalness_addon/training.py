@@ -226,11 +226,15 @@ def make_estimator(kind: str, n_components: int, seed: int):
 
 
 def stderr_progress(done: int, total: int, label: str = "") -> None:
-    """A one-line progress bar on stderr."""
+    """A one-line progress bar on stderr; in a log (not a terminal), one line per tenth of the work."""
     width = 30
-    filled = int(width * done / max(total, 1))
-    end = "\n" if done >= total else ""
-    sys.stderr.write(f"\r{label[:40]:40s} [{'#' * filled}{'.' * (width - filled)}] {done}/{total}{end}")
+    total = max(total, 1)
+    filled = int(width * done / total)
+    bar = f"{label[:40]:40s} [{'#' * filled}{'.' * (width - filled)}] {done}/{total}"
+    if sys.stderr.isatty():
+        sys.stderr.write("\r" + bar + ("\n" if done >= total else ""))
+    elif done >= total or done * 10 // total != (done - 1) * 10 // total:
+        sys.stderr.write(bar + "\n")
     sys.stderr.flush()
 
 
