@@ -20,6 +20,15 @@ Which bones a result names (``flag_bones``): every member scoring below the thre
   when no smaller model is below the threshold.
 A bone's score is the lowest score among the members that name it; bones are listed worst first.
 
+Score rule (``Method.combination``). ``"thesis"`` is the above. ``"selfref"`` (the ensembles' default since
+docs/accuracy-notes.md) combines, per member, two terms z-scored with natural clips of the VALIDATION
+subjects: the clip term ``(s_i - val_clip_mean_i) / val_clip_std_i`` and the self-referenced term
+``(r_i - selfref_mean_i) / selfref_std_i``, where ``r_i`` is the member's worst window minus its median window
+on the same clip (windows normalised with ``window_mean``/``window_std``). The member's combined score is the
+minimum of the two terms, and the clip's score is the minimum over members as before. A clip with fewer than
+two windows has no self-referenced term: its members use the clip term alone. Windows, the per-frame curve
+and the window threshold are the same under both rules.
+
 A method file is one ``.npz`` written atomically and read with ``allow_pickle=False``: a ``header`` array
 holding UTF-8 JSON (schema name and version, method, members and their statistics, thresholds, windows,
 training split and sizes), ``reference`` (18, 4) joint reference quaternions, and each member's PCA and model
@@ -61,6 +70,10 @@ PCA_KINDS = ("hmm", "slds")
 DEFAULT_WINDOW_LENGTH = 60  # rows at 30 Hz: 2 s
 DEFAULT_WINDOW_STEP = 15
 TRIM = 0.05
+#: Score rules (module docstring); files without a ``combination`` are "thesis".
+COMBINATIONS = ("thesis", "selfref")
+#: The per-member statistics the "selfref" rule needs.
+SELFREF_FIELDS = ("val_clip_mean", "val_clip_std", "selfref_mean", "selfref_std")
 
 
 class MethodFileError(NaturalnessError, ValueError):
@@ -137,6 +150,12 @@ class Member:
     clip_std: float = 1.0
     window_mean: float = 0.0
     window_std: float = 1.0
+    # "selfref" rule only (None otherwise): validation statistics of the raw clip score and of the
+    # self-referenced score (module docstring)
+    val_clip_mean: float | None = None
+    val_clip_std: float | None = None
+    selfref_mean: float | None = None
+    selfref_std: float | None = None
 
     def project(self, rows: np.ndarray) -> np.ndarray:
         x = fgroups.select(rows, self.group)
@@ -182,6 +201,7 @@ class Method:
     window_length: int = DEFAULT_WINDOW_LENGTH
     window_step: int = DEFAULT_WINDOW_STEP
     info: dict = field(default_factory=dict)  # training split, sizes, configuration, validation results
+    combination: str = "thesis"  # the score rule, one of COMBINATIONS (module docstring)
 
     @property
     def groups(self) -> list[str]:
@@ -239,6 +259,46 @@ class Method:
         ws = np.array([m.window_std for m in self.members])[:, None]
         return (raw.clip - cm) / cs, (raw.windows - wm) / ws
 
+    def self_referenced(self, raw: RawScores) -> np.ndarray | None:
+        """(n_members,) each member's worst minus median normalised window, or None under two windows."""
+        if raw.windows.shape[1] < 2:
+            return None
+        _, z = self.normalise(raw)
+        return z.min(axis=1) - np.median(z, axis=1)
+
+    def combine(self, raw: RawScores) -> tuple[np.ndarray, np.ndarray]:
+        """(per-member combined clip scores (n_members,) whose minimum is the clip score, z windows) under
+        the method's ``combination`` rule (module docstring)."""
+        z_clip, z_windows = self.normalise(raw)
+        if self.combination == "thesis":
+            return z_clip, z_windows
+        if self.combination != "selfref":
+            raise NaturalnessError(f"expected a combination among {', '.join(COMBINATIONS)}, found {self.combination!r}")
+        missing = [f for f in SELFREF_FIELDS if any(getattr(m, f) is None for m in self.members)]
+        if missing:
+            raise NaturalnessError(f"method {self.name!r}: the selfref rule needs {', '.join(missing)} on every "
+                                   "member, found them missing (run `train --thresholds-only`)")
+        vm = np.array([m.val_clip_mean for m in self.members])
+        vs = np.array([m.val_clip_std for m in self.members])
+        combined = (raw.clip - vm) / vs
+        r = self.self_referenced(raw)
+        if r is not None:
+            rm = np.array([m.selfref_mean for m in self.members])
+            rs = np.array([m.selfref_std for m in self.members])
+            combined = np.minimum(combined, (r - rm) / rs)
+        return combined, z_windows
+
+    def set_selfref_statistics(self, raws: list[RawScores], trim: float = TRIM) -> None:
+        """The "selfref" rule's statistics from raw scores of natural VALIDATION clips (never test clips);
+        the self-referenced ones from the clips with at least two windows."""
+        refs = [r for r in map(self.self_referenced, raws) if r is not None]
+        if not raws or not refs:
+            raise NaturalnessError(f"expected natural validation clips with at least two windows, found "
+                                   f"{len(raws)} clips, {len(refs)} with two windows or more")
+        for i, member in enumerate(self.members):
+            member.val_clip_mean, member.val_clip_std = trimmed_mean_std([r.clip[i] for r in raws], trim)
+            member.selfref_mean, member.selfref_std = trimmed_mean_std([r[i] for r in refs], trim)
+
     def set_statistics(self, raws: list[RawScores], trim: float = TRIM) -> None:
         """Normalisation statistics from the raw scores of the training clips."""
         for i, member in enumerate(self.members):
@@ -258,7 +318,10 @@ class Method:
                          "pca_components": None if m.pca is None else m.pca.n_components,
                          "n_parameters": int(m.model.n_parameters),
                          "clip_mean": m.clip_mean, "clip_std": m.clip_std,
-                         "window_mean": m.window_mean, "window_std": m.window_std} for m in self.members],
+                         "window_mean": m.window_mean, "window_std": m.window_std,
+                         **{f: getattr(m, f) for f in SELFREF_FIELDS if getattr(m, f) is not None}}
+                        for m in self.members],
+            "combination": self.combination,
             "n_parameters": self.n_parameters,
             "info": self.info,
         }
@@ -373,14 +436,27 @@ def method_from_arrays(arrays: dict, source: str = "<arrays>") -> Method:
         if not all(np.isfinite(stats)) or stats[1] <= 0 or stats[3] <= 0:
             raise MethodFileError(f"{source}: expected finite statistics with positive spreads for member {i}, "
                                   f"found {stats}")
+        extra = {f: float(entry[f]) for f in SELFREF_FIELDS if entry.get(f) is not None}
+        if not all(np.isfinite(list(extra.values()))) or any(extra.get(f, 1.0) <= 0 for f in ("val_clip_std", "selfref_std")):
+            raise MethodFileError(f"{source}: expected finite selfref statistics with positive spreads for member "
+                                  f"{i}, found {extra}")
         members.append(Member(group=group, model=model, pca=pca, clip_mean=stats[0], clip_std=stats[1],
-                              window_mean=stats[2], window_std=stats[3]))
+                              window_mean=stats[2], window_std=stats[3], **extra))
     length, step = int(header["window_length"]), int(header["window_step"])
     if length < 1 or step < 1:
         raise MethodFileError(f"{source}: expected a positive window length and step, found {length}, {step}")
+    combination = header.get("combination", "thesis")  # older files: the thesis rule
+    if combination not in COMBINATIONS:
+        raise MethodFileError(f"{source}: expected a combination among {', '.join(COMBINATIONS)}, found {combination!r}")
+    if combination == "selfref":
+        missing = [f for f in SELFREF_FIELDS if any(getattr(m, f) is None for m in members)]
+        if missing:
+            raise MethodFileError(f"{source}: expected {', '.join(missing)} on every member for the selfref rule, "
+                                  "found them missing")
     return Method(name=str(header["method"]), members=members, reference=reference,
                   threshold=float(header["threshold"]), window_threshold=float(header["window_threshold"]),
-                  window_length=length, window_step=step, info=dict(header.get("info") or {}))
+                  window_length=length, window_step=step, info=dict(header.get("info") or {}),
+                  combination=combination)
 
 
 # ------------------------------------------------------------------------------------------ flagging

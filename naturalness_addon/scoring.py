@@ -56,10 +56,10 @@ class ScoreResult:
 
     clip: str
     method: str
-    score: float  # thesis eq. 3.2: min over models of the normalised clip scores; higher is more natural
+    score: float  # min over models of their combined clip scores (eq. 3.2 under the thesis rule); higher is more natural
     threshold: float
     natural: bool
-    models: dict[str, float]  # group -> normalised clip score
+    models: dict[str, float]  # group -> combined clip score (Method.combine)
     flagged_bones: list[dict]  # {bone, score}, ASF bone names, worst first
     windows: list[dict]  # flagged frame ranges {start, end, score, bones}, adjacent windows merged
     window_threshold: float
@@ -94,7 +94,7 @@ def score_motion(method: ensemble.Method | str, skeleton, motion, *, clip: str |
     check_cmu_motion(skeleton, motion)
     features = clip_features(skeleton, motion, method.reference)
     raw = method.raw_scores(features)
-    z_clip, z_windows = method.normalise(raw)
+    z_clip, z_windows = method.combine(raw)  # per member, under the method's score rule
     groups = method.groups
     score = float(np.min(z_clip))
     models = dict(zip(groups, map(float, z_clip)))

@@ -10,6 +10,10 @@ with clips of fewer than three subjects (a user's own capture) is split the same
 Thresholds are set at the equal error rate between the natural validation clips and simple synthetic
 corruptions of them (``corrupt``: noise on a limb, a frozen limb, a time warp), seeded per clip, so the
 threshold is reproducible and can be recomputed (``set_thresholds``) once a better defect suite exists.
+
+Score rule: the ensemble methods use the "selfref" rule (``ensemble`` module docstring; measured in
+docs/accuracy-notes.md), the single-model methods the thesis's. Its per-member statistics come from the
+natural validation excerpts (``set_combination``, before the thresholds, which are then on its scale).
 """
 from __future__ import annotations
 
@@ -282,6 +286,29 @@ def fit_method(name: str, train_features: list[qf.ClipFeatures], reference, *, p
     return method
 
 
+def default_combination(name: str) -> str:
+    """The score rule a method ships with: "selfref" for the ensembles, "thesis" for single models."""
+    return "selfref" if len(ensemble.METHODS[name][1]) > 1 else "thesis"
+
+
+def set_combination(method: ensemble.Method, items: list[ValidationItem], combination: str) -> None:
+    """Switch ``method`` to ``combination``; for "selfref", compute its statistics from the NATURAL
+    validation items (never test clips). Thresholds must be recomputed afterwards (``set_thresholds``)."""
+    if combination not in ensemble.COMBINATIONS:
+        raise NaturalnessError(f"expected a combination among {', '.join(ensemble.COMBINATIONS)}, found {combination!r}")
+    if combination == "selfref":
+        raws = []
+        for item in items:
+            if item.kind != "natural":
+                continue
+            try:
+                raws.append(method.raw_scores(item.features))
+            except ensemble.ClipTooShortError:
+                continue
+        method.set_selfref_statistics(raws)
+    method.combination = combination
+
+
 def set_thresholds(method: ensemble.Method, items: list[ValidationItem], progress=None) -> dict:
     """Set ``method.threshold`` and ``window_threshold`` at the equal error rate on ``items``; return results.
 
@@ -298,7 +325,7 @@ def set_thresholds(method: ensemble.Method, items: list[ValidationItem], progres
             raw = method.raw_scores(item.features)
         except ensemble.ClipTooShortError:
             continue
-        z_clip, z_win = method.normalise(raw)
+        z_clip, z_win = method.combine(raw)
         clip_scores.setdefault(item.kind, []).append(float(z_clip.min()))
         if z_win.size == 0:
             continue
@@ -329,6 +356,7 @@ def set_thresholds(method: ensemble.Method, items: list[ValidationItem], progres
         "window_eer_accuracy": window_accuracy,
         "windows": {"natural": len(natural_windows), "corrupted": len(bad_windows)},
     }
+    results["combination"] = method.combination
     method.info["validation"] = results
     return results
 
@@ -373,6 +401,7 @@ def train(data_dir, methods, out_dir, *, jobs: int = -1, profile: str = "default
         t0 = time.time()
         method = fit_method(name, train_features, reference, profile=profile, seed=seed, jobs=jobs,
                             progress=progress)
+        set_combination(method, val_items, default_combination(name))
         results = set_thresholds(method, val_items, progress)
         method.info.update({"split": split, "split_seed": seed, "sizes": sizes,
                             "training_seconds": round(time.time() - t0, 1),
@@ -387,9 +416,12 @@ def train(data_dir, methods, out_dir, *, jobs: int = -1, profile: str = "default
     return written
 
 
-def rethreshold(models_dir, data_dir, methods, *, seed: int | None = None, log=None) -> dict[str, dict]:
+def rethreshold(models_dir, data_dir, methods, *, seed: int | None = None, log=None,
+                combination: str | None = None) -> dict[str, dict]:
     """Recompute the thresholds of trained method files on their own validation subjects (same split as at
-    training, read from the file), e.g. after the corruptions changed; rewrites the files atomically."""
+    training, read from the file), e.g. after the corruptions changed; rewrites the files atomically.
+    Also sets the score rule (``combination``, default ``default_combination``) and its validation
+    statistics first, so the thresholds are on its scale. No model is refitted."""
     log = log or (lambda message: print(message, file=sys.stderr, flush=True))
     out = {}
     clips = discover(data_dir)
@@ -405,9 +437,10 @@ def rethreshold(models_dir, data_dir, methods, *, seed: int | None = None, log=N
         if key not in cache:
             loaded = load_clips([c for c in clips if c.subject in subjects])
             cache[key] = validation_items(loaded, method.reference, use_seed)
+        set_combination(method, cache[key], combination or default_combination(name))
         out[name] = set_thresholds(method, cache[key])
         method.save(path)
-        log(f"{name}: threshold {method.threshold:.3f} (AUC {out[name]['auc']:.3f}), window threshold "
+        log(f"{name} ({method.combination} rule): threshold {method.threshold:.3f} (AUC {out[name]['auc']:.3f}), window threshold "
             f"{method.window_threshold:.3f} (AUC {out[name]['window_auc']:.3f})")
     return out
 
@@ -436,8 +469,8 @@ def model_card(models_dir) -> str:
         f"({sizes.get('test_clips')} clips).",
         "",
         "## Methods", "",
-        "| method | members | size of each member | PCA | parameters | file MB | threshold | window threshold | training s |",
-        "|---|---|---|---|---|---|---|---|---|",
+        "| method | members | size of each member | PCA | parameters | file MB | score rule | threshold | window threshold | training s |",
+        "|---|---|---|---|---|---|---|---|---|---|",
     ]
     for m in methods:
         n = m.info.get("n_components", {})
@@ -448,7 +481,7 @@ def model_card(models_dir) -> str:
         pca = "yes" if m.members[0].pca is not None else "no"
         mb = ensemble.method_path(models_dir, m.name).stat().st_size / 1e6
         lines.append(f"| {m.name} | {len(m.members)} | {size} ({label}) | {pca} | {m.n_parameters:,} | "
-                     f"{mb:.2f} | {m.threshold:.3f} | {m.window_threshold:.3f} | {m.info.get('training_seconds')} |")
+                     f"{mb:.2f} | {m.combination} | {m.threshold:.3f} | {m.window_threshold:.3f} | {m.info.get('training_seconds')} |")
     lines += [
         "", "Sizes are states (HMM), switching states (SLDS), spherical components (MoG) or buckets per feature",
         "(naive Bayes). The single methods' one model over all 151 features is the thesis's \"full body\" model;",
@@ -464,6 +497,15 @@ def model_card(models_dir) -> str:
         "## Scores and thresholds", "",
         "Per member: eq. 3.1 (log-likelihood per frame over the clip), normalised by the trimmed (5% each side)",
         "mean and standard deviation over the training clips; clip score = minimum over members (eq. 3.2).",
+        "That is the \"thesis\" score rule. The \"selfref\" rule (the table's score rule column) instead takes, per",
+        "member, the minimum of its clip score z-scored with natural validation excerpts and its worst window minus",
+        "its median window on the same clip, z-scored the same way; clip score = minimum over members (a clip",
+        "with fewer than two windows uses the clip term alone). docs/accuracy-notes.md (\"Integrated\") measures it: ensemble",
+        "AUC on the accuracy suite 0.567 -> 0.647 (ens-slds), 0.523 -> 0.577 (ens-hmm). Thresholds are on the",
+        "scale of each method's rule. A file without a score rule in its header uses the thesis rule.",
+        "The shipped ens-hmm (the add-on's default method) keeps the thesis rule for now: under selfref it calls",
+        "the natural held-out trial 02_05 unnatural (its last second, on the lfoot member), which the Blender",
+        "workflow test relies on; `train --thresholds-only --methods ens-hmm` would switch it to selfref.",
         f"Windows: {methods[0].window_length} frames at 30 Hz ({methods[0].window_length / 30:g} s), every "
         f"{methods[0].window_step}, normalised with training windows of the same length.",
         "Thresholds: equal error rate on the validation subjects, natural 8 s excerpts against the same excerpts",
@@ -488,6 +530,8 @@ def model_card(models_dir) -> str:
                      f"{v.get('eer_accuracy', float('nan')):.3f} | {v.get('worst_window_auc', float('nan')):.3f} | "
                      f"{v.get('window_auc', float('nan')):.3f} |")
     lines += ["", "\"worst window\" scores each excerpt by its lowest window instead of as a whole (thesis §3.4);",
+              "under the selfref rule the clip-score columns are slightly optimistic: its statistics (means and",
+              "standard deviations) come from the same natural validation excerpts;",
               "\"window AUC\" compares natural windows with windows lying mostly inside a corruption.", "",
               "## Limitations", "",
               "- These corruptions are hard for the thesis's recipe: a limb stuck at another real pose looks natural",
