@@ -81,19 +81,8 @@ def _unpack(arrays) -> list[tuple[np.ndarray, np.ndarray]]:
 
 def validation_clips(subjects, data_dir: Path):
     """(skeleton, motion) natural 6 s clips cut back to back from every trial of the validation subjects."""
-    from naturalness_addon.core.amc import parse_amc
-    from naturalness_addon.core.asf import parse_asf
-    from naturalness_addon.evaluation.suite import trials_of
-
-    n, skip = int(CLIP_SECONDS * CMU_RATE), int(SKIP_SECONDS * CMU_RATE)
-    for s in subjects:
-        skeleton = parse_asf(data_dir / "subjects" / s / f"{s}.asf")
-        for amc in trials_of(data_dir, s):
-            motion = parse_amc(amc, skeleton)
-            for first in range(skip, motion.n_frames - n + 1, n):
-                m = motion.take(slice(first, first + n))
-                m.frame_numbers = np.arange(1, n + 1, dtype=np.int64)
-                yield skeleton, m
+    for *_, skeleton, motion in subject_clips(subjects, data_dir):
+        yield skeleton, motion
 
 
 def subject_clips(subjects, data_dir: Path):

@@ -5,15 +5,14 @@ scored (each error on stderr; the other clips are still scored and reported).
 """
 from __future__ import annotations
 
+from . import add_method_arguments
+
 HELP = "score clips (.amc, .amc.gz, .amc.xz) for naturalness: which bones and which frames look wrong"
 
 
 def add_arguments(parser) -> None:
     parser.add_argument("clips", nargs="+", metavar="CLIP", help="AMC clips; the ASF beside each (NN.asf for NN_TT.amc)")
-    parser.add_argument("--method", default="ens-hmm",
-                        help="naive_bayes, mog, ens-mog, hmm, ens-hmm, slds or ens-slds (default ens-hmm)")
-    parser.add_argument("--models", default=None, metavar="DIR", help="folder of trained model files (default: models/)")
-    parser.add_argument("--asf", default=None, metavar="FILE", help="skeleton for every clip (default: found beside it)")
+    add_method_arguments(parser)
     parser.add_argument("--json", action="store_true", help="one JSON object per clip per line")
 
 

@@ -6,15 +6,14 @@ JSON report), progress on stderr. Exit status: 0 all natural, 1 some unnatural, 
 """
 from __future__ import annotations
 
+from . import add_method_arguments
+
 HELP = "score every clip in folders (or every action in .blend files): one JSON report and a short table"
 
 
 def add_arguments(parser) -> None:
     parser.add_argument("inputs", nargs="+", metavar="INPUT", help="folders, clips or .blend files")
-    parser.add_argument("--method", default="ens-hmm",
-                        help="naive_bayes, mog, ens-mog, hmm, ens-hmm, slds or ens-slds (default ens-hmm)")
-    parser.add_argument("--models", default=None, metavar="DIR", help="folder of trained model files (default: models/)")
-    parser.add_argument("--asf", default=None, metavar="FILE", help="skeleton for every clip (default: found beside it)")
+    add_method_arguments(parser)
     parser.add_argument("--report", default=None, metavar="FILE", help="write the JSON report here")
     parser.add_argument("--json", action="store_true", help="print the JSON report on stdout instead of the table")
 
