@@ -63,3 +63,39 @@ def test_comparisons_of_a_few_clips(cmu_dir, tmp_path):
     with np.load(tmp_path / "behaviour_histograms.npz", allow_pickle=False) as h:
         assert h["walk_angle_counts"].shape == (h["angle_edges"].size - 1, 42)
         assert h["walk_angle_counts"].sum() == 42 * results.behaviour_stats["walk"].counts["angle"]
+
+
+def test_summary_images_drawn_by_a_blender_engine(cmu_dir, tmp_path):
+    """--summary-engine workbench: the same files as the NumPy rasteriser's, the same images within boundary
+    pixels (bpy imported from the environment, as `python -m naturalness_addon stats` does)."""
+    runs = {}
+    for engine in ("numpy", "workbench"):
+        out = tmp_path / engine
+        assert main(["stats", "--data", str(cmu_dir), "--trials", "02_01,02_03", "--out", str(out), "--no-comparisons",
+                     "--summary-step", "10", "--summary-size", "96", "--summary-engine", engine]) == 0
+        for view in ("front", "side"):
+            assert (out / f"summary_all_{view}.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+        with np.load(out / "summary_means.npz", allow_pickle=False) as means:
+            runs[engine] = {k: means[k] for k in means}
+    assert set(runs["workbench"]) == set(runs["numpy"]) == {"all_front", "all_side"}
+    for key, ours in runs["workbench"].items():
+        theirs = runs["numpy"][key]
+        assert ours.shape == theirs.shape == (96, 96) and ours.max() == theirs.max() == 1
+        assert np.abs(ours - theirs).sum() < 0.02 * theirs.sum()
+        assert ((ours > 0) & (theirs > 0)).sum() > 0.97 * ((ours > 0) | (theirs > 0)).sum()
+
+
+def test_blender_summary_engine_without_bpy_is_a_clear_error(cmu_dir, tmp_path, capsys, monkeypatch):
+    import sys
+
+    import naturalness_addon.blender as blender_package
+
+    monkeypatch.setitem(sys.modules, "bpy", None)  # as if Blender's module were not installed
+    monkeypatch.delitem(sys.modules, "naturalness_addon.blender.summary_render", raising=False)
+    monkeypatch.delattr(blender_package, "summary_render", raising=False)
+    out = tmp_path / "out"
+    assert main(["stats", "--data", str(cmu_dir), "--trials", "02_01", "--out", str(out), "--summary-step", "10",
+                 "--summary-engine", "eevee"]) == 1
+    err = capsys.readouterr().err
+    assert "--summary-engine" in err and "expected its Python module bpy" in err and "found none" in err
+    assert not out.exists()  # refused before any work: nothing written

@@ -8,7 +8,8 @@ The bpy module (no Blender binary) cannot parse ``-c``; ``python -m naturalness_
 [file.blend] validate ...`` runs the same callback the same way for scripts and tests.
 
 ``-c naturalness stats [options]`` runs ``python -m naturalness_addon stats`` (thesis chapter 4) inside Blender,
-where ``--render-eigenposes`` can render the mean pose and eigenposes.
+where ``--render-eigenposes`` can render the mean pose and eigenposes and ``--summary-engine
+workbench|eevee|cycles`` draws the summary images (thesis 4.5) with Blender instead of the NumPy rasteriser.
 """
 from __future__ import annotations
 

@@ -18,8 +18,8 @@ from .panel import NaturalnessSubPanel
 
 HELP = "summary images (thesis 4.5): every pose without translation and yaw, averaged, log intensity, rendered by Blender"
 DEFAULT_DATA = Path(__file__).resolve().parents[2].parent / "shared" / "data" / "cmu"
-ENGINE_ITEMS = [("workbench", "Workbench", "Flat silhouettes sampled at pixel centres (fastest, exact)"),
-                ("eevee", "Eevee", "Emission material, one sample per pixel"),
+ENGINE_ITEMS = [("workbench", "Workbench", "One flat silhouette per atlas cell and colour channel, sampled at pixel centres (exact)"),
+                ("eevee", "Eevee", "Many poses stacked per render, each counted once per pixel (the fastest for many poses)"),
                 ("cycles", "Cycles", "Emission material, one sample per pixel (CPU)")]
 
 
@@ -153,7 +153,9 @@ def add_arguments(parser) -> None:
     parser.add_argument("--engine", choices=[e for e, _, _ in ENGINE_ITEMS], default="workbench")
     parser.add_argument("--size", type=int, default=256, help="pixels per side (default 256)")
     parser.add_argument("--step", type=int, default=4, help="use every N-th frame (default 4)")
-    parser.add_argument("--atlas", type=int, default=None, help="atlas (render) size in pixels (default 2048)")
+    parser.add_argument("--atlas", type=int, default=None,
+                        help="render size in pixels (default 2048 for Workbench/Cycles atlases, 4096 for Eevee's "
+                             "stacked layers)")
     parser.add_argument("--name", help="name in the file names (default: from the source)")
     parser.add_argument("--out", type=Path, default=Path("summary_images"), help="output folder")
 
@@ -161,7 +163,7 @@ def add_arguments(parser) -> None:
 def run(args) -> int:
     """Render and write the summary images; prints the written paths on stdout. 0 done, 2 error."""
     from ..core.errors import NaturalnessError
-    from .summary_render import DEFAULT_ATLAS, corpus_clips, render_summary, write_summary_images
+    from .summary_render import corpus_clips, render_summary, write_summary_images
 
     log = lambda message: print(message, file=sys.stderr)  # noqa: E731 - progress on stderr
     try:
@@ -182,7 +184,7 @@ def run(args) -> int:
             clips, name = corpus_clips(args.data, trials=trials), args.name or "_".join(trials[:3])
         start = time.perf_counter()
         result, stats = render_summary(clips, engine=args.engine, size=args.size, step=args.step,
-                                       atlas=args.atlas or DEFAULT_ATLAS, log=log)
+                                       atlas=args.atlas, log=log)
         paths = write_summary_images(result, args.out, name)
     except NaturalnessError as exc:
         print(f"summary: {exc}", file=sys.stderr)

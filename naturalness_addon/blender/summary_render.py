@@ -1,23 +1,30 @@
 """Summary images (thesis §4.5) rendered by Blender's engines, headless: Workbench, Eevee or Cycles.
 
-How, and why the counts are exact: every pose, without global translation and yaw, becomes a figure of
-one flat stadium per bone (a capsule's exact orthographic silhouette; ``summary_geometry``, pure FK on
-NumPy, no armature evaluated per frame). Figures go into cells of an atlas, shifted by whole pixels, the
-atlas is one mesh per colour channel in a private scene, and one orthographic render with flat shading
-and no anti-aliasing draws hundreds of binary silhouettes at once. A cell holds one figure per channel:
-Workbench draws the figures 50% transparent in pure red, green and blue, and its order-independent
-transparency makes a channel non-zero exactly where its own figure is, however the figures (and a
-figure's own bones) overlap. Eevee and Cycles draw one opaque white emission figure per cell (three per
-cell through Cycles' transparency, emission added per surface, was measured 1.5x slower: rays then cross
-every outline). The render
-is saved as uncompressed half-float OpenEXR (linear, no colour management; reading it back is a header
-and a reshape), thresholded, and every cell channel is
-added back at its pose's place: per-pixel counts of the poses covering each pixel, exact, since each
-cell channel is exactly one pose's silhouette. The summary is counts / poses, log intensity through the
-colour map (``stats.summary_images``), as for the NumPy rasteriser, the reference these are tested against.
+Every pose, without global translation and yaw, becomes a figure of one flat stadium per bone (a capsule's
+exact orthographic silhouette; ``summary_geometry``, pure FK on NumPy, no armature evaluated per frame).
+Two ways to turn renders into per-pixel counts of the poses covering each pixel:
 
-Workbench samples pixel centres (as the reference does). Eevee and Cycles take one sample per pixel,
-which may sit off the centre, so a boundary pixel can differ.
+- "layers" (Eevee, its default; many poses per render): every cell of the render *is* the summary frame,
+  and the poses of one view are stacked in it, one per object. Eevee draws blended materials object by
+  object, back to front, each after a depth prepass of its own when transparency overlap is off, so a
+  transparent + emission 1 material adds exactly 1 per object and pixel however the figure's own bones
+  overlap (each bone at its own depth: only the front one passes the depth test). An object holds one
+  figure in each cell; a 4096-pixel render holds up to 49 cells of 512 (less the figures' overhang) times
+  512 layers, about 25,000 poses. The cells read back are integer counts (half floats are exact to 2048;
+  a non-integer would be counted in ``RenderStats.ambiguous_pixels``, 0 in every run so far).
+- "atlas" (Workbench and Cycles): figures go into cells of an atlas, shifted by whole pixels, one
+  orthographic render with flat shading draws hundreds of binary silhouettes at once. Workbench draws three
+  figures per cell, 50% transparent in pure red, green and blue; its order-independent transparency makes
+  a channel non-zero exactly where its own figure is. Cycles draws one opaque white emission figure per
+  cell. Every cell channel is added back at its pose's place.
+
+Renders are saved as uncompressed half-float OpenEXR (linear, no colour management; reading one back is a
+header and a reshape). The summary is counts / poses, log intensity through the colour map
+(``stats.summary_images``), as for the NumPy rasteriser, the reference these are tested against.
+
+Workbench samples pixel centres (as the reference does). Eevee and Cycles take one sample per pixel; Eevee's
+agrees with the centre (its counts equal Workbench's but for a rare boundary pixel), Cycles' may sit off it.
+Against the NumPy capsules, the 16-edge outlines differ in boundary pixels: below 1% of the count mass.
 """
 from __future__ import annotations
 
@@ -43,6 +50,14 @@ TAG = "naturalness_summary"  # custom property on every data-block this module m
 DEFAULT_ATLAS = 2048
 CHANNEL_THRESHOLD = 0.01  # see render_mask
 DEPTH = 10000.0  # camera distance in pixel units (the figures' depth is within a few hundred)
+#: "atlas": one binary silhouette per cell and colour channel, cells added back (every engine);
+#: "layers": many poses stacked on one summary frame, counted by additive blending (Eevee only)
+METHODS = ("atlas", "layers")
+DEFAULT_CANVAS = 4096  # render width and height for "layers" (cells of the summary frame side by side)
+DEFAULT_LAYERS = 512  # poses stacked per cell and render for "layers" (half floats count exactly to 2048)
+LAYER_SPACING = 1.0  # depth between layers (objects), pixel units
+OUTLINE_ARC = 8  # edges per half circle of a bone's outline (summary_geometry.stadium_vertices)
+BONE_SPACING = 0.01  # depth between a figure's bones within a layer (30 bones: 0.3 < LAYER_SPACING)
 
 
 class SummaryRenderError(NaturalnessError, ValueError):
@@ -55,7 +70,23 @@ class RenderStats:
     figures: int = 0
     render_seconds: float = 0.0  # inside bpy.ops.render.render (drawing and saving the atlas)
     seconds: float = 0.0  # everything: FK, geometry, rendering, reading back and adding cells
+    mesh_seconds: float = 0.0  # making the meshes of the figures ("layers")
     ambiguous_pixels: int = 0  # channel values neither clearly lit nor clearly dark (0 in every run so far)
+
+
+@dataclass
+class _Stack:
+    """Figures waiting for a "layers" render: chunks of (view, starts, ends (F, B, 3) pixels, radii (B,))."""
+
+    chunks: list = field(default_factory=list)
+    figures: int = 0
+    overhang: float = 0.0  # pixels by which the farthest waiting figure leaves the summary frame
+    bones: int | None = None
+
+
+def default_method(engine: str) -> str:
+    """"layers" for Eevee (the fast one: it blends each object once per pixel), "atlas" for the others."""
+    return "layers" if engine == "eevee" else "atlas"
 
 
 @dataclass
@@ -75,9 +106,20 @@ class SummaryRenderer:
     NumPy rasteriser's."""
 
     def __init__(self, engine: str = "workbench", frame: si.Frame = si.Frame(), views=tuple(si.VIEWS), *,
-                 atlas: int = DEFAULT_ATLAS, figure: str = "stadium", workdir=None):
+                 atlas: int | None = None, figure: str = "stadium", workdir=None, method: str | None = None,
+                 layers: int = DEFAULT_LAYERS):
         if engine not in ENGINES:
             raise SummaryRenderError(f"expected an engine among {', '.join(ENGINES)}, found {engine!r}")
+        method = method or default_method(engine)
+        if method not in METHODS:
+            raise SummaryRenderError(f"expected a method among {', '.join(METHODS)}, found {method!r}")
+        if method == "layers" and (engine != "eevee" or figure != "stadium"):
+            raise SummaryRenderError(f"expected engine 'eevee' and figure 'stadium' for method 'layers' (only Eevee "
+                                     f"blends each object once per pixel), found {engine!r} and {figure!r}")
+        if not 1 <= layers <= 2048:
+            raise SummaryRenderError(f"expected 1 to 2048 layers per render, found {layers}")
+        self.method, self.layers = method, int(layers)
+        atlas = atlas or (DEFAULT_CANVAS if method == "layers" else DEFAULT_ATLAS)
         if not 64 <= atlas <= 16384:
             raise SummaryRenderError(f"expected an atlas of 64 to 16384 pixels, found {atlas}")
         if frame.size > atlas:
@@ -90,6 +132,7 @@ class SummaryRenderer:
         self.template = sg.capsule_template(12, 3)
         self.stats = RenderStats()
         self._pending = _Pending()
+        self._stack = _Stack()
         self._tmp = tempfile.TemporaryDirectory(prefix="naturalness-summary-", dir=workdir)
         self._scene = None
         self._make_scene()
@@ -118,7 +161,7 @@ class SummaryRenderer:
             if node.type == "BACKGROUND":
                 node.inputs["Color"].default_value = (0.0, 0.0, 0.0, 1.0)
         scene.world = world
-        self._material = _emission_material()
+        self._material = _additive_material() if self.method == "layers" else _emission_material()
         render = scene.render
         render.engine = ENGINES[self.engine]
         render.resolution_percentage = 100
@@ -191,6 +234,9 @@ class SummaryRenderer:
         starts, ends, radii, _ = si.posed_segments(skeleton, motion, step)
         frame = self.accumulator.frame
         radii_px = radii * frame.size / frame.span
+        if self.method == "layers":
+            self._stack_add(starts, ends, radii_px)
+            return int(starts.shape[0])
         if self._pending.starts and self._pending.starts[0].shape != starts.shape[1:]:
             self._flush()  # another number of bones: one atlas holds figures of one shape
         for view in self.accumulator.views:
@@ -205,6 +251,9 @@ class SummaryRenderer:
 
     def result(self) -> si.SummaryAccumulator:
         """Counts of everything added so far (renders what is still pending)."""
+        if self.method == "layers":
+            self._stack_flush(everything=True)
+            return self.accumulator
         self._flush()
         return self.accumulator
 
@@ -328,6 +377,137 @@ class SummaryRenderer:
         return pixels > CHANNEL_THRESHOLD
 
 
+    # ------------------------------------------------------------------------- "layers" (Eevee)
+    # Every cell of the render is the summary frame itself; the poses of one view are stacked in a cell, one
+    # per object ("layer"), each object holding one figure per cell. Eevee draws blended materials object by
+    # object from back to front, each after a depth prepass of its own when transparency overlap is off, so
+    # an object's colour is added once per pixel however its bones overlap (each bone at its own depth, only
+    # the front one passes the test). Transparent + emission 1 adds exactly 1: a cell reads back as the count
+    # of its poses covering each pixel, an integer (non-integers are counted as ambiguous_pixels).
+    def _stack_add(self, starts, ends, radii_px):
+        stack = self._stack
+        if stack.bones is not None and stack.bones != starts.shape[1]:
+            self._stack_flush(everything=True)  # another number of bones: one array per view and batch
+        stack.bones = starts.shape[1]
+        frame = self.accumulator.frame
+        r = float(np.max(radii_px)) * 1.1 + 2
+        for view in self.accumulator.views:
+            a, b = sg.view_points(starts, view, frame), sg.view_points(ends, view, frame)
+            lo = min(a[..., :2].min(), b[..., :2].min()) - r
+            hi = max(a[..., :2].max(), b[..., :2].max()) + r
+            stack.overhang = max(stack.overhang, -lo, hi - frame.size)
+            stack.chunks.append((view, a.astype(np.float32), b.astype(np.float32), radii_px))
+            stack.figures += len(a)
+        self.accumulator.frames += starts.shape[0]
+        while self._stack.figures >= self._layer_grid()[0] * self.layers:
+            self._stack_flush(everything=False)
+
+    def _layer_grid(self):
+        """(cells per render, cells per row, cell size, margin) for the waiting figures' overhang."""
+        size = self.accumulator.frame.size
+        margin = int(np.ceil(max(self._stack.overhang, 0.0)))
+        per_row = self.atlas // (size + 2 * margin)
+        if per_row <= 1:
+            return 1, 1, size, 0  # one cell: whatever leaves the frame leaves the render too
+        return per_row * per_row, per_row, size + 2 * margin, margin
+
+    def _stack_flush(self, everything: bool):
+        stack = self._stack
+        if not stack.chunks:
+            return
+        n_cells, per_row, cell, margin = self._layer_grid()
+        views = list(self.accumulator.views)
+        by_view = {v: [(a, b, r) for view, a, b, r in stack.chunks if view == v] for v in views}
+        arrays = {v: (np.concatenate([a for a, _, _ in c]), np.concatenate([b for _, b, _ in c]),
+                      np.concatenate([np.broadcast_to(r, a.shape[:2]) for a, _, r in c]))
+                  for v, c in by_view.items() if c}
+        cells = [(v, i, min(i + self.layers, len(arrays[v][0])))  # (view, first, end) figures per cell
+                 for v in arrays for i in range(0, len(arrays[v][0]), self.layers)]
+        full = [c for c in cells if c[2] - c[1] == self.layers]
+        batch = cells if everything else (full[:n_cells] or cells[:n_cells])
+        done = set((v, i) for v, i, _ in batch)
+        while batch:
+            self._render_layers(batch[:n_cells], arrays, per_row, cell, margin)
+            batch = batch[n_cells:]
+        rest = [(v, i, e) for v, i, e in cells if (v, i) not in done]
+        self._stack = _Stack(bones=stack.bones)
+        for v, i, e in rest:
+            a, b, r = arrays[v]
+            self._stack.chunks.append((v, a[i:e], b[i:e], r[i:e]))
+            self._stack.figures += e - i
+        if rest:
+            self._stack.overhang = stack.overhang
+
+    def _render_layers(self, cells, arrays, per_row, cell, margin):
+        """One Eevee render of ``cells`` ((view, first, end) figure ranges of ``arrays``), added to the counts."""
+        size = self.accumulator.frame.size
+        rows = -(-len(cells) // per_row)
+        width, height = (min(len(cells), per_row) * cell, rows * cell)
+        depth = (np.arange(next(iter(arrays.values()))[0].shape[1]) * -BONE_SPACING)[:, None]  # (B, 1)
+        n_layers = max(e - i for _, i, e in cells)
+        scene = self._scene
+        objects = []
+        t_mesh = time.perf_counter()
+        try:
+            # every figure of the render, layer-major: (layer, cell) pairs, each figure's outlines in place
+            pairs = [(layer, k) for layer in range(n_layers) for k, (_, first, end) in enumerate(cells)
+                     if first + layer < end]
+            index = {v: [] for v in arrays}
+            for layer, k in pairs:
+                view, first, _ = cells[k]
+                index[view].append(first + layer)
+            verts = np.empty((len(pairs),) + (arrays[cells[0][0]][0].shape[1], 2 * OUTLINE_ARC + 2, 3), np.float32)
+            slot = {v: np.array([i for i, (_, k) in enumerate(pairs) if cells[k][0] == v], int) for v in arrays}
+            for view, members in index.items():
+                if members:
+                    a, b, r = arrays[view]
+                    verts[slot[view]] = sg.stadium_vertices(a[members], b[members], r[members], arc=OUTLINE_ARC)
+            k_of = np.array([k for _, k in pairs])
+            x0 = (k_of % per_row) * cell + margin
+            y0 = (k_of // per_row) * cell + margin
+            world = np.empty_like(verts)
+            world[..., 0] = verts[..., 0] + x0[:, None, None]
+            world[..., 1] = depth
+            world[..., 2] = -(verts[..., 1] + y0[:, None, None])
+            layer_of = np.array([layer for layer, _ in pairs])
+            bounds = np.searchsorted(layer_of, np.arange(n_layers + 1))
+            per_polygon = verts.shape[2]
+            for layer in range(n_layers):
+                pts = world[bounds[layer]:bounds[layer + 1]].reshape(-1, 3)
+                faces = np.arange(len(pts)).reshape(-1, per_polygon)
+                obj = _replace_mesh(scene, pts, faces, self._material)
+                obj.location = (0.0, -layer * LAYER_SPACING, 0.0)  # later layers nearer: drawn later
+                objects.append(obj)
+            self.stats.mesh_seconds += time.perf_counter() - t_mesh
+            cam = scene.camera
+            cam.data.ortho_scale = float(width)
+            near = n_layers * LAYER_SPACING + 10.0
+            cam.location = (width / 2, -near, -height / 2)
+            cam.data.clip_start, cam.data.clip_end = 1.0, near + 10.0
+            scene.render.resolution_x, scene.render.resolution_y = int(width), int(height)
+            path = Path(self._tmp.name) / "layers.exr"
+            scene.render.filepath = str(path)
+            t0 = time.perf_counter()
+            with _quiet():
+                bpy.ops.render.render(write_still=True, scene=scene.name)
+            self.stats.render_seconds += time.perf_counter() - t0
+            self.stats.renders += 1
+            pixels = read_exr(path)[..., 0].astype(np.float32)
+        finally:
+            for obj in objects:
+                mesh = obj.data
+                bpy.data.objects.remove(obj)
+                bpy.data.meshes.remove(mesh)
+        if pixels.shape != (height, width):
+            raise SummaryRenderError(f"expected a {width}x{height} render, found {pixels.shape[1]}x{pixels.shape[0]}")
+        counts = np.rint(pixels)
+        self.stats.ambiguous_pixels += int((np.abs(pixels - counts) > 0.05).sum())
+        for k, (view, first, end) in enumerate(cells):
+            r0, c0 = (k // per_row) * cell + margin, (k % per_row) * cell + margin
+            self.accumulator.counts[view] += counts[r0:r0 + size, c0:c0 + size].astype(np.int64)
+            self.stats.figures += end - first
+
+
 def _even(n) -> int:
     return int(n + (n % 2))
 
@@ -347,6 +527,22 @@ def _emission_material():
     emission.inputs["Color"].default_value = (1.0, 1.0, 1.0, 1.0)
     emission.inputs["Strength"].default_value = 1.0
     tree.links.new(emission.outputs["Emission"], out.inputs["Surface"])
+    return mat
+
+
+def _additive_material():
+    """Transparent + emission 1, blended, no transparency overlap: Eevee adds 1 per object and pixel."""
+    mat = _emission_material()
+    tree = mat.node_tree
+    out = next(n for n in tree.nodes if n.type == "OUTPUT_MATERIAL")
+    emission = next(n for n in tree.nodes if n.type == "EMISSION")
+    transparent = tree.nodes.new("ShaderNodeBsdfTransparent")
+    add = tree.nodes.new("ShaderNodeAddShader")
+    tree.links.new(emission.outputs["Emission"], add.inputs[0])
+    tree.links.new(transparent.outputs["BSDF"], add.inputs[1])
+    tree.links.new(add.outputs["Shader"], out.inputs["Surface"])
+    mat.surface_render_method = "BLENDED"
+    mat.use_transparency_overlap = False  # a depth prepass per object: its front surface only
     return mat
 
 
@@ -424,13 +620,15 @@ class _quiet:
 
 # ------------------------------------------------------------------------------------- whole jobs
 def render_summary(clips: Iterable, *, engine: str = "workbench", size: int = 256, step: int = 1,
-                   views=tuple(si.VIEWS), atlas: int = DEFAULT_ATLAS,
+                   views=tuple(si.VIEWS), atlas: int | None = None, method: str | None = None,
+                   layers: int = DEFAULT_LAYERS,
                    log: Callable[[str], None] | None = None) -> tuple[si.SummaryAccumulator, RenderStats]:
     """Summary counts of ``clips`` ((skeleton, motion) pairs or objects with .skeleton/.motion), every
-    ``step``-th frame, rendered by ``engine``."""
+    ``step``-th frame, rendered by ``engine`` (``method``: "atlas" or "layers", default
+    :func:`default_method`; ``atlas``: the render size, default 2048 for atlases, 4096 for layers)."""
     frame = si.Frame(size=size)
     t0 = time.perf_counter()
-    with SummaryRenderer(engine, frame, views, atlas=atlas) as renderer:
+    with SummaryRenderer(engine, frame, views, atlas=atlas, method=method, layers=layers) as renderer:
         for n, clip in enumerate(clips, 1):
             skeleton, motion = (clip.skeleton, clip.motion) if hasattr(clip, "motion") else clip
             renderer.add(skeleton, motion, step)
@@ -442,6 +640,27 @@ def render_summary(clips: Iterable, *, engine: str = "workbench", size: int = 25
     if result.frames == 0:
         raise SummaryRenderError("expected at least one frame to summarise, found none")
     return result, stats
+
+
+def render_summary_sets(clips: Iterable, sets: dict, *, engine: str = "workbench", size: int = 256, step: int = 1,
+                        log: Callable[[str], None] | None = None) -> dict:
+    """{name: SummaryAccumulator} of the clips whose ``trial`` is in each of ``sets`` ({name: trials}), in one
+    pass over ``clips``, rendered by ``engine``; sets without a clip are left out."""
+    frame = si.Frame(size=size)
+    renderers = {}
+    try:
+        for name in sets:
+            renderers[name] = SummaryRenderer(engine, frame)
+        for n, clip in enumerate(clips, 1):
+            for name, members in sets.items():
+                if clip.trial in members:
+                    renderers[name].add(clip.skeleton, clip.motion, step)
+            if log and n % 50 == 0:
+                log(f"summary ({engine}): {n} clips")
+        return {name: r.result() for name, r in renderers.items() if r.accumulator.frames}
+    finally:
+        for r in renderers.values():
+            r.close()
 
 
 def corpus_clips(data_dir, *, subset: str | None = None, trials=None):

@@ -6,6 +6,7 @@ import time
 from pathlib import Path
 
 HELP = "statistics of natural human motion (thesis chapter 4): tables, PNG figures and a Markdown report"
+SUMMARY_ENGINES = ("numpy", "workbench", "eevee", "cycles")
 DEFAULT_DATA = Path(__file__).resolve().parents[2].parent / "shared" / "data" / "cmu"
 
 
@@ -22,8 +23,11 @@ def add_arguments(parser) -> None:
     parser.add_argument("--estimator", choices=("binned", "ksg"), default="binned",
                         help="mutual-information estimator for the synergies (default binned)")
     parser.add_argument("--summary-step", type=int, default=0, metavar="N",
-                        help="also draw summary images (Fig. 4.15-4.16) from every N-th frame with the NumPy "
-                             "rasteriser (0: none; 8 draws the whole corpus in a few minutes)")
+                        help="also draw summary images (Fig. 4.15-4.16) from every N-th frame (0: none; with the "
+                             "NumPy rasteriser 8 draws the whole corpus in a few minutes, with eevee in about two)")
+    parser.add_argument("--summary-engine", choices=SUMMARY_ENGINES, default="numpy",
+                        help="who draws the summary images: the NumPy rasteriser (default) or a Blender render "
+                             "engine (needs the bpy module; eevee stacks many poses per render and is the fastest)")
     parser.add_argument("--summary-size", type=int, default=256, help="summary image size in pixels (default 256)")
     parser.add_argument("--no-comparisons", action="store_true",
                         help="skip the behaviour comparisons and the compression study (faster)")
@@ -63,6 +67,40 @@ def _pose_render():
     return pose_render
 
 
+def _summary_render():
+    """``blender.summary_render``, imported only when a Blender engine draws the summaries; None (said on stderr)
+    without bpy."""
+    try:
+        from ..blender import summary_render
+    except ImportError as exc:
+        if (exc.name or "").split(".")[0] not in ("bpy", "bpy_extras", "mathutils"):
+            raise
+        print("stats: --summary-engine workbench/eevee/cycles renders with Blender: expected its Python module bpy "
+              "(pip install bpy==5.0.1, or run `blender -b -c naturalness stats ...`), found none; "
+              "--summary-engine numpy needs nothing more", file=sys.stderr)
+        return None
+    return summary_render
+
+
+def _blender_summaries(summary_render, args, results, log) -> dict:
+    """The summary sets of ``run_analysis`` (the set, and the behaviours for the whole corpus), rendered."""
+    from ..stats import behaviours
+    from ..stats.analysis import SUMMARY_BEHAVIOURS
+    from ..stats.corpus import iter_clips
+
+    sets = {"all": set(results.trials)}
+    if not args.no_comparisons and args.subset is None:
+        descriptions = behaviours.read_descriptions(args.data)
+        sets.update({b: set(behaviours.select(b, descriptions, results.trials)) for b in SUMMARY_BEHAVIOURS})
+    sets = {name: members for name, members in sets.items() if members}
+    start = time.perf_counter()
+    out = summary_render.render_summary_sets(iter_clips(args.data, results.trials), sets, engine=args.summary_engine,
+                                             size=args.summary_size, step=args.summary_step, log=log)
+    log(f"summary images of {', '.join(out)} rendered by {args.summary_engine} every {args.summary_step} frames "
+        f"({time.perf_counter() - start:.1f} s)")
+    return out
+
+
 def run(args) -> int:
     from ..core.errors import NaturalnessError
     from ..stats import joint_stats
@@ -73,6 +111,11 @@ def run(args) -> int:
     pose_render = _pose_render() if render_poses else None  # before the analysis: fail fast without bpy
     if render_poses and pose_render is None:
         return 1
+    summary_engine = getattr(args, "summary_engine", "numpy")
+    blender_summaries = bool(args.summary_step) and summary_engine != "numpy"
+    summary_render = _summary_render() if blender_summaries else None  # fail fast without bpy
+    if blender_summaries and summary_render is None:
+        return 1
     try:
         if args.out is None and args.json and not render_poses:
             stats = _joint_only(args, trials)  # the table alone: no figures, no report
@@ -82,8 +125,11 @@ def run(args) -> int:
             out = args.out or Path("naturalness-stats")
             start = time.perf_counter()
             results = run_analysis(args.data, args.subset, trials, estimator=args.estimator,
-                                   comparisons=not args.no_comparisons, summary_step=args.summary_step or None,
+                                   comparisons=not args.no_comparisons,
+                                   summary_step=None if blender_summaries else args.summary_step or None,
                                    summary_size=args.summary_size, log=log)
+            if blender_summaries:
+                results.summaries = _blender_summaries(summary_render, args, results, log)
             rendered = []
             if render_poses:
                 images = pose_render.render_pca_poses(results.pca, out, engine=args.engine, size=args.pose_size, log=log)

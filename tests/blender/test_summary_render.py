@@ -7,13 +7,20 @@ import pytest
 import bpy
 from naturalness_addon.blender import cli_command, summary_render as sr
 from naturalness_addon.stats import corpus, summary_images as si
-from naturalness_addon import summary_geometry as sg
+from naturalness_addon import summary_geometry as sg, synth
 
 
 @pytest.fixture(scope="module")
 def clip(cmu_dir):
     c = next(corpus.iter_clips(cmu_dir, ["02_01"]))
     return c.skeleton, c.motion
+
+
+@pytest.fixture(scope="module")
+def walk():
+    """A synthetic walk (the project's own subject and motion, no corpus data): 1 s at 120 Hz."""
+    skeleton = synth.demo_skeleton()
+    return skeleton, synth.walk(skeleton, seconds=1.0)
 
 
 def iou(a, b):
@@ -89,6 +96,49 @@ def test_each_engine_renders_headless(blank, clip, engine):
         assert np.mean(other.counts[view] == workbench.counts[view]) > 0.97
 
 
+def test_layers_count_a_still_poses_overlapping_bones_once(blank, clip, state):
+    """Eevee layers: five copies of one pose stacked in one cell give 0 or 5 everywhere (never more where the
+    figure's own bones overlap), and the silhouette is Workbench's."""
+    skeleton, motion = clip
+    before = state()
+    still = motion.take(np.full(5, 150))
+    result, stats = sr.render_summary([(skeleton, still)], engine="eevee", size=128)
+    assert stats.renders == 1 and stats.figures == 10 and stats.ambiguous_pixels == 0
+    workbench, _ = sr.render_summary([(skeleton, motion.take([150]))], size=128)
+    for view in si.VIEWS:
+        counts = result.counts[view]
+        assert set(np.unique(counts)) == {0, 5}
+        assert iou(counts, workbench.counts[view]) > 0.98
+    assert state() == before
+
+
+def test_layers_equal_the_numpy_rasteriser_on_a_synthetic_walk(blank, walk):
+    """The fast path (many poses stacked per render) against the NumPy reference and Workbench's atlases,
+    on 120 poses at 128 pixels. Against NumPy, counts differ by less than 1% of their mass (boundary pixels:
+    each bone is a polygon of 16 edges around its capsule; a pixel centre on a still outline differs in
+    every pose); against Workbench's atlases of the same polygons, by less than 0.1%; splitting into many
+    renders changes next to nothing."""
+    skeleton, motion = walk
+    result, stats = sr.render_summary([(skeleton, motion)], engine="eevee", size=128, atlas=512, layers=6)
+    assert result.frames == 120 and stats.renders >= 3 and stats.ambiguous_pixels == 0
+    reference = si.SummaryAccumulator(si.Frame(size=128))
+    reference.add(skeleton, motion)
+    one, one_stats = sr.render_summary([(skeleton, motion)], engine="eevee", size=128)
+    workbench, _ = sr.render_summary([(skeleton, motion)], engine="workbench", size=128)
+    assert one_stats.renders == 1
+    for view in si.VIEWS:
+        ours, theirs = result.counts[view], reference.counts[view]
+        # in 1 render or in many, at other places of the canvas: the same but for a rare pixel whose centre
+        # lies on an outline (the rasteriser's rounding of positions differs with the cell's place)
+        split = np.abs(ours - one.counts[view])
+        assert split.max() <= 1 and np.mean(split > 0) < 0.001
+        assert np.abs(ours - theirs).sum() < 0.01 * theirs.sum()
+        assert ours.max() == theirs.max() == 120
+        assert iou(ours, theirs) > 0.99
+        assert np.abs(ours - workbench.counts[view]).sum() < 0.001 * theirs.sum()
+        np.testing.assert_allclose(result.mean(view), ours / 120)
+
+
 def test_bad_requests_are_refused(blank, clip):
     skeleton, motion = clip
     with pytest.raises(sr.SummaryRenderError, match="engine"):
@@ -97,6 +147,12 @@ def test_bad_requests_are_refused(blank, clip):
         sr.render_summary([], size=64)
     with pytest.raises(sr.SummaryRenderError, match="step"):
         sr.render_summary([(skeleton, motion)], size=64, step=0)
+    with pytest.raises(sr.SummaryRenderError, match="expected engine 'eevee'.*found 'workbench'"):
+        sr.SummaryRenderer("workbench", method="layers")
+    with pytest.raises(sr.SummaryRenderError, match="method"):
+        sr.SummaryRenderer("eevee", method="stacked")
+    with pytest.raises(sr.SummaryRenderError, match="layers"):
+        sr.SummaryRenderer("eevee", layers=5000)
     assert not [s for s in bpy.data.scenes if sr.TAG in s]
 
 
@@ -208,4 +264,24 @@ def test_cli_summary_of_the_actions_in_a_blend_file(blank, tmp_path, cmu_dir, ca
     assert summary_ops.main([str(blend), "summary", "--action", "--size", "64", "--step", "10",
                              "--out", str(out)]) == 0
     assert capsys.readouterr().out.split() == [str(out / f"summary_actions_{v}.png") for v in si.VIEWS]
+    assert not [s for s in bpy.data.scenes if sr.TAG in s]
+
+
+def test_stats_command_draws_the_summaries_with_eevee(blank, tmp_path, cmu_dir, capsys):
+    """`-c naturalness stats --summary-engine eevee` (the hook blender -b calls): the summary PNGs and means,
+    counted by Eevee's stacked layers, close to the NumPy rasteriser's."""
+    out = tmp_path / "stats"
+    assert cli_command.execute(["stats", "--data", str(cmu_dir), "--trials", "02_01", "--out", str(out),
+                                "--no-comparisons", "--summary-step", "8", "--summary-size", "80",
+                                "--summary-engine", "eevee"]) == 0
+    assert "rendered by eevee every 8 frames" in capsys.readouterr().err
+    for view in si.VIEWS:
+        assert (out / f"summary_all_{view}.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    reference = si.SummaryAccumulator(si.Frame(size=80))
+    skeleton, motion = next((c.skeleton, c.motion) for c in corpus.iter_clips(cmu_dir, ["02_01"]))
+    reference.add(skeleton, motion, 8)
+    with np.load(out / "summary_means.npz", allow_pickle=False) as means:
+        for view in si.VIEWS:
+            ours, theirs = means[f"all_{view}"], reference.mean(view)
+            assert np.abs(ours - theirs).sum() < 0.02 * theirs.sum() and iou(ours, theirs) > 0.97
     assert not [s for s in bpy.data.scenes if sr.TAG in s]
