@@ -1,16 +1,20 @@
 """Summary images (thesis §4.5): Blender renders beside the pure NumPy rasteriser, same poses, same run.
 
-- blender: ``blender.summary_render`` (exact binary silhouettes, one cell per pose and view in atlases of
-  2048 pixels, one render per atlas; Workbench unless --engine says otherwise).
+- blender: ``blender.summary_render``. Eevee (``--engine``, the default for the corpus): poses stacked in
+  cells of a 4096-pixel render, one object per layer, each counted once per pixel by Eevee's per-object
+  depth prepass, up to 49 cells x 512 layers per render. Workbench (``--clip-engines``): exact binary
+  silhouettes, three per cell of 2048-pixel atlases.
 - numpy: ``stats.summary_images.SummaryAccumulator`` (the stats engineer's capsule rasteriser).
 
-Two jobs: a clip (CMU 02_01, 343 frames, every frame, front and side) and the whole corpus (353 clips,
-516k frames at 120 Hz) every --step-th frame. The corpus is parsed once (timed on its own: both methods
-need it) and each method's time is its own plus the parse. Each row also gives the agreement of the two
-images (IoU of the supports, correlation of log densities). ``--compare-step N`` also rasterises the
-corpus with NumPy every N-th frame at 128 pixels, to say how the subsampling changes the image.
+Two jobs: a clip (CMU 02_01, 343 frames, every frame, front and side; each of --clip-engines) and the whole
+corpus (353 clips, 516k frames at 120 Hz) every --step-th frame (default 16, 7.5 Hz). The corpus is parsed
+once (timed on its own: both methods need it) and each method's time is its own plus the parse. Each
+Blender row is followed by its agreement with the NumPy image (IoU of the supports, correlation of log
+densities, L1: the share of the count mass that differs). ``--compare-step N`` also
+rasterises the corpus with NumPy every N-th frame at 128 pixels, to say how the subsampling changes the image.
 
-``python -m bench summary_images [--size 512] [--step 96] [--engine workbench] [--skip-numpy]``
+``python -m bench summary_images [--size 512] [--step 16] [--engine eevee] [--clip-engines workbench,eevee]
+[--skip-numpy]``
 """
 from __future__ import annotations
 
@@ -31,6 +35,11 @@ def agreement(a, b) -> tuple[float, float]:
     both = (a > 0) & (b > 0)
     corr = np.corrcoef(np.log(a[both]), np.log(b[both]))[0, 1] if both.sum() > 2 else float("nan")
     return float(both.sum() / union) if union else 1.0, float(corr)
+
+
+def l1(a, b) -> float:
+    """Sum of |a - b| over the sum of b: the share of the count mass that differs."""
+    return float(np.abs(a - b).sum() / max(b.sum(), 1))
 
 
 def _numpy(clips, size, step):
@@ -55,19 +64,27 @@ def _row(name, poses, seconds, extra=""):
     print(f"  {name:<34} {poses:>7} poses {seconds:>8.1f} s {rate:>8.0f} poses/s  {extra}", flush=True)
 
 
-def _job(title, clips, size, step, engine, skip_numpy, parse_seconds=0.0):
+def _job(title, clips, size, step, engines, skip_numpy, parse_seconds=0.0):
     print(f"{title}: {size}x{size}, every {step} frame(s), front and side" +
           (f" (+ {parse_seconds:.1f} s parsing in each total)" if parse_seconds else ""), flush=True)
-    result, stats = _blender(clips, size, step, engine)
-    _row(f"blender {engine} ({stats.renders} renders)", result.frames, stats.seconds + parse_seconds,
-         f"rendering {stats.render_seconds:.1f} s, {stats.figures / max(stats.renders, 1):.0f} silhouettes/render, "
-         f"{stats.ambiguous_pixels} ambiguous pixels")
+    reference = None
     if not skip_numpy:
         reference, seconds = _numpy(clips, size, step)
-        agree = " ".join(f"{v}: IoU {i:.4f} corr {c:.4f}" for v in reference.views
-                         for i, c in [agreement(result.counts[v], reference.counts[v])])
-        _row("numpy rasteriser (peer)", reference.frames, seconds + parse_seconds, agree)
-    return result
+        _row("numpy rasteriser (peer)", reference.frames, seconds + parse_seconds)
+    results = []
+    for engine in engines:
+        result, stats = _blender(clips, size, step, engine)
+        how = "stacked layers" if engine == "eevee" else "atlases"
+        _row(f"blender {engine} ({stats.renders} renders)", result.frames, stats.seconds + parse_seconds,
+             f"{how}: rendering {stats.render_seconds:.1f} s, " +
+             (f"meshes {stats.mesh_seconds:.1f} s, " if stats.mesh_seconds else "") +
+             f"{stats.figures / max(stats.renders, 1):.0f} silhouettes/render, {stats.ambiguous_pixels} ambiguous pixels")
+        if reference is not None:
+            print("    vs numpy: " + "; ".join(
+                f"{v} IoU {i:.4f}, log corr {c:.4f}, L1 {l1(result.counts[v], reference.counts[v]):.4f}"
+                for v in reference.views for i, c in [agreement(result.counts[v], reference.counts[v])]), flush=True)
+        results.append(result)
+    return results[0]
 
 
 def _subsampling(clips, step, compare_step):
@@ -87,9 +104,11 @@ def _subsampling(clips, step, compare_step):
 def main(argv) -> int:
     p = argparse.ArgumentParser(prog="python -m bench summary_images")
     p.add_argument("--size", type=int, default=512)
-    p.add_argument("--step", type=int, default=96, help="corpus frame step (default 96: the whole corpus in under 2 minutes here)")
+    p.add_argument("--step", type=int, default=16,
+                   help="corpus frame step (default 16, 7.5 Hz: the whole corpus in about 2 minutes here with eevee)")
     p.add_argument("--clip-step", type=int, default=1)
-    p.add_argument("--engine", default="workbench", choices=("workbench", "eevee", "cycles"))
+    p.add_argument("--engine", default="eevee", choices=("workbench", "eevee", "cycles"), help="for the corpus")
+    p.add_argument("--clip-engines", default="workbench,eevee", help="comma-separated engines for the clip")
     p.add_argument("--skip-numpy", action="store_true", help="leave out the NumPy peer (it is slow on the corpus)")
     p.add_argument("--skip-corpus", action="store_true")
     p.add_argument("--compare-step", type=int, default=0, help="also measure the subsampling's effect (NumPy)")
@@ -102,16 +121,20 @@ def main(argv) -> int:
     from naturalness_addon.blender.summary_render import write_summary_images
 
     clip = list(corpus.iter_clips(CMU, [CLIP]))
-    result = _job(f"clip {CLIP} ({clip[0].motion.n_frames} frames)", clip, args.size, args.clip_step, args.engine, False)
+    engines = [e.strip() for e in args.clip_engines.split(",") if e.strip()]
+    unknown = [e for e in engines if e not in ("workbench", "eevee", "cycles")]
+    if unknown or not engines:
+        p.error(f"expected --clip-engines among workbench, eevee, cycles, found {args.clip_engines!r}")
+    result = _job(f"clip {CLIP} ({clip[0].motion.n_frames} frames)", clip, args.size, args.clip_step, engines, False)
     if args.out:
-        write_summary_images(result, args.out, f"{CLIP}_{args.engine}")
+        write_summary_images(result, args.out, f"{CLIP}_{engines[0]}")
     if args.skip_corpus:
         return 0
     t = time.perf_counter()
     clips = list(corpus.iter_clips(CMU))
     parse = time.perf_counter() - t
     frames = sum(c.motion.n_frames for c in clips)
-    result = _job(f"corpus ({len(clips)} clips, {frames} frames)", clips, args.size, args.step, args.engine,
+    result = _job(f"corpus ({len(clips)} clips, {frames} frames)", clips, args.size, args.step, [args.engine],
                   args.skip_numpy, parse)
     if args.out:
         write_summary_images(result, args.out, f"all_step{args.step}_{args.engine}")

@@ -551,9 +551,10 @@ def _replace_mesh(scene, verts: np.ndarray, polygons: np.ndarray, material):
     mesh = bpy.data.meshes.new("Naturalness Summary figures")
     mesh[TAG] = True
     mesh.vertices.add(len(verts))
-    mesh.vertices.foreach_set("co", np.ascontiguousarray(verts, np.float32).ravel())
+    # the generic attributes take a buffer at once (vertices' "co" and loops' "vertex_index" go item by item)
+    mesh.attributes["position"].data.foreach_set("vector", np.ascontiguousarray(verts, np.float32).ravel())
     mesh.loops.add(polygons.size)
-    mesh.loops.foreach_set("vertex_index", np.ascontiguousarray(polygons, np.int32).ravel())
+    mesh.attributes[".corner_vert"].data.foreach_set("value", np.ascontiguousarray(polygons, np.int32).ravel())
     mesh.polygons.add(len(polygons))
     mesh.polygons.foreach_set("loop_start", np.arange(0, polygons.size, polygons.shape[1], dtype=np.int32))
     mesh.update()
