@@ -26,8 +26,13 @@ subjects: the clip term ``(s_i - val_clip_mean_i) / val_clip_std_i`` and the sel
 ``(r_i - selfref_mean_i) / selfref_std_i``, where ``r_i`` is the member's worst window minus its median window
 on the same clip (windows normalised with ``window_mean``/``window_std``). The member's combined score is the
 minimum of the two terms, and the clip's score is the minimum over members as before. A clip with fewer than
-two windows has no self-referenced term: its members use the clip term alone. Windows, the per-frame curve
-and the window threshold are the same under both rules.
+two windows has no self-referenced term: its members use the clip term alone. ``"val-z"`` (the rule of the
+methods with dynamics members) is the clip term alone. Windows, the per-frame curve and the window
+threshold are the same under every rule.
+
+Dynamics members (``models.window_gaussian``, groups ``"<joint>.dynamics"`` and the foot contact groups)
+score windows only: their clip score ``s_i`` is their worst window's log density, normalised like the rest.
+A ``"composite"`` method (``METHODS``) holds the members of other methods, each with its own statistics.
 
 A method file is one ``.npz`` written atomically and read with ``allow_pickle=False``: a ``header`` array
 holding UTF-8 JSON (schema name and version, method, members and their statistics, thresholds, windows,
@@ -55,7 +60,7 @@ SCHEMA = "naturalness.method"
 SCHEMA_VERSION = 1
 MAX_METHOD_FILE_BYTES = 256 * 2**20
 
-#: The seven methods of Table 3.1: model kind and feature groups.
+#: The seven methods of Table 3.1 and ours: model kind and feature groups.
 METHODS: dict[str, tuple[str, tuple[str, ...]]] = {
     "naive_bayes": ("naive_bayes", (fgroups.ALL,)),
     "mog": ("mog", (fgroups.ALL,)),
@@ -64,6 +69,10 @@ METHODS: dict[str, tuple[str, tuple[str, ...]]] = {
     "ens-hmm": ("hmm", GROUPS),
     "slds": ("slds", (fgroups.ALL,)),
     "ens-slds": ("slds", GROUPS),
+    # beyond the thesis: window statistics of each joint's dynamics and of each foot's contacts
+    "dynamics": ("window_gaussian", fgroups.DYNAMICS_GROUPS + fgroups.CONTACT_GROUPS),
+    # the members of other methods together ("composite": the groups name those methods)
+    "hybrid": ("composite", ("ens-slds", "dynamics")),
 }
 #: Model kinds whose groups are reduced with PCA first (thesis §3.2).
 PCA_KINDS = ("hmm", "slds")
@@ -71,7 +80,7 @@ DEFAULT_WINDOW_LENGTH = 60  # rows at 30 Hz: 2 s
 DEFAULT_WINDOW_STEP = 15
 TRIM = 0.05
 #: Score rules (module docstring); files without a ``combination`` are "thesis".
-COMBINATIONS = ("thesis", "selfref")
+COMBINATIONS = ("thesis", "selfref", "val-z")
 #: The per-member statistics the "selfref" rule needs.
 SELFREF_FIELDS = ("val_clip_mean", "val_clip_std", "selfref_mean", "selfref_std")
 
@@ -161,6 +170,20 @@ class Member:
         x = fgroups.select(rows, self.group)
         return self.pca.transform(x) if self.pca is not None else x
 
+    def inputs(self, features: ClipFeatures, segment: int) -> np.ndarray:
+        """The member's input rows for one segment of a clip's features."""
+        if fgroups.is_contact(self.group):
+            if len(features.contacts) != len(features.segments):
+                raise NaturalnessError(f"member {self.group!r} needs the clip's foot contact rows, found features "
+                                       "without them (compute them with features.quaternion_features.clip_features)")
+            return features.contacts[segment][:, list(fgroups.CONTACT_COLUMNS[self.group])]
+        return self.project(features.segments[segment])
+
+    @property
+    def windows_only(self) -> bool:
+        """True for members that score windows, not frames: their clip score is their worst window."""
+        return bool(getattr(self.model, "WINDOWS_ONLY", False))
+
     @property
     def min_frames(self) -> int:
         return int(getattr(self.model, "MIN_FRAMES", 1))
@@ -220,6 +243,7 @@ class Method:
     def raw_scores(self, features: ClipFeatures, *, windows: bool = True) -> RawScores:
         """Each member's eq. 3.1 score of the whole clip and of each window (before normalisation)."""
         length, step = self.window_length, self.window_step
+        windows = windows or any(m.windows_only for m in self.members)  # their clip score is a window's
         usable = [i for i, seg in enumerate(features.segments)
                   if len(seg) >= max(m.min_frames for m in self.members)]
         n_rows = int(sum(len(features.segments[i]) for i in usable))
@@ -238,7 +262,7 @@ class Method:
         totals = np.zeros(len(self.members))
         columns = []
         for s in usable:
-            inputs = [m.project(features.segments[s]) for m in self.members]
+            inputs = [m.inputs(features, s) for m in self.members]
             # the members' recursions run as one batch per state count (models.forward)
             totals += [float(ll.sum()) for ll in frame_log_likelihood_many(models, inputs)]
             if windows and len(inputs[0]) >= length:
@@ -249,6 +273,9 @@ class Method:
                     columns.append(np.stack(score_windows_many(models, tail, length, length)))
         clip = totals / n_rows
         win = np.concatenate(columns, axis=1) if columns else np.zeros((len(self.members), 0))
+        only = [i for i, m in enumerate(self.members) if m.windows_only]
+        if only and win.shape[1]:
+            clip[only] = win[only].min(axis=1)
         return RawScores(clip=clip, windows=win, window_spans=spans, n_rows=n_rows)
 
     def normalise(self, raw: RawScores) -> tuple[np.ndarray, np.ndarray]:
@@ -272,7 +299,7 @@ class Method:
         z_clip, z_windows = self.normalise(raw)
         if self.combination == "thesis":
             return z_clip, z_windows
-        if self.combination != "selfref":
+        if self.combination not in ("selfref", "val-z"):
             raise NaturalnessError(f"expected a combination among {', '.join(COMBINATIONS)}, found {self.combination!r}")
         missing = [f for f in SELFREF_FIELDS if any(getattr(m, f) is None for m in self.members)]
         if missing:
@@ -281,7 +308,7 @@ class Method:
         vm = np.array([m.val_clip_mean for m in self.members])
         vs = np.array([m.val_clip_std for m in self.members])
         combined = (raw.clip - vm) / vs
-        r = self.self_referenced(raw)
+        r = self.self_referenced(raw) if self.combination == "selfref" else None
         if r is not None:
             rm = np.array([m.selfref_mean for m in self.members])
             rs = np.array([m.selfref_std for m in self.members])
@@ -417,7 +444,7 @@ def method_from_arrays(arrays: dict, source: str = "<arrays>") -> Method:
         raise MethodFileError(f"{source}: expected a non-empty list of members in the header, found {entries!r}")
     for i, entry in enumerate(entries):
         group = entry.get("group")
-        if group not in fgroups.COLUMNS:
+        if group not in fgroups.COLUMNS and not fgroups.is_contact(group):
             raise MethodFileError(f"{source}: expected member {i}'s group among the feature groups, found {group!r}")
         model_arrays = {k[len(f"m{i}.model."):]: v for k, v in arrays.items() if k.startswith(f"m{i}.model.")}
         pca_arrays = {k[len(f"m{i}.pca."):]: v for k, v in arrays.items() if k.startswith(f"m{i}.pca.")}
@@ -425,7 +452,7 @@ def method_from_arrays(arrays: dict, source: str = "<arrays>") -> Method:
             raise MethodFileError(f"{source}: expected arrays m{i}.model.* for member {i} ({group}), found none")
         model = load_model(model_arrays)
         pca = PCA.from_arrays(pca_arrays) if pca_arrays else None
-        width = len(fgroups.COLUMNS[group])
+        width = fgroups.width(group)
         if pca is not None and pca.mean.shape[0] != width:
             raise MethodFileError(f"{source}: expected member {i}'s PCA over {width} features, found {pca.mean.shape[0]}")
         expected = pca.n_components if pca is not None else width
@@ -448,7 +475,7 @@ def method_from_arrays(arrays: dict, source: str = "<arrays>") -> Method:
     combination = header.get("combination", "thesis")  # older files: the thesis rule
     if combination not in COMBINATIONS:
         raise MethodFileError(f"{source}: expected a combination among {', '.join(COMBINATIONS)}, found {combination!r}")
-    if combination == "selfref":
+    if combination in ("selfref", "val-z"):
         missing = [f for f in SELFREF_FIELDS if any(getattr(m, f) is None for m in members)]
         if missing:
             raise MethodFileError(f"{source}: expected {', '.join(missing)} on every member for the selfref rule, "

@@ -1,6 +1,6 @@
 """Scoring clips with a trained method: the pure Python API the CLI and the Blender layer share.
 
-    method = load_method("ens-hmm")                     # models/ens-hmm.npz beside the add-on
+    method = load_method("hybrid")                      # models/hybrid.npz beside the add-on
     result = score_motion(method, skeleton, motion)     # a ScoreResult
     result.natural, result.flagged_bones, result.windows, result.curve
 
@@ -18,7 +18,8 @@ from . import ensemble
 from .core.errors import NaturalnessError
 from .features.quaternion_features import check_cmu_motion, clip_features
 
-DEFAULT_METHOD = "ens-hmm"
+#: The best method on the accuracy suite (docs/accuracy-notes.md): ens-slds members + dynamics members.
+DEFAULT_METHOD = "hybrid"
 #: Where the shipped model files live: <repository or extension root>/models, unless overridden.
 MODELS_ENV = "NATURALNESS_MODELS"
 

@@ -47,6 +47,8 @@ PROFILES: dict[str, dict[str, tuple[int, int]]] = {
     "default": {"naive_bayes": (300, 300), "mog": (500, 20), "hmm": (180, 60), "slds": (50, 5)},
     "quick": {"naive_bayes": (50, 50), "mog": (4, 3), "hmm": (4, 3), "slds": (2, 2)},
 }
+for _profile in PROFILES.values():
+    _profile["window_gaussian"] = (1, 1)  # one Gaussian per member: nothing to size
 
 
 # ------------------------------------------------------------------------------------------------ data
@@ -209,7 +211,12 @@ def validation_items(loaded: list[LoadedClip], reference, seed: int) -> list[Val
 
 
 # ------------------------------------------------------------------------------------------ fitting
-def make_estimator(kind: str, n_components: int, seed: int):
+def make_estimator(kind: str, n_components: int, seed: int, group: str = "", window=(60, 15)):
+    if kind == "window_gaussian":
+        from .models.window_gaussian import WindowGaussian
+
+        return WindowGaussian(statistic="contact" if fgroups.is_contact(group) else "joint",
+                              window_length=window[0], window_step=window[1])
     if kind == "naive_bayes":
         from .models.naive_bayes import NaiveBayes
 
@@ -249,17 +256,24 @@ def fit_method(name: str, train_features: list[qf.ClipFeatures], reference, *, p
     from .models.parallel import fit_many
 
     kind, method_groups = ensemble.METHODS[name]
+    if kind == "composite":
+        parts = [fit_method(part, train_features, reference, profile=profile, seed=seed, jobs=jobs,
+                            progress=progress, window_length=window_length, window_step=window_step)
+                 for part in method_groups]
+        return compose(name, parts)
     single, per_group = PROFILES[profile][kind]
-    segments = [seg for f in train_features for seg in f.segments]
+    segments = [(f, s) for f in train_features for s in range(len(f.segments))]
     estimators, datasets, pcas = [], [], []
     for i, group in enumerate(method_groups):
-        x = [fgroups.select(seg, group) for seg in segments]
+        probe = ensemble.Member(group=group, model=None)
+        x = [probe.inputs(f, s) for f, s in segments]
         pca = None
         if kind in ensemble.PCA_KINDS:
             variance = FULL_BODY_VARIANCE if fgroups.group_level(group) == 2 else GROUP_VARIANCE
             pca = PCA.fit(np.concatenate(x), variance)
             x = [pca.transform(s) for s in x]
-        estimator = make_estimator(kind, single if len(method_groups) == 1 else per_group, seed + i)
+        estimator = make_estimator(kind, single if len(method_groups) == 1 else per_group, seed + i, group,
+                                   (window_length, window_step))
         min_frames = int(getattr(estimator, "MIN_FRAMES", 1))
         datasets.append([s for s in x if len(s) >= min_frames])
         estimators.append(estimator)
@@ -286,8 +300,30 @@ def fit_method(name: str, train_features: list[qf.ClipFeatures], reference, *, p
     return method
 
 
+def compose(name: str, parts: list[ensemble.Method]) -> ensemble.Method:
+    """One method holding the members of ``parts`` (fitted and normalised on the same training data, with
+    the same reference and windows). Each member keeps its own normalisation; thresholds and the score
+    rule's validation statistics must be set afterwards (``set_combination``, ``set_thresholds``)."""
+    first = parts[0]
+    for part in parts[1:]:
+        if not np.allclose(part.reference, first.reference) or \
+                (part.window_length, part.window_step) != (first.window_length, first.window_step):
+            raise NaturalnessError(f"expected the parts of {name!r} to share reference orientations and windows, "
+                                   f"found {first.name!r} and {part.name!r} differing")
+    method = ensemble.Method(name=name, members=[m for p in parts for m in p.members], reference=first.reference,
+                             window_length=first.window_length, window_step=first.window_step)
+    method.info.update({"kind": "composite", "parts": [p.name for p in parts],
+                        "part_info": {p.name: {k: v for k, v in p.info.items() if k not in ("validation", "train_clips")}
+                                      for p in parts}})
+    return method
+
+
 def default_combination(name: str) -> str:
-    """The score rule a method ships with: "selfref" for the ensembles, "thesis" for single models."""
+    """The score rule a method ships with: "val-z" for methods with dynamics members, "selfref" for the
+    other ensembles, "thesis" for single models (docs/accuracy-notes.md)."""
+    kind = ensemble.METHODS[name][0]
+    if kind in ("window_gaussian", "composite"):
+        return "val-z"
     return "selfref" if len(ensemble.METHODS[name][1]) > 1 else "thesis"
 
 
@@ -296,7 +332,7 @@ def set_combination(method: ensemble.Method, items: list[ValidationItem], combin
     validation items (never test clips). Thresholds must be recomputed afterwards (``set_thresholds``)."""
     if combination not in ensemble.COMBINATIONS:
         raise NaturalnessError(f"expected a combination among {', '.join(ensemble.COMBINATIONS)}, found {combination!r}")
-    if combination == "selfref":
+    if combination in ("selfref", "val-z"):
         raws = []
         for item in items:
             if item.kind != "natural":
@@ -397,10 +433,19 @@ def train(data_dir, methods, out_dir, *, jobs: int = -1, profile: str = "default
              "validation_frames_30hz": int(sum(i.features.n_rows for i in val_items if i.kind == "natural")),
              "test_clips": len(parts["test"])}
     written = {}
+    fitted: dict[str, ensemble.Method] = {}
     for name in methods:
         t0 = time.time()
-        method = fit_method(name, train_features, reference, profile=profile, seed=seed, jobs=jobs,
-                            progress=progress)
+        kind, components = ensemble.METHODS[name]
+        if kind == "composite":
+            # parts trained in this run, or already in out_dir from the same data, split and profile, are reused
+            method = compose(name, [fitted.get(p) or _reusable(out_dir, p, reference, split, profile, log) or
+                                    fit_method(p, train_features, reference, profile=profile, seed=seed, jobs=jobs,
+                                               progress=progress) for p in components])
+        else:
+            method = fit_method(name, train_features, reference, profile=profile, seed=seed, jobs=jobs,
+                                progress=progress)
+        fitted[name] = method
         set_combination(method, val_items, default_combination(name))
         results = set_thresholds(method, val_items, progress)
         method.info.update({"split": split, "split_seed": seed, "sizes": sizes,
@@ -414,6 +459,22 @@ def train(data_dir, methods, out_dir, *, jobs: int = -1, profile: str = "default
             f"{time.time() - t0:.0f} s -> {path} ({path.stat().st_size / 1e6:.2f} MB)")
     log(f"done in {time.time() - started:.0f} s")
     return written
+
+
+def _reusable(out_dir, name: str, reference, split, profile: str, log) -> ensemble.Method | None:
+    """``out_dir/<name>.npz`` if it was trained on the same split and profile with the same reference."""
+    path = ensemble.method_path(out_dir, name)
+    if not path.is_file():
+        return None
+    try:
+        method = ensemble.load(path)
+    except ensemble.MethodFileError:
+        return None
+    same = (method.info.get("split") == split and method.info.get("profile") == profile
+            and np.allclose(method.reference, reference))
+    if same:
+        log(f"reusing the members of {path} (same split, profile and reference)")
+    return method if same else None
 
 
 def rethreshold(models_dir, data_dir, methods, *, seed: int | None = None, log=None,
@@ -478,7 +539,11 @@ def model_card(models_dir) -> str:
         kind = m.info.get("kind")
         thesis = PROFILES["thesis"].get(kind, (None, None))[0 if len(m.members) == 1 else 1]
         label = "thesis" if size == thesis else f"{m.info.get('profile')}; thesis {thesis}"
-        pca = "yes" if m.members[0].pca is not None else "no"
+        if kind == "window_gaussian":
+            size, label = "one Gaussian", "ours"
+        elif kind == "composite":
+            size, label = " + ".join(m.info.get("parts", [])), "their own"
+        pca = "yes" if any(x.pca is not None for x in m.members) else "no"
         mb = ensemble.method_path(models_dir, m.name).stat().st_size / 1e6
         lines.append(f"| {m.name} | {len(m.members)} | {size} ({label}) | {pca} | {m.n_parameters:,} | "
                      f"{mb:.2f} | {m.combination} | {m.threshold:.3f} | {m.window_threshold:.3f} | {m.info.get('training_seconds')} |")
@@ -487,6 +552,9 @@ def model_card(models_dir) -> str:
         "(naive Bayes). The single methods' one model over all 151 features is the thesis's \"full body\" model;",
         "every ensemble member (the 72-D full-body pose member included) has the per-group size. Parameter",
         "counts include transition matrices and PCA bases (the thesis's counts seem to leave transitions out).",
+        "Beyond the thesis: `dynamics` holds one full-covariance Gaussian per joint over five window statistics",
+        "of its motion texture and one per foot over its sliding speed while planted (`models.window_gaussian`);",
+        "`hybrid` holds the members of `ens-slds` and `dynamics` (each with its own normalisation), the default.",
         "Thesis sizes (`--profile thesis`): MoG 500 spherical components, HMM 180 states full body / 60 per group,",
         "SLDS 50 switching states full body / 5 per group, naive Bayes 300 buckets. `--profile default` is what",
         "ships where the thesis's sizes did not fit the 2-core machine this was trained on; the table says which:",

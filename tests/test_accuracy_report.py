@@ -310,8 +310,11 @@ def test_paired_same_and_member_shares(scored):
 def test_every_thesis_method_has_a_row(scored):
     _, _, _, _, paths = scored
     table = paths["markdown"].read_text().split("## Per defect kind")[0]
-    for label in report.METHOD_LABELS.values():
+    thesis = [label for label in report.METHOD_LABELS.values() if label in report.THESIS_TABLE_3_1]
+    assert len(thesis) == 7
+    for label in thesis:
         assert f"| {label} | thesis |" in table
     assert "| SLDS | ours |" in table and "not run (not trained or not asked for)" in table
-    order = [table.index(f"| {label} | thesis |") for label in report.METHOD_LABELS.values()]
+    assert "| Dynamics (ours) | ours |" in table  # ours beyond the thesis: a row, no thesis row beneath
+    order = [table.index(f"| {label} | thesis |") for label in thesis]
     assert order == sorted(order)  # Table 3.1's order

@@ -55,9 +55,10 @@ def test_natural_clip_exits_0_with_every_field(clips):
     assert len(lines) == 1
     result = lines[0]
     assert FIELDS <= set(result)
-    assert result["clip"] == str(clips["natural"]) and result["method"] == "ens-hmm"
+    assert result["clip"] == str(clips["natural"]) and result["method"] == "hybrid"  # the default
     assert result["natural"] is True and result["score"] >= result["threshold"]
-    assert len(result["models"]) == 26 and min(result["models"].values()) == pytest.approx(result["score"])
+    # the 26 ens-slds members, 18 joint dynamics and 2 foot contacts
+    assert len(result["models"]) == 46 and min(result["models"].values()) == pytest.approx(result["score"])
     assert isinstance(result["flagged_bones"], list) and isinstance(result["windows"], list)
 
 

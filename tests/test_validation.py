@@ -85,7 +85,8 @@ def test_inputs_that_are_not_clips_folders_or_blends_are_refused(tmp_path):
 
 def _cli(*args, cwd):
     env = dict(os.environ, PYTHONPATH=str(REPO))
-    return subprocess.run([sys.executable, "-m", "naturalness_addon", "validate", *map(str, args)],
+    # the tiny models folder holds ens-hmm only
+    return subprocess.run([sys.executable, "-m", "naturalness_addon", "validate", "--method", "ens-hmm", *map(str, args)],
                           capture_output=True, text=True, cwd=cwd, env=env, timeout=300)
 
 

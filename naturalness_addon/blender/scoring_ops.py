@@ -15,6 +15,9 @@ import bpy
 from bpy.props import BoolProperty, EnumProperty, FloatProperty, IntProperty, PointerProperty, StringProperty
 
 METHOD_ITEMS = (
+    ("hybrid", "Ensemble SLDS + Dynamics", "The thesis's 26 SLDS with our 18 joint-dynamics and 2 foot-contact "
+     "models: the most accurate (it also flags procedural or keyframed motion as too smooth)"),
+    ("dynamics", "Dynamics", "18 joint-dynamics and 2 foot-contact models: motion texture, sliding feet"),
     ("ens-hmm", "Ensemble HMM", "26 hidden Markov models, one per feature group (the thesis's best)"),
     ("ens-mog", "Ensemble MoG", "26 mixtures of Gaussians"),
     ("ens-slds", "Ensemble SLDS", "26 switching linear dynamic systems"),
@@ -45,7 +48,7 @@ def _fail(operator, exc: Exception) -> set:
 
 
 class NaturalnessScoringSettings(bpy.types.PropertyGroup):
-    method: EnumProperty(name="Method", items=METHOD_ITEMS, default="ens-hmm")
+    method: EnumProperty(name="Method", items=METHOD_ITEMS, default="hybrid")
     model_source: EnumProperty(name="Models", items=MODEL_SOURCE_ITEMS, default="SHIPPED")
     user_models_dir: StringProperty(name="Model Folder", subtype="DIR_PATH",
                                     description="Folder of trained model files (<method>.npz)")
@@ -108,7 +111,7 @@ class _Progress:
             self.wm.progress_end()
 
 
-def score_action(context, obj, action=None, *, method_name: str = "ens-hmm", models_folder=None, progress=None):
+def score_action(context, obj, action=None, *, method_name: str = "hybrid", models_folder=None, progress=None):
     """Score ``action`` (default: the active one) of armature ``obj`` and show the result: stored on the
     action, bones coloured, markers and the per-frame curve. Returns the ``scoring.ScoreResult``."""
     from .. import scoring

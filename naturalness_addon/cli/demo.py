@@ -16,7 +16,10 @@ HELP = "make a walk and a broken copy, score both, colour and render the offendi
 
 def add_arguments(parser):
     parser.add_argument("--out", default="out/demo", help="output folder (default: out/demo)")
-    parser.add_argument("--method", default="ens-hmm", help="scoring method (default: ens-hmm)")
+    parser.add_argument("--method", default="ens-hmm",
+                        help="scoring method (default: ens-hmm, pose-only: the demo's walk is procedural, and the "
+                             "dynamics members of the default scoring method rightly flag procedural motion as too "
+                             "smooth to be captured)")
     parser.add_argument("--models", default=None, help="folder of trained models (default: the shipped models/)")
     parser.add_argument("--engine", default="workbench", choices=("workbench", "eevee", "cycles"),
                         help="render engine (default: workbench; eevee compiles shaders for ~30 s on first use)")

@@ -19,7 +19,8 @@ REPORT_SCHEMA_VERSION = 1
 
 #: Table 3.1's row names for our method names.
 METHOD_LABELS = {"naive_bayes": "Naive Bayes", "mog": "MoG", "ens-mog": "Ensemble MoG", "hmm": "HMM",
-                 "ens-hmm": "Ensemble HMM", "slds": "SLDS", "ens-slds": "Ensemble SLDS"}
+                 "ens-hmm": "Ensemble HMM", "slds": "SLDS", "ens-slds": "Ensemble SLDS",
+                 "dynamics": "Dynamics (ours)", "hybrid": "Ensemble SLDS + dynamics (ours)"}
 #: Table 3.1's columns (share classified correctly at the equal-error point), then ours beyond it.
 THESIS_COLUMNS = (dfx.CATEGORY_POSITIVE, dfx.CATEGORY_BAD_CAPTURE, dfx.CATEGORY_EDITED, dfx.CATEGORY_KEYFRAMED,
                   dfx.CATEGORY_NOISE, dfx.CATEGORY_TRANSITION)

@@ -5,6 +5,11 @@ Layout of the vector (see :mod:`.quaternion_features`): joint ``j`` of ``core.cm
 ``144 .. 146`` (linear velocity in the root frame) and ``147 .. 150`` (angular velocity quaternion).
 
 Besides the 26 ensemble groups there is ``"all"``: the whole 151-D vector, used by the single models.
+
+Beyond the thesis, the dynamics members (``models.window_gaussian``) use two more kinds of group:
+``"<joint>.dynamics"`` (the joint's 8 columns, judged by their window statistics) and the foot contact
+groups ``"left_foot.contact"``/``"right_foot.contact"``, whose columns index the clip's contact rows
+(``ClipFeatures.contacts``: height and horizontal speed of each toe), not the 151-D vector.
 """
 from __future__ import annotations
 
@@ -36,6 +41,14 @@ def _build() -> dict[str, tuple[int, ...]]:
 
 COLUMNS: dict[str, tuple[int, ...]] = _build()
 assert tuple(COLUMNS)[:26] == GROUPS
+DYNAMICS_SUFFIX = ".dynamics"
+DYNAMICS_GROUPS: tuple[str, ...] = tuple(joint + DYNAMICS_SUFFIX for joint in JOINTS)
+COLUMNS.update({joint + DYNAMICS_SUFFIX: joint_columns(joint) for joint in JOINTS})
+#: Foot contact groups -> columns of the contact rows (see ``features.dynamics.contact_rows``).
+CONTACT_COLUMNS: dict[str, tuple[int, ...]] = {"left_foot.contact": (0, 1), "right_foot.contact": (2, 3)}
+CONTACT_GROUPS: tuple[str, ...] = tuple(CONTACT_COLUMNS)
+#: The leg whose bones a contact group describes.
+CONTACT_LIMBS = {"left_foot.contact": "left_leg", "right_foot.contact": "right_leg"}
 
 
 def _bones() -> dict[str, tuple[str, ...]]:
@@ -45,6 +58,10 @@ def _bones() -> dict[str, tuple[str, ...]]:
         bones[limb] = tuple(joints) + (("root",) if limb == "torso_root" else ())
     bones["full_body"] = JOINTS
     bones[ALL] = JOINTS + ("root",)
+    for joint in JOINTS:
+        bones[joint + DYNAMICS_SUFFIX] = (joint,)
+    for group, limb in CONTACT_LIMBS.items():
+        bones[group] = tuple(LIMBS[limb])
     return bones
 
 
@@ -53,12 +70,22 @@ BONES: dict[str, tuple[str, ...]] = _bones()
 
 
 def group_level(group: str) -> int:
-    """0 for a joint or the root, 1 for a limb, 2 for the full body (or all 151 features)."""
-    if group in JOINTS or group == "root":
+    """0 for a joint or the root (or a joint's dynamics), 1 for a limb (or a foot's contacts), 2 for the full
+    body (or all 151 features)."""
+    if group in JOINTS or group == "root" or group in DYNAMICS_GROUPS:
         return 0
-    if group in LIMBS:
+    if group in LIMBS or group in CONTACT_COLUMNS:
         return 1
     return 2
+
+
+def is_contact(group: str) -> bool:
+    return group in CONTACT_COLUMNS
+
+
+def width(group: str) -> int:
+    """How many input columns the group's members see."""
+    return len(CONTACT_COLUMNS[group]) if group in CONTACT_COLUMNS else len(columns(group))
 
 
 def columns(group: str) -> np.ndarray:

@@ -28,6 +28,7 @@ from ..core import kinematics, resample
 from ..core import rotations as rot
 from ..core.cmu import JOINTS
 from ..core.errors import SkeletonMismatchError
+from . import dynamics
 from .groups import N_FEATURES
 
 FEATURE_RATE = 30.0
@@ -46,6 +47,9 @@ class ClipFeatures:
     clip_frames: np.ndarray  # (n,) every frame number of the clip at its own rate
     split_frames: list[int] = field(default_factory=list)  # clip frame numbers where a new segment begins
     factor: int = 1  # clip frames per feature row (4 for a 120 Hz clip)
+    #: each (T_i, 4), aligned with ``segments``: the toes' heights above the clip's ground and horizontal
+    #: speeds (``features.dynamics.contact_rows``); empty when not computed (synthetic features)
+    contacts: list[np.ndarray] = field(default_factory=list)
 
     @property
     def n_rows(self) -> int:
@@ -141,5 +145,16 @@ def clip_features(skeleton, motion, reference) -> ClipFeatures:
     bounds = [0, *cuts.tolist(), len(rows)]
     segments = [rows[a:b] for a, b in zip(bounds[:-1], bounds[1:])]
     seg_spans = [spans[a:b] for a, b in zip(bounds[:-1], bounds[1:])]
+    contact = toe_contact_rows(skeleton, low)[1:-1]
+    contacts = [contact[a:b] for a, b in zip(bounds[:-1], bounds[1:])]
     return ClipFeatures(segments=segments, spans=seg_spans, clip_frames=clip_frames,
-                        split_frames=[int(spans[c, 0]) for c in cuts], factor=factor)
+                        split_frames=[int(spans[c, 0]) for c in cuts], factor=factor, contacts=contacts)
+
+
+def toe_contact_rows(skeleton, motion) -> np.ndarray:
+    """(frames, 4) toe heights and horizontal speeds of ``motion`` (``features.dynamics.contact_rows``)."""
+    fk = kinematics.forward_kinematics(skeleton, motion, units="m")
+    # a skeleton without toe bones (a mapped foreign rig) is judged by the ends of its feet
+    ends = dynamics.TOES if all(t in fk.names for t in dynamics.TOES) else ("lfoot", "rfoot")
+    toes = fk.ends[:, [fk.index(t) for t in ends]]
+    return dynamics.contact_rows(toes, motion.frame_rate)

@@ -1,4 +1,5 @@
-"""Statistical models of natural motion (thesis §3.2): naive Bayes, mixture of Gaussians, HMM, SLDS.
+"""Statistical models of natural motion (thesis §3.2): naive Bayes, mixture of Gaussians, HMM, SLDS;
+and, beyond the thesis, a Gaussian over window statistics of a joint's or a foot's dynamics.
 
 Every estimator shares ``base.SequenceModel``'s interface::
 
@@ -25,10 +26,11 @@ from .mixture import MixtureOfGaussians
 from .naive_bayes import NaiveBayes
 from .serialization import SCHEMA_VERSION, ModelFormatError, read_kind
 from .slds import SLDS
+from .window_gaussian import WindowGaussian
 
 #: kind -> estimator class.
 MODEL_KINDS: dict[str, type[SequenceModel]] = {
-    cls.KIND: cls for cls in (NaiveBayes, MixtureOfGaussians, GaussianHMM, SLDS)
+    cls.KIND: cls for cls in (NaiveBayes, MixtureOfGaussians, GaussianHMM, SLDS, WindowGaussian)
 }
 
 
@@ -41,5 +43,5 @@ def load_model(arrays: Mapping[str, np.ndarray]) -> SequenceModel:
 
 
 __all__ = ["MODEL_KINDS", "SCHEMA_VERSION", "GaussianHMM", "MixtureOfGaussians", "ModelFormatError",
-           "ModelInputError", "NaiveBayes", "NotFittedModelError", "SLDS", "SequenceModel", "frame_log_likelihood_many",
+           "ModelInputError", "NaiveBayes", "NotFittedModelError", "SLDS", "SequenceModel", "WindowGaussian", "frame_log_likelihood_many",
            "load_model", "score_windows_many"]

@@ -57,7 +57,8 @@ def test_callback_scores_every_action_of_the_open_file(blend, tmp_path, capsys):
     before = digest(path)
     bpy.ops.wm.open_mainfile(filepath=str(path))
     report_path = tmp_path / "report.json"
-    status = cli_command.execute(["validate", "--models", str(models), "--report", str(report_path)])
+    status = cli_command.execute(["validate", "--method", "ens-hmm", "--models", str(models), "--report",
+                                  str(report_path)])
     out = capsys.readouterr()
     assert status == 1
     report = json.loads(report_path.read_text())
@@ -73,7 +74,7 @@ def test_callback_scores_every_action_of_the_open_file(blend, tmp_path, capsys):
 def test_callback_errors_and_help(blend, capsys):
     _, models = blend
     bpy.ops.wm.read_factory_settings(use_empty=True)
-    assert cli_command.execute(["validate", "--models", str(models)]) == 2  # no file open, no inputs
+    assert cli_command.execute(["validate", "--method", "ens-hmm", "--models", str(models)]) == 2  # no file open
     assert "expected a .blend file" in capsys.readouterr().err
     assert cli_command.execute([]) == 2
     assert cli_command.execute(["validate", "--models", str(models / "nowhere"), str(blend[0])]) == 2
@@ -88,7 +89,8 @@ def _run(args, cwd):
 def test_blender_style_command_in_a_subprocess(blend, tmp_path):
     path, models = blend
     before = digest(path)
-    run = _run(["-m", "naturalness_addon.blender.cli_command", str(path), "validate", "--models", str(models)],
+    run = _run(["-m", "naturalness_addon.blender.cli_command", str(path), "validate", "--method", "ens-hmm", "--models",
+                str(models)],
                tmp_path)
     assert run.returncode == 1, run.stderr[-2000:]
     lines = run.stdout.strip().splitlines()
@@ -99,7 +101,7 @@ def test_blender_style_command_in_a_subprocess(blend, tmp_path):
 
 def test_python_cli_reads_blend_files_with_the_bpy_module(blend, tmp_path):
     path, models = blend
-    run = _run(["-m", "naturalness_addon", "validate", "--json", "--models", str(models), str(path)], tmp_path)
+    run = _run(["-m", "naturalness_addon", "validate", "--json", "--method", "ens-hmm", "--models", str(models), str(path)], tmp_path)
     assert run.returncode == 1, run.stderr[-2000:]
     report = json.loads(run.stdout)
     assert report["summary"] == {"items": 2, "natural": 1, "unnatural": 1, "errors": 0}
@@ -111,7 +113,7 @@ def test_validate_all_actions_operator_writes_the_report(blend, tmp_path):
     if not registration._done:
         naturalness_addon.register()
     s = bpy.context.scene.naturalness_scoring
-    s.model_source, s.user_models_dir = "USER", str(models)
+    s.model_source, s.user_models_dir, s.method = "USER", str(models), "ens-hmm"  # the tiny models' method
     out = tmp_path / "from_panel.json"
     assert bpy.ops.naturalness.validate_file(filepath=str(out)) == {"FINISHED"}
     report = json.loads(out.read_text())

@@ -1,0 +1,117 @@
+"""Window statistics of a joint's dynamics and of foot contacts: what the pose models do not see.
+
+The thesis's models score poses and velocities frame by frame. Most defects an animator meets are visible
+first in the *texture* of the motion: captured motion carries a steady high-frequency floor (markers,
+tremor, micro-corrections) that splines, frozen or slowed joints lack, and that pops, flips and jitter
+exceed by orders of magnitude; and a planted foot of captured motion does not slide. So, per window of
+feature rows at 30 Hz:
+
+``joint_statistics`` (one joint, from its orientation quaternion columns), five numbers:
+  0. median of log |angular acceleration|      (the noise floor: too smooth, frozen)
+  1. 99.5th percentile minus median of it       (spikes: pops, flips, jitter)
+  2. log mean |angular velocity|                (how much the joint moves at all: frozen, slowed)
+  3. median of log |angular jerk|               (floor of the next derivative)
+  4. 99.5th percentile minus median of it       (its spikes)
+Velocities come from consecutive frames (the rotation from one to the next, as a rotation vector, times
+the rate), accelerations and jerks from differences of those; ``EPS`` keeps the log of an exactly frozen
+joint finite (it lands far below anything natural).
+
+``contact_statistics`` (one foot, from ``contact_rows``): the log of the median horizontal speed of the toe
+over the window's frames where it is within ``CONTACT_HEIGHT_M`` of the clip's ground (the 2nd percentile
+of the lower toe's height over the clip), NaN when fewer than ``MIN_CONTACT_ROWS`` frames are in contact
+(nothing to judge; the model treats it as typical).
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from ..core import rotations as rot
+from ..core.errors import NaturalnessError
+
+EPS = 1e-6
+CONTACT_HEIGHT_M = 0.05
+MIN_CONTACT_ROWS = 3
+SPEED_FLOOR = 1e-3  # m/s: the log of a perfectly still planted toe stays finite
+TAIL_PERCENTILE = 99.5
+JOINT_STATISTICS = ("log_acc_median", "log_acc_tail", "log_speed_mean", "log_jerk_median", "log_jerk_tail")
+CONTACT_STATISTICS = ("log_contact_speed_median",)
+#: The toe segments whose ends stand for the feet on the ground, left then right.
+TOES = ("ltoes", "rtoes")
+#: The fewest rows a window needs for a jerk (three differences) and a percentile of it.
+MIN_ROWS = 6
+
+
+class DynamicsError(NaturalnessError, ValueError):
+    """Input that window statistics cannot be computed from."""
+
+
+def _check_starts(n: int, starts, length: int) -> np.ndarray:
+    starts = np.asarray(starts, dtype=np.intp).reshape(-1)
+    if length < MIN_ROWS:
+        raise DynamicsError(f"expected windows of at least {MIN_ROWS} rows, found {length}")
+    if starts.size and (starts.min() < 0 or starts.max() + length > n):
+        raise DynamicsError(f"expected windows inside the {n} rows, found starts {starts.min()}..{starts.max()} "
+                            f"of length {length}")
+    return starts
+
+
+def _windows(values: np.ndarray, starts: np.ndarray, length: int) -> np.ndarray:
+    """(W, length, ...) views of ``values`` (T, ...) at ``starts``."""
+    index = starts[:, None] + np.arange(length)[None, :]
+    return values[index]
+
+
+def joint_statistics(orientation: np.ndarray, starts, length: int, rate: float = 30.0) -> np.ndarray:
+    """(W, 5) statistics (module docstring) of windows ``orientation[s:s+length]`` of one joint's
+    sign-continuous unit quaternions (T, 4)."""
+    q = np.asarray(orientation, dtype=np.float64)
+    starts = _check_starts(len(q), starts, length)
+    relative = rot.quat_mul(rot.quat_conj(q[:-1]), q[1:])  # frame t to t+1, in the joint's frame at t
+    omega = rot.quat_to_expmap(relative) * rate  # (T-1, 3) rad/s, at half frames
+    acc = np.diff(omega, axis=0) * rate  # (T-2, 3)
+    jerk = np.diff(acc, axis=0) * rate  # (T-3, 3)
+    speed = _windows(np.linalg.norm(omega, axis=-1), starts, length - 1)
+    log_acc = np.log(_windows(np.linalg.norm(acc, axis=-1), starts, length - 2) + EPS)
+    log_jerk = np.log(_windows(np.linalg.norm(jerk, axis=-1), starts, length - 3) + EPS)
+    acc_median, jerk_median = np.median(log_acc, axis=1), np.median(log_jerk, axis=1)
+    return np.stack([
+        acc_median,
+        np.percentile(log_acc, TAIL_PERCENTILE, axis=1) - acc_median,
+        np.log(speed.mean(axis=1) + EPS),
+        jerk_median,
+        np.percentile(log_jerk, TAIL_PERCENTILE, axis=1) - jerk_median,
+    ], axis=1)
+
+
+def contact_statistics(contact: np.ndarray, starts, length: int) -> np.ndarray:
+    """(W, 1) statistics of windows of one foot's ``contact`` rows (T, 2): height above the clip's ground
+    (m) and horizontal speed (m/s); NaN where the foot is not in contact long enough."""
+    c = np.asarray(contact, dtype=np.float64)
+    starts = _check_starts(len(c), starts, length)
+    height, speed = _windows(c[:, 0], starts, length), _windows(c[:, 1], starts, length)
+    planted = height < CONTACT_HEIGHT_M
+    masked = np.where(planted, speed, np.nan)
+    out = np.full((len(starts), 1), np.nan)
+    enough = planted.sum(axis=1) >= MIN_CONTACT_ROWS
+    if enough.any():
+        out[enough, 0] = np.log(np.nanmedian(masked[enough], axis=1) + SPEED_FLOOR)
+    return out
+
+
+def contact_rows(toe_positions: np.ndarray, rate: float, up_axis: int = 1) -> np.ndarray:
+    """(T, 4) per frame: left toe height above the ground, its horizontal speed, the same for the right.
+
+    ``toe_positions`` (T, 2, 3) world positions in metres of the left and right toe ends; the ground is
+    the 2nd percentile of the lower toe's height over the whole clip, so a clip need not stand at y = 0.
+    Speeds are central differences (one-sided at the ends)."""
+    p = np.asarray(toe_positions, dtype=np.float64)
+    if p.ndim != 3 or p.shape[1:] != (2, 3):
+        raise DynamicsError(f"expected toe positions of shape (T, 2, 3), found {p.shape}")
+    if len(p) < 2:
+        raise DynamicsError(f"expected at least 2 frames of toe positions, found {len(p)}")
+    height = p[..., up_axis]
+    ground = np.percentile(height.min(axis=1), 2.0)
+    flat = [a for a in range(3) if a != up_axis]
+    velocity = np.gradient(p[..., flat], axis=0) * rate
+    speed = np.linalg.norm(velocity, axis=-1)
+    return np.stack([height[:, 0] - ground, speed[:, 0], height[:, 1] - ground, speed[:, 1]], axis=1)

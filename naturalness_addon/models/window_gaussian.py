@@ -1,0 +1,133 @@
+"""A Gaussian over window statistics (``features.dynamics``): a model of a joint's or a foot's motion
+texture, fitted on natural motion only.
+
+Unlike the thesis's models, it scores windows, not frames: a window of ``length`` rows is reduced to a few
+statistics (``statistic="joint"``: five, from the joint's orientation quaternion, columns 0-3 of its group;
+``"contact"``: one, from a foot's height and horizontal speed) and scored by their log density under one
+full-covariance Gaussian (for contacts one-sided: only a foot sliding faster than usual counts against a
+window). The covariance is Ledoit-Wolf shrunk (scikit-learn) so that five numbers
+estimated from a few thousand windows stay well conditioned. A statistic that is undefined in a window
+(a foot that never touches the ground) is replaced by its mean: the window is judged on the rest.
+
+``score_windows`` gives each window's log density (the base class divides the total by the length, so the
+total is that density times the length). ``frame_log_likelihood`` spreads the windows' densities over
+their rows (each row: the mean over the ``window_step``-spaced windows covering it, divided by the window
+length, so that its sum over a clip is comparable across clip lengths). Methods use these members'
+windows only (``ensemble``: their clip score is their worst window).
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from ..features import dynamics
+from . import serialization as ser
+from .base import ModelInputError, SequenceModel, check_sequences
+
+STATISTICS = ("joint", "contact")
+
+
+def window_statistics(X: np.ndarray, starts, length: int, statistic: str) -> np.ndarray:
+    if statistic == "joint":
+        return dynamics.joint_statistics(X[:, :4], starts, length)
+    if statistic == "contact":
+        return dynamics.contact_statistics(X[:, :2], starts, length)
+    raise ModelInputError(f"expected a statistic among {', '.join(STATISTICS)}, found {statistic!r}")
+
+
+class WindowGaussian(SequenceModel):
+    KIND = "window_gaussian"
+    MIN_FRAMES = dynamics.MIN_ROWS
+    WINDOWS_ONLY = True
+
+    def __init__(self, *, statistic: str = "joint", window_length: int = 60, window_step: int = 15):
+        self.statistic = statistic
+        self.window_length = window_length
+        self.window_step = window_step
+
+    # ----------------------------------------------------------------------------------------- fitting
+    def _min_width(self) -> int:
+        return 4 if self.statistic == "joint" else 2
+
+    def _starts(self, n: int) -> tuple[np.ndarray, int]:
+        length = min(int(self.window_length), n)
+        return np.arange(0, n - length + 1, max(int(self.window_step), 1), dtype=np.intp), length
+
+    def fit(self, sequences) -> "WindowGaussian":
+        if self.statistic not in STATISTICS:
+            raise ModelInputError(f"WindowGaussian: expected a statistic among {', '.join(STATISTICS)}, "
+                                  f"found {self.statistic!r}")
+        if int(self.window_length) < self.MIN_FRAMES or int(self.window_step) < 1:
+            raise ModelInputError(f"WindowGaussian: expected window_length >= {self.MIN_FRAMES} and window_step >= 1, "
+                                  f"found {self.window_length} and {self.window_step}")
+        sequences = check_sequences(sequences, self.MIN_FRAMES, "WindowGaussian")
+        if sequences[0].shape[1] < self._min_width():
+            raise ModelInputError(f"WindowGaussian({self.statistic!r}): expected at least {self._min_width()} "
+                                  f"columns, found {sequences[0].shape[1]}")
+        stats = np.concatenate([window_statistics(x, *self._starts(len(x)), self.statistic) for x in sequences])
+        stats = stats[np.all(np.isfinite(stats), axis=1)]
+        if len(stats) < 2 * stats.shape[1] + 2:
+            raise ModelInputError(f"WindowGaussian({self.statistic!r}): expected at least {2 * stats.shape[1] + 2} "
+                                  f"windows with defined statistics to fit on, found {len(stats)}")
+        from sklearn.covariance import LedoitWolf
+
+        lw = LedoitWolf().fit(stats)
+        self.mean_ = np.asarray(lw.location_, dtype=np.float64)
+        self.precision_ = np.asarray(lw.precision_, dtype=np.float64)
+        self.n_features_ = sequences[0].shape[1]
+        self.n_windows_ = int(len(stats))
+        return self
+
+    # ----------------------------------------------------------------------------------------- scoring
+    def _log_density(self, stats: np.ndarray) -> np.ndarray:
+        stats = np.where(np.isfinite(stats), stats, self.mean_)
+        d = stats - self.mean_
+        if self.statistic == "contact":
+            d = np.maximum(d, 0.0)  # a planted foot that is stiller than usual is no defect
+        sign, logdet = np.linalg.slogdet(self.precision_)
+        return 0.5 * (logdet - d.shape[1] * np.log(2 * np.pi)) - 0.5 * np.einsum("wi,ij,wj->w", d, self.precision_, d)
+
+    def window_log_density(self, X, starts, length: int) -> np.ndarray:
+        """(W,) the log density of each window's statistics."""
+        return self._log_density(window_statistics(X, starts, length, self.statistic))
+
+    def _window_log_likelihood(self, X, starts, length):
+        return self.window_log_density(X, starts, length) * length
+
+    def _frame_log_likelihood(self, X):
+        starts, length = self._starts(len(X))
+        density = self.window_log_density(X, starts, length)
+        total, count = np.zeros(len(X)), np.zeros(len(X))
+        for s, v in zip(starts, density):
+            total[s: s + length] += v
+            count[s: s + length] += 1
+        return np.where(count > 0, total / np.maximum(count, 1), density.mean()) / length
+
+    # -------------------------------------------------------------------------------------------- files
+    @property
+    def n_parameters(self) -> int:
+        d = self.mean_.shape[0]
+        return d + d * (d + 1) // 2
+
+    def _parameter_arrays(self):
+        return {"mean": self.mean_, "precision": self.precision_,
+                "statistic": np.array(self.statistic), "n_features": np.array(self.n_features_, dtype=np.int64),
+                "window_length": np.array(self.window_length, dtype=np.int64),
+                "window_step": np.array(self.window_step, dtype=np.int64)}
+
+    @classmethod
+    def _from_checked_arrays(cls, arrays):
+        statistic = np.asarray(arrays.get("statistic", np.array("")))
+        if statistic.dtype.kind != "U" or statistic.shape != () or str(statistic) not in STATISTICS:
+            raise ser.ModelFormatError(f"expected 'statistic' among {', '.join(STATISTICS)}, found {statistic!r}")
+        width = len(dynamics.JOINT_STATISTICS if str(statistic) == "joint" else dynamics.CONTACT_STATISTICS)
+        model = cls(statistic=str(statistic), window_length=ser.integer(arrays, "window_length", minimum=cls.MIN_FRAMES),
+                    window_step=ser.integer(arrays, "window_step", minimum=1))
+        model.mean_ = ser.array(arrays, "mean", (width,))
+        precision = ser.array(arrays, "precision", (width, width))
+        if not np.allclose(precision, precision.T, atol=1e-9 * max(1.0, float(np.abs(precision).max()))):
+            raise ser.ModelFormatError("expected a symmetric 'precision' matrix, found an asymmetric one")
+        if np.linalg.eigvalsh(precision).min() <= 0:
+            raise ser.ModelFormatError("expected a positive definite 'precision' matrix, found one that is not")
+        model.precision_ = precision
+        model.n_features_ = ser.integer(arrays, "n_features", minimum=model._min_width())
+        return model

@@ -1,0 +1,212 @@
+"""Dynamics members: window statistics of a joint's motion texture and of foot contacts, the Gaussian
+over them, the composite "hybrid" method, and what the shipped models make of real defects."""
+from __future__ import annotations
+
+import io
+
+import numpy as np
+import pytest
+from scipy.stats import multivariate_normal
+
+from naturalness_addon import ensemble, scoring, training
+from naturalness_addon.core import rotations as rot
+from naturalness_addon.evaluation import defects as dfx
+from naturalness_addon.features import dynamics
+from naturalness_addon.features import groups as fgroups
+from naturalness_addon.features import quaternion_features as qf
+from naturalness_addon.models import ModelFormatError, ModelInputError, WindowGaussian, load_model
+
+from .conftest import load_trial
+
+RATE = 30.0
+
+
+def _spin(n: int, rad_per_s: float, axis=(0.0, 0.0, 1.0)) -> np.ndarray:
+    t = np.arange(n) / RATE
+    return rot.expmap_to_quat(np.outer(t * rad_per_s, np.asarray(axis) / np.linalg.norm(axis)))
+
+
+# ------------------------------------------------------------------------------------------ statistics
+def test_a_steady_spin_has_its_speed_and_no_acceleration():
+    q = _spin(60, 2.0)
+    stats = dynamics.joint_statistics(q, [0], 60)
+    assert stats.shape == (1, len(dynamics.JOINT_STATISTICS))
+    assert stats[0, 2] == pytest.approx(np.log(2.0 + dynamics.EPS), abs=1e-9)
+    # no acceleration: the floor of the log is EPS's (far below any captured motion)
+    assert stats[0, 0] < np.log(1e-4) and stats[0, 3] < np.log(1e-2)
+
+
+def test_a_one_frame_pop_shows_in_the_tails_only():
+    rng = np.random.default_rng(0)
+    smooth = rot.expmap_to_quat(np.cumsum(rng.normal(scale=0.02, size=(60, 3)), axis=0))  # a random walk
+    popped = smooth.copy()
+    popped[30] = rot.quat_mul(popped[30], rot.expmap_to_quat(np.array([0.3, 0.0, 0.0])))  # 17 degrees, one frame
+    a, b = dynamics.joint_statistics(smooth, [0], 60)[0], dynamics.joint_statistics(popped, [0], 60)[0]
+    assert b[1] > a[1] + 1.0 and b[4] > a[4] + 1.0  # tails of acceleration and jerk rise by e and more
+    assert abs(b[0] - a[0]) < 0.5  # the typical level barely moves
+
+
+def test_windows_are_scored_where_they_are():
+    rate = np.r_[np.full(60, 1.0), np.full(60, 4.0)]  # rad/s about z: 2 s slow, then 2 s fast
+    angle = np.cumsum(rate / RATE)
+    q = rot.expmap_to_quat(np.outer(angle, [0.0, 0.0, 1.0]))
+    stats = dynamics.joint_statistics(q, [0, 60], 60)
+    assert stats[0, 2] == pytest.approx(np.log(1.0 + dynamics.EPS), abs=1e-6)
+    assert stats[1, 2] == pytest.approx(np.log(4.0 + dynamics.EPS), abs=1e-6)
+    with pytest.raises(dynamics.DynamicsError, match="inside the 120 rows"):
+        dynamics.joint_statistics(q, [61], 60)
+    with pytest.raises(dynamics.DynamicsError, match="at least 6 rows"):
+        dynamics.joint_statistics(q, [0], 4)
+
+
+def test_contact_rows_measure_height_above_the_clips_ground_and_sliding():
+    n = 90
+    t = np.arange(n) / RATE
+    left = np.stack([0.5 * t, np.full(n, 0.12), np.zeros(n)], axis=1)  # slides at 0.5 m/s on a floor at 0.12 m
+    right = np.stack([np.zeros(n), 0.12 + 0.3 * (t > 1.0), np.ones(n)], axis=1)  # still, then lifted 30 cm
+    rows = dynamics.contact_rows(np.stack([left, right], axis=1), RATE)
+    np.testing.assert_allclose(rows[:, 0], 0.0, atol=1e-12)
+    np.testing.assert_allclose(rows[:, 1], 0.5, atol=1e-9)
+    assert rows[0, 2] == pytest.approx(0.0) and rows[-1, 2] == pytest.approx(0.3)
+    stats_left = dynamics.contact_statistics(rows[:, :2], [0], 30)
+    assert stats_left[0, 0] == pytest.approx(np.log(0.5 + dynamics.SPEED_FLOOR))
+    # the right toe is off the ground for the whole last window: nothing to judge
+    assert np.isnan(dynamics.contact_statistics(rows[:, 2:], [60], 30)[0, 0])
+    with pytest.raises(dynamics.DynamicsError, match=r"\(T, 2, 3\)"):
+        dynamics.contact_rows(np.zeros((10, 3)), RATE)
+
+
+# ------------------------------------------------------------------------------------------------ model
+@pytest.fixture(scope="module")
+def joint_model():
+    rng = np.random.default_rng(1)
+    train = [rot.expmap_to_quat(np.cumsum(rng.normal(scale=0.03, size=(200, 3)), axis=0)) for _ in range(6)]
+    train = [np.concatenate([q, np.zeros((len(q), 4))], axis=1) for q in train]  # the group's 8 columns
+    return WindowGaussian(statistic="joint", window_length=60, window_step=15).fit(train), train
+
+
+def test_window_density_is_the_library_gaussian(joint_model):
+    model, train = joint_model
+    from sklearn.covariance import LedoitWolf
+
+    stats = np.concatenate([dynamics.joint_statistics(x[:, :4], np.arange(0, 141, 15), 60) for x in train])
+    lw = LedoitWolf().fit(stats)
+    np.testing.assert_allclose(model.mean_, lw.location_, rtol=1e-12)
+    starts = np.array([0, 15, 135])  # score_windows: every 15 rows while a whole window fits
+    ours = model.score_windows(train[0], 60, 15)[[0, 1, -1]]
+    reference = multivariate_normal(lw.location_, lw.covariance_).logpdf(
+        dynamics.joint_statistics(train[0][:, :4], starts, 60))
+    np.testing.assert_allclose(ours, reference, rtol=1e-9)
+
+
+def test_a_frozen_joint_is_far_less_likely(joint_model):
+    model, train = joint_model
+    frozen = train[0].copy()
+    frozen[60:140, :4] = frozen[60, :4]
+    natural, bad = model.score_windows(train[0], 60, 15), model.score_windows(frozen, 60, 15)
+    assert bad[5] < natural[5] - 50  # the window inside the frozen span
+
+
+def test_round_trip_is_exact_and_junk_is_refused(joint_model):
+    model, train = joint_model
+    buffer = io.BytesIO()
+    np.savez(buffer, **model.to_arrays())
+    buffer.seek(0)
+    with np.load(buffer, allow_pickle=False) as data:
+        arrays = {k: data[k] for k in data.files}
+    again = load_model(arrays)
+    np.testing.assert_array_equal(again.score_windows(train[1], 60, 15), model.score_windows(train[1], 60, 15))
+    asymmetric = dict(arrays, precision=arrays["precision"] + np.triu(np.ones((5, 5)), 1))
+    with pytest.raises(ModelFormatError, match="symmetric"):
+        load_model(asymmetric)
+    with pytest.raises(ModelFormatError, match="positive definite"):
+        load_model(dict(arrays, precision=-arrays["precision"]))
+    with pytest.raises(ModelFormatError, match="statistic"):
+        load_model(dict(arrays, statistic=np.array("wobble")))
+
+
+def test_contact_model_forgives_a_stiller_foot_but_not_a_sliding_one():
+    rng = np.random.default_rng(2)
+    train = []
+    for _ in range(8):
+        speed = np.exp(rng.normal(np.log(0.05), 0.3, size=120))
+        train.append(np.stack([np.zeros(120), speed], axis=1))
+    model = WindowGaussian(statistic="contact", window_length=30, window_step=15).fit(train)
+    still = np.stack([np.zeros(30), np.full(30, 0.001)], axis=1)
+    sliding = np.stack([np.zeros(30), np.full(30, 0.8)], axis=1)
+    typical = np.stack([np.zeros(30), np.full(30, float(np.exp(model.mean_[0])) - dynamics.SPEED_FLOOR)], axis=1)
+    assert model.score_windows(still, 30, 30)[0] == pytest.approx(model.score_windows(typical, 30, 30)[0])
+    assert model.score_windows(sliding, 30, 30)[0] < model.score_windows(typical, 30, 30)[0] - 10
+
+
+def test_fit_refuses_what_it_cannot_use():
+    with pytest.raises(ModelInputError, match="statistic"):
+        WindowGaussian(statistic="wobble").fit([np.zeros((60, 8))])
+    with pytest.raises(ModelInputError, match="at least 4 columns"):
+        WindowGaussian(statistic="joint").fit([np.zeros((60, 2))])
+    with pytest.raises(ModelInputError, match="windows with defined statistics"):
+        WindowGaussian(statistic="contact").fit([np.ones((60, 2))])  # never in contact
+
+
+# ------------------------------------------------------------------------------------ groups, methods
+def test_dynamics_groups_name_their_bones():
+    assert fgroups.BONES["lwrist.dynamics"] == ("lwrist",) and fgroups.group_level("lwrist.dynamics") == 0
+    assert fgroups.BONES["left_foot.contact"] == ("lfemur", "ltibia", "lfoot")
+    assert fgroups.group_level("left_foot.contact") == 1 and fgroups.width("left_foot.contact") == 2
+    kind, groups = ensemble.METHODS["dynamics"]
+    assert kind == "window_gaussian" and len(groups) == 20
+    assert ensemble.METHODS["hybrid"] == ("composite", ("ens-slds", "dynamics"))
+    assert training.default_combination("hybrid") == "val-z"
+
+
+def test_compose_refuses_parts_that_do_not_fit_together():
+    a = ensemble.Method(name="a", members=[], reference=np.tile([1.0, 0, 0, 0], (18, 1)))
+    b = ensemble.Method(name="b", members=[], reference=np.tile([0.0, 1.0, 0, 0], (18, 1)))
+    with pytest.raises(Exception, match="share reference orientations"):
+        training.compose("hybrid", [a, b])
+
+
+def test_contact_members_need_contact_rows():
+    features = qf.ClipFeatures(segments=[np.zeros((70, 151))], spans=[np.zeros((70, 2), int)],
+                               clip_frames=np.arange(280))
+    member = ensemble.Member(group="left_foot.contact", model=None)
+    with pytest.raises(Exception, match="foot contact rows"):
+        member.inputs(features, 0)
+
+
+# -------------------------------------------------------------------------------- shipped, real data
+@pytest.fixture(scope="module")
+def held_out_walk(cmu_dir):
+    skeleton, motion = load_trial("02_01")  # a walk of a test subject: never seen in training
+    return skeleton, motion
+
+
+@pytest.mark.parametrize("kind, bone_of", [("frozen_joint", None), ("foot_skating", "contact")])
+def test_shipped_dynamics_flag_real_defects_where_they_are(held_out_walk, kind, bone_of):
+    skeleton, motion = held_out_walk
+    method = scoring.load_method("dynamics")
+    natural = scoring.score_motion(method, skeleton, motion)
+    assert natural.natural, natural.models
+    defect = dfx.make_defect(kind, skeleton, motion, 3, np.random.default_rng(5))
+    result = scoring.score_motion(method, skeleton, defect.motion)
+    assert not result.natural and result.score < natural.score
+    truth = set(defect.truth.bones)
+    flagged = {b["bone"] for b in result.flagged_bones}
+    assert flagged & (truth | {"lfemur", "ltibia", "lfoot", "rfemur", "rtibia", "rfoot"} if bone_of else truth)
+    worst = min(result.models, key=result.models.get)
+    if bone_of == "contact":
+        assert worst.endswith(".contact")
+    else:
+        assert worst.split(".")[0] in truth
+    # the flagged frames overlap the altered ones
+    (a, b), = [(lo, hi) for lo, hi in defect.truth.frames][:1]
+    assert any(w["start"] <= b and w["end"] >= a for w in result.windows)
+
+
+def test_shipped_hybrid_holds_both_parts_and_passes_a_natural_held_out_clip(held_out_walk):
+    method = scoring.load_method("hybrid")
+    slds, dyn = scoring.load_method("ens-slds"), scoring.load_method("dynamics")
+    assert method.groups == slds.groups + dyn.groups and method.combination == "val-z"
+    assert scoring.DEFAULT_METHOD == "hybrid"
+    result = scoring.score_motion(method, *held_out_walk)
+    assert result.natural and np.isfinite(result.score)
