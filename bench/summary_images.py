@@ -2,7 +2,7 @@
 
 - blender: ``blender.summary_render``. Eevee (``--engine``, the default for the corpus): poses stacked in
   cells of a 4096-pixel render, one object per layer, each counted once per pixel by Eevee's per-object
-  depth prepass, up to 49 cells x 512 layers per render. Workbench (``--clip-engines``): exact binary
+  depth prepass, up to 49 cells x 1024 layers per render. Workbench (``--clip-engines``): exact binary
   silhouettes, three per cell of 2048-pixel atlases.
 - numpy: ``stats.summary_images.SummaryAccumulator`` (the stats engineer's capsule rasteriser).
 

@@ -10,8 +10,10 @@ Two ways to turn renders into per-pixel counts of the poses covering each pixel:
   transparent + emission 1 material adds exactly 1 per object and pixel however the figure's own bones
   overlap (each bone at its own depth: only the front one passes the depth test). An object holds one
   figure in each cell; a 4096-pixel render holds up to 49 cells of 512 (less the figures' overhang) times
-  512 layers, about 25,000 poses. The cells read back are integer counts (half floats are exact to 2048;
-  a non-integer would be counted in ``RenderStats.ambiguous_pixels``, 0 in every run so far).
+  1024 layers, about 50,000 figures (a 4096-pixel Eevee render costs about 6 s here before any figure;
+  beyond that the time goes with the figures' pixels). The cells read back are integer counts (half
+  floats are exact to 2048; a non-integer would be counted in ``RenderStats.ambiguous_pixels``, 0 in every
+  run so far).
 - "atlas" (Workbench and Cycles): figures go into cells of an atlas, shifted by whole pixels, one
   orthographic render with flat shading draws hundreds of binary silhouettes at once. Workbench draws three
   figures per cell, 50% transparent in pure red, green and blue; its order-independent transparency makes
@@ -54,7 +56,7 @@ DEPTH = 10000.0  # camera distance in pixel units (the figures' depth is within 
 #: "layers": many poses stacked on one summary frame, counted by additive blending (Eevee only)
 METHODS = ("atlas", "layers")
 DEFAULT_CANVAS = 4096  # render width and height for "layers" (cells of the summary frame side by side)
-DEFAULT_LAYERS = 512  # poses stacked per cell and render for "layers" (half floats count exactly to 2048)
+DEFAULT_LAYERS = 1024  # poses stacked per cell and render for "layers" (half floats count exactly to 2048)
 LAYER_SPACING = 1.0  # depth between layers (objects), pixel units
 OUTLINE_ARC = 8  # edges per half circle of a bone's outline (summary_geometry.stadium_vertices)
 BONE_SPACING = 0.01  # depth between a figure's bones within a layer (30 bones: 0.3 < LAYER_SPACING)
