@@ -7,13 +7,13 @@
 - numpy: ``stats.summary_images.SummaryAccumulator`` (the stats engineer's capsule rasteriser).
 
 Two jobs: a clip (CMU 02_01, 343 frames, every frame, front and side; each of --clip-engines) and the whole
-corpus (353 clips, 516k frames at 120 Hz) every --step-th frame (default 16, 7.5 Hz). The corpus is parsed
+corpus (353 clips, 516k frames at 120 Hz) every --step-th frame (default 24, 5 Hz). The corpus is parsed
 once (timed on its own: both methods need it) and each method's time is its own plus the parse. Each
 Blender row is followed by its agreement with the NumPy image (IoU of the supports, correlation of log
 densities, L1: the share of the count mass that differs). ``--compare-step N`` also
 rasterises the corpus with NumPy every N-th frame at 128 pixels, to say how the subsampling changes the image.
 
-``python -m bench summary_images [--size 512] [--step 16] [--engine eevee] [--clip-engines workbench,eevee]
+``python -m bench summary_images [--size 512] [--step 24] [--engine eevee] [--clip-engines workbench,eevee]
 [--skip-numpy]``
 """
 from __future__ import annotations
@@ -104,8 +104,9 @@ def _subsampling(clips, step, compare_step):
 def main(argv) -> int:
     p = argparse.ArgumentParser(prog="python -m bench summary_images")
     p.add_argument("--size", type=int, default=512)
-    p.add_argument("--step", type=int, default=16,
-                   help="corpus frame step (default 16, 7.5 Hz: the whole corpus in about 2 minutes here with eevee)")
+    p.add_argument("--step", type=int, default=24,
+                   help="corpus frame step (default 24, 5 Hz: the whole corpus in under 2 minutes here with eevee; "
+                        "16 took 2.6 minutes)")
     p.add_argument("--clip-step", type=int, default=1)
     p.add_argument("--engine", default="eevee", choices=("workbench", "eevee", "cycles"), help="for the corpus")
     p.add_argument("--clip-engines", default="workbench,eevee", help="comma-separated engines for the clip")

@@ -24,7 +24,7 @@ def add_arguments(parser) -> None:
                         help="mutual-information estimator for the synergies (default binned)")
     parser.add_argument("--summary-step", type=int, default=0, metavar="N",
                         help="also draw summary images (Fig. 4.15-4.16) from every N-th frame (0: none; with the "
-                             "NumPy rasteriser 8 draws the whole corpus in a few minutes, with eevee in about two)")
+                             "NumPy rasteriser or eevee, 24 draws the whole corpus at 512 pixels in under two minutes)")
     parser.add_argument("--summary-engine", choices=SUMMARY_ENGINES, default="numpy",
                         help="who draws the summary images: the NumPy rasteriser (default) or a Blender render "
                              "engine (needs the bpy module; eevee stacks many poses per render and is the fastest)")
