@@ -362,14 +362,17 @@ def test_train_models_from_the_panel_on_own_clips(tmp_path):
     fresh()
 
 
-def test_shipped_models_flag_the_corrupted_limb_of_a_held_out_subject():
-    """The shipped ens-hmm (subject 02 is one of its test subjects, never trained on) through the operator."""
+@pytest.mark.parametrize("method", ["ens-hmm", "hybrid"])
+def test_shipped_models_flag_the_corrupted_limb_of_a_held_out_subject(method):
+    """The shipped ens-hmm and hybrid (the default; subject 02 is one of their test subjects, never trained
+    on) through the operator."""
     context = fresh()
     obj = import_clip(context, models=None)
     context.scene.naturalness_scoring.model_source = "SHIPPED"
+    context.scene.naturalness_scoring.method = method
     assert bpy.ops.naturalness.score() == {"FINISHED"}
     clean = results.get(obj.animation_data.action)
-    assert clean.natural and clean.method == "ens-hmm" and clean.models_dir == ""
+    assert clean.natural and clean.method == method and clean.models_dir == ""
     # a natural clip may still have a flagged window (its bones are listed); never the untouched left arm
     assert not {b.name for b in clean.bones} & set(LEFT_ARM)
     corrupt_in_blender(obj)
