@@ -78,6 +78,8 @@ METHODS: dict[str, tuple[str, tuple[str, ...]]] = {
 PCA_KINDS = ("hmm", "slds")
 DEFAULT_WINDOW_LENGTH = 60  # rows at 30 Hz: 2 s
 DEFAULT_WINDOW_STEP = 15
+#: The fewest feature rows (0.5 s at 30 Hz) a clip shorter than the window is scored from (one window).
+MIN_SHORT_ROWS = 15
 TRIM = 0.05
 #: Score rules (module docstring); files without a ``combination`` are "thesis".
 COMBINATIONS = ("thesis", "selfref", "val-z")
@@ -197,6 +199,7 @@ class RawScores:
     windows: np.ndarray
     window_spans: np.ndarray  # (n_windows, 2) first and last clip frame number of each window
     n_rows: int
+    short: bool = False  # a clip shorter than the window, scored as one window of its own length
 
 
 def window_layout(segment_lengths, length: int, step: int) -> list[tuple[int, int]]:
@@ -240,19 +243,32 @@ class Method:
         return total
 
     # -------------------------------------------------------------------------------------- scoring
-    def raw_scores(self, features: ClipFeatures, *, windows: bool = True) -> RawScores:
-        """Each member's eq. 3.1 score of the whole clip and of each window (before normalisation)."""
+    def raw_scores(self, features: ClipFeatures, *, windows: bool = True, allow_short: bool = False) -> RawScores:
+        """Each member's eq. 3.1 score of the whole clip and of each window (before normalisation).
+
+        A clip with fewer rows than the window raises :class:`ClipTooShortError`, unless ``allow_short``
+        and its longest continuous segment has at least ``MIN_SHORT_ROWS``: then that segment is scored as
+        one window of its own length (``RawScores.short``), normalised with the full windows' statistics,
+        so the verdict is less reliable (training and thresholds never use short clips)."""
         length, step = self.window_length, self.window_step
         windows = windows or any(m.windows_only for m in self.members)  # their clip score is a window's
-        usable = [i for i, seg in enumerate(features.segments)
-                  if len(seg) >= max(m.min_frames for m in self.members)]
+        min_frames = max(m.min_frames for m in self.members)
+        usable = [i for i, seg in enumerate(features.segments) if len(seg) >= min_frames]
         n_rows = int(sum(len(features.segments[i]) for i in usable))
+        short = False
         if n_rows < length:
+            longest = max((len(features.segments[i]) for i in usable), default=0)
+            floor = max(MIN_SHORT_ROWS, min_frames)
             f = features.factor
-            raise ClipTooShortError(
-                f"expected a clip of at least {length / 30.0:g} s ({(length + 2) * f} frames at {30 * f:g} Hz) "
-                f"for method {self.name!r}, found {len(features.clip_frames)} frames "
-                f"({n_rows} usable feature rows of the {length} needed at 30 Hz)")
+            if not allow_short or longest < floor:
+                least = f"{floor / 30.0:g} s ({(floor + 2) * f} frames at {30 * f:g} Hz) scored as one window, " \
+                    if allow_short else ""
+                raise ClipTooShortError(
+                    f"expected a clip of at least {least}{length / 30.0:g} s ({(length + 2) * f} frames at "
+                    f"{30 * f:g} Hz) for method {self.name!r}'s full windows, found {len(features.clip_frames)} "
+                    f"frames ({n_rows} usable feature rows at 30 Hz, the longest continuous run {longest})")
+            length = step = longest
+            windows, short = True, True
         layout = window_layout([len(s) for s in features.segments], length, step) if windows else []
         spans = np.array([[features.spans[s][a, 0], features.spans[s][a + length - 1, 1]] for s, a in layout],
                          dtype=np.int64).reshape(-1, 2)
@@ -276,7 +292,7 @@ class Method:
         only = [i for i, m in enumerate(self.members) if m.windows_only]
         if only and win.shape[1]:
             clip[only] = win[only].min(axis=1)
-        return RawScores(clip=clip, windows=win, window_spans=spans, n_rows=n_rows)
+        return RawScores(clip=clip, windows=win, window_spans=spans, n_rows=n_rows, short=short)
 
     def normalise(self, raw: RawScores) -> tuple[np.ndarray, np.ndarray]:
         """(z clip (n_members,), z windows (n_members, n_windows))."""

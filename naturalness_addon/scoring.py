@@ -70,6 +70,7 @@ class ScoreResult:
     window_spans: np.ndarray = field(repr=False)  # (n_windows, 2) first and last frame of every window
     window_scores: dict[str, np.ndarray] = field(repr=False)  # group -> (n_windows,) normalised
     split_frames: list[int] = field(default_factory=list)  # frames where a hemisphere split begins a segment
+    notes: list[str] = field(default_factory=list)  # what the user should know about this verdict
 
     def to_json(self) -> dict:
         """The CLI's JSON object (plain types only)."""
@@ -80,7 +81,8 @@ class ScoreResult:
                 "models": {g: _finite(s) for g, s in self.models.items()},
                 "flagged_bones": [{"bone": b["bone"], "score": _finite(b["score"])} for b in self.flagged_bones],
                 "windows": [{"start": w["start"], "end": w["end"], "score": _finite(w["score"]),
-                             "bones": list(w["bones"])} for w in self.windows]}
+                             "bones": list(w["bones"])} for w in self.windows],
+                "notes": list(self.notes)}
 
 
 def _finite(x: float) -> float:
@@ -94,7 +96,12 @@ def score_motion(method: ensemble.Method | str, skeleton, motion, *, clip: str |
         method = load_method(method)
     check_cmu_motion(skeleton, motion)
     features = clip_features(skeleton, motion, method.reference)
-    raw = method.raw_scores(features)
+    raw = method.raw_scores(features, allow_short=True)
+    notes = []
+    if raw.short:
+        seconds = (raw.window_spans[0, 1] - raw.window_spans[0, 0] + 1) / motion.frame_rate
+        notes.append(f"shorter than the method's {method.window_length / 30.0:g} s window: scored as one window "
+                     f"of {seconds:.2f} s, a less reliable verdict")
     z_clip, z_windows = method.combine(raw)  # per member, under the method's score rule
     groups = method.groups
     score = float(np.min(z_clip))
@@ -112,7 +119,7 @@ def score_motion(method: ensemble.Method | str, skeleton, motion, *, clip: str |
         window_score=float(window_score.min()) if window_score.size else float("nan"), frame_numbers=np.asarray(features.clip_frames),
         curve=ensemble.frame_curve(features.clip_frames, raw.window_spans, window_score),
         window_spans=raw.window_spans, window_scores={g: z_windows[i] for i, g in enumerate(groups)},
-        split_frames=list(features.split_frames))
+        split_frames=list(features.split_frames), notes=notes)
 
 
 def find_asf(clip) -> Path:

@@ -37,8 +37,8 @@ def clips(cmu_dir, tmp_path_factory):
         bad.channels[bone][inside] += rng.normal(0.0, 25.0, bad.channels[bone][inside].shape)
     write_amc(folder / "02_91.amc", bad)
     (folder / "02_92.amc").write_bytes(np.random.default_rng(1).bytes(3000))
-    short = motion.take(slice(0, 100))
-    write_amc(folder / "02_93.amc.gz", short)
+    write_amc(folder / "02_93.amc.gz", motion.take(slice(0, 40)))  # 0.33 s: too short even for one window
+    write_amc(folder / "02_96.amc", motion.take(slice(0, 150)))  # 1.25 s: scored as one short window
     text = format_amc(motion).decode().splitlines()
     at = [i for i, line in enumerate(text) if line.startswith("lfemur ")][50]
     text[at] = "lfemur 0 nan 0"
@@ -46,7 +46,7 @@ def clips(cmu_dir, tmp_path_factory):
     write_amc(folder / "02_95.amc.gz", motion)
     return {"natural": natural, "shaken": folder / "02_91.amc", "garbage": folder / "02_92.amc",
             "short": folder / "02_93.amc.gz", "nan": folder / "02_94.amc", "gz": folder / "02_95.amc.gz",
-            "folder": folder}
+            "one_window": folder / "02_96.amc", "folder": folder}
 
 
 def test_natural_clip_exits_0_with_every_field(clips):
@@ -88,9 +88,19 @@ def test_a_bad_file_among_good_ones_exits_2_and_the_others_are_scored(clips):
     errors = [line for line in proc.stderr.splitlines() if line.startswith("error:")]
     assert len(errors) == 4
     assert str(clips["garbage"]) in errors[0]
-    assert str(clips["short"]) in errors[1] and "at least" in errors[1]
+    assert str(clips["short"]) in errors[1] and "at least 0.5 s" in errors[1] and "found 40 frames" in errors[1]
     assert str(clips["nan"]) in errors[2] and "finite" in errors[2]
     assert "absent_01" in errors[3]
+
+
+def test_a_clip_shorter_than_a_window_is_scored_with_a_note(clips):
+    status, lines, proc = run_score("--json", clips["one_window"])
+    assert status in (0, 1), proc.stderr
+    result = lines[0]
+    assert np.isfinite(result["score"]) and len(result["models"]) == 46
+    assert result["notes"] and "scored as one window of 1.2" in result["notes"][0]
+    status, _, proc = run_score(clips["one_window"])
+    assert "note: shorter than the method's 2 s window" in proc.stdout
 
 
 def test_skeleton_that_is_not_cmus_is_an_error(clips, tmp_path):

@@ -20,7 +20,9 @@ def _table_line(result) -> str:
     verdict = "natural" if result.natural else "UNNATURAL"
     bones = ", ".join(b["bone"] for b in result.flagged_bones[:6]) or "-"
     frames = ", ".join(f"{w['start']}-{w['end']}" for w in result.windows[:6]) or "-"
-    return f"{result.clip}: {verdict} score {result.score:.2f} (threshold {result.threshold:.2f}); bones: {bones}; frames: {frames}"
+    notes = "".join(f" (note: {n})" for n in result.notes)
+    return (f"{result.clip}: {verdict} score {result.score:.2f} (threshold {result.threshold:.2f}); bones: {bones}; "
+            f"frames: {frames}{notes}")
 
 
 def run(args) -> int:
