@@ -31,7 +31,7 @@ from .suite import iter_clips
 OBSERVED_BONES = frozenset(JOINTS) | {"root"}
 #: Methods in the order of Table 3.1, and the cheap ones for the quick form.
 METHOD_ORDER = ("naive_bayes", "mog", "ens-mog", "hmm", "ens-hmm", "slds", "ens-slds", "dynamics", "hybrid")
-QUICK_METHODS = ("naive_bayes", "mog", "ens-mog")
+QUICK_METHODS = ("naive_bayes", "mog", "ens-mog", "hybrid")  # the cheap ones and the default
 
 
 class BenchmarkError(NaturalnessError, ValueError):
