@@ -11,6 +11,7 @@ import numpy as np
 
 from ..core.cmu import JOINTS, LIMBS
 from ..core.fileio import atomic_write_text
+from ..features import groups as fgroups
 from . import defects as dfx
 from . import plots
 
@@ -72,13 +73,18 @@ def _params(x) -> str:
 
 
 def member_columns(groups) -> tuple[list[str], list[tuple[str, int, int]]]:
-    """Members in Fig. 3.4's order (A joints and root, B limbs, C full body) and the three bands."""
+    """Members in Fig. 3.4's order (A joints and root, B limbs, C full body), then ours (D: joint dynamics
+    and foot contacts), and the bands."""
+    d = [g for g in groups if g.endswith(fgroups.DYNAMICS_SUFFIX) or fgroups.is_contact(g)]
     a = [g for g in groups if g in JOINTS or g == "root"]
     b = [g for g in groups if g in LIMBS]
-    c = [g for g in groups if g not in a and g not in b]
-    bands = [(name, start, len(part)) for name, start, part in
-             (("A", 0, a), ("B", len(a), b), ("C", len(a) + len(b), c)) if part]
-    return a + b + c, bands
+    c = [g for g in groups if g not in a and g not in b and g not in d]
+    bands, start = [], 0
+    for name, part in (("A", a), ("B", b), ("C", c), ("D", d)):
+        if part:
+            bands.append((name, start, len(part)))
+            start += len(part)
+    return a + b + c + d, bands
 
 
 def heat_map_sample(manifest: dict, records: list[dict]) -> list[dict]:
