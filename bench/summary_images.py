@@ -78,7 +78,8 @@ def _job(title, clips, size, step, engines, skip_numpy, parse_seconds=0.0):
         _row(f"blender {engine} ({stats.renders} renders)", result.frames, stats.seconds + parse_seconds,
              f"{how}: rendering {stats.render_seconds:.1f} s, " +
              (f"meshes {stats.mesh_seconds:.1f} s, " if stats.mesh_seconds else "") +
-             f"{stats.figures / max(stats.renders, 1):.0f} silhouettes/render, {stats.ambiguous_pixels} ambiguous pixels")
+             f"{stats.figures / max(stats.renders, 1):.0f} silhouettes/render, "
+             f"{stats.ambiguous_pixels} ambiguous pixels")
         if reference is not None:
             print("    vs numpy: " + "; ".join(
                 f"{v} IoU {i:.4f}, log corr {c:.4f}, L1 {l1(result.counts[v], reference.counts[v]):.4f}"
@@ -105,8 +106,8 @@ def main(argv) -> int:
     p = argparse.ArgumentParser(prog="python -m bench summary_images")
     p.add_argument("--size", type=int, default=512)
     p.add_argument("--step", type=int, default=24,
-                   help="corpus frame step (default 24, 5 Hz: the whole corpus in under 2 minutes here with eevee; "
-                        "16 took 2.6 minutes)")
+                   help="corpus frame step (default 24, 5 Hz: the whole corpus in 1.7 minutes here with eevee; every "
+                        "16th frame took 2.0 to 2.6 minutes as the machine's other load varied)")
     p.add_argument("--clip-step", type=int, default=1)
     p.add_argument("--engine", default="eevee", choices=("workbench", "eevee", "cycles"), help="for the corpus")
     p.add_argument("--clip-engines", default="workbench,eevee", help="comma-separated engines for the clip")
