@@ -552,7 +552,7 @@ def model_card(models_dir) -> str:
         "(naive Bayes). The single methods' one model over all 151 features is the thesis's \"full body\" model;",
         "every ensemble member (the 72-D full-body pose member included) has the per-group size. Parameter",
         "counts include transition matrices and PCA bases (the thesis's counts seem to leave transitions out).",
-        "Beyond the thesis: `dynamics` holds one full-covariance Gaussian per joint over five window statistics",
+        "Beyond the thesis: `dynamics` holds one full-covariance Gaussian per joint over six window statistics",
         "of its motion texture and one per foot over its sliding speed while planted (`models.window_gaussian`);",
         "`hybrid` holds the members of `ens-slds` and `dynamics` (each with its own normalisation), the default.",
         "Thesis sizes (`--profile thesis`): MoG 500 spherical components, HMM 180 states full body / 60 per group,",

@@ -46,6 +46,16 @@ def test_a_one_frame_pop_shows_in_the_tails_only():
     assert abs(b[0] - a[0]) < 0.5  # the typical level barely moves
 
 
+def test_a_frozen_part_of_the_window_shows_in_the_low_tail():
+    rng = np.random.default_rng(3)
+    moving = rot.expmap_to_quat(np.cumsum(rng.normal(scale=0.02, size=(60, 3)), axis=0))
+    held = moving.copy()
+    held[40:] = held[40]  # the last third of the window does not move at all
+    a, b = dynamics.joint_statistics(moving, [0], 60)[0], dynamics.joint_statistics(held, [0], 60)[0]
+    assert b[5] > a[5] + 5.0  # log EPS against a living floor
+    assert dynamics.JOINT_STATISTICS[5] == "log_acc_low_tail"
+
+
 def test_windows_are_scored_where_they_are():
     rate = np.r_[np.full(60, 1.0), np.full(60, 4.0)]  # rad/s about z: 2 s slow, then 2 s fast
     angle = np.cumsum(rate / RATE)
@@ -116,7 +126,7 @@ def test_round_trip_is_exact_and_junk_is_refused(joint_model):
         arrays = {k: data[k] for k in data.files}
     again = load_model(arrays)
     np.testing.assert_array_equal(again.score_windows(train[1], 60, 15), model.score_windows(train[1], 60, 15))
-    asymmetric = dict(arrays, precision=arrays["precision"] + np.triu(np.ones((5, 5)), 1))
+    asymmetric = dict(arrays, precision=arrays["precision"] + np.triu(np.ones((6, 6)), 1))
     with pytest.raises(ModelFormatError, match="symmetric"):
         load_model(asymmetric)
     with pytest.raises(ModelFormatError, match="positive definite"):

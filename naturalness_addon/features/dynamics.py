@@ -6,12 +6,14 @@ tremor, micro-corrections) that splines, frozen or slowed joints lack, and that 
 exceed by orders of magnitude; and a planted foot of captured motion does not slide. So, per window of
 feature rows at 30 Hz:
 
-``joint_statistics`` (one joint, from its orientation quaternion columns), five numbers:
+``joint_statistics`` (one joint, from its orientation quaternion columns), six numbers:
   0. median of log |angular acceleration|      (the noise floor: too smooth, frozen)
   1. 99.5th percentile minus median of it       (spikes: pops, flips, jitter)
   2. log mean |angular velocity|                (how much the joint moves at all: frozen, slowed)
   3. median of log |angular jerk|               (floor of the next derivative)
   4. 99.5th percentile minus median of it       (its spikes)
+  5. median minus 10th percentile of 0.        (spans smoother than the rest of the window: a frozen or
+                                                 splined part of it)
 Velocities come from consecutive frames (the rotation from one to the next, as a rotation vector, times
 the rate), accelerations and jerks from differences of those; ``EPS`` keeps the log of an exactly frozen
 joint finite (it lands far below anything natural).
@@ -33,7 +35,9 @@ CONTACT_HEIGHT_M = 0.05
 MIN_CONTACT_ROWS = 3
 SPEED_FLOOR = 1e-3  # m/s: the log of a perfectly still planted toe stays finite
 TAIL_PERCENTILE = 99.5
-JOINT_STATISTICS = ("log_acc_median", "log_acc_tail", "log_speed_mean", "log_jerk_median", "log_jerk_tail")
+LOW_PERCENTILE = 10.0
+JOINT_STATISTICS = ("log_acc_median", "log_acc_tail", "log_speed_mean", "log_jerk_median", "log_jerk_tail",
+                    "log_acc_low_tail")
 CONTACT_STATISTICS = ("log_contact_speed_median",)
 #: The toe segments whose ends stand for the feet on the ground, left then right.
 TOES = ("ltoes", "rtoes")
@@ -62,7 +66,7 @@ def _windows(values: np.ndarray, starts: np.ndarray, length: int) -> np.ndarray:
 
 
 def joint_statistics(orientation: np.ndarray, starts, length: int, rate: float = 30.0) -> np.ndarray:
-    """(W, 5) statistics (module docstring) of windows ``orientation[s:s+length]`` of one joint's
+    """(W, 6) statistics (module docstring) of windows ``orientation[s:s+length]`` of one joint's
     sign-continuous unit quaternions (T, 4)."""
     q = np.asarray(orientation, dtype=np.float64)
     starts = _check_starts(len(q), starts, length)
@@ -80,6 +84,7 @@ def joint_statistics(orientation: np.ndarray, starts, length: int, rate: float =
         np.log(speed.mean(axis=1) + EPS),
         jerk_median,
         np.percentile(log_jerk, TAIL_PERCENTILE, axis=1) - jerk_median,
+        acc_median - np.percentile(log_acc, LOW_PERCENTILE, axis=1),
     ], axis=1)
 
 

@@ -2,10 +2,10 @@
 texture, fitted on natural motion only.
 
 Unlike the thesis's models, it scores windows, not frames: a window of ``length`` rows is reduced to a few
-statistics (``statistic="joint"``: five, from the joint's orientation quaternion, columns 0-3 of its group;
+statistics (``statistic="joint"``: six, from the joint's orientation quaternion, columns 0-3 of its group;
 ``"contact"``: one, from a foot's height and horizontal speed) and scored by their log density under one
 full-covariance Gaussian (for contacts one-sided: only a foot sliding faster than usual counts against a
-window). The covariance is Ledoit-Wolf shrunk (scikit-learn) so that five numbers
+window). The covariance is Ledoit-Wolf shrunk (scikit-learn) so that six numbers
 estimated from a few thousand windows stay well conditioned. A statistic that is undefined in a window
 (a foot that never touches the ground) is replaced by its mean: the window is judged on the rest.
 
