@@ -354,15 +354,7 @@ class SummaryRenderer:
             cam = scene.camera
             cam.data.ortho_scale = float(width)  # sensor fit horizontal: the width spans ortho_scale units
             cam.location = (width / 2, -DEPTH, -height / 2)
-            scene.render.resolution_x, scene.render.resolution_y = int(width), int(height)
-            path = Path(self._tmp.name) / "atlas.exr"
-            scene.render.filepath = str(path)
-            t0 = time.perf_counter()
-            with _quiet():
-                bpy.ops.render.render(write_still=True, scene=scene.name)
-            self.stats.render_seconds += time.perf_counter() - t0
-            self.stats.renders += 1
-            pixels = read_exr(path)
+            pixels = self._render_exr(scene, width, height, "atlas.exr")
         finally:
             for obj in objects:
                 mesh = obj.data
@@ -486,15 +478,7 @@ class SummaryRenderer:
             near = n_layers * LAYER_SPACING + 10.0
             cam.location = (width / 2, -near, -height / 2)
             cam.data.clip_start, cam.data.clip_end = 1.0, near + 10.0
-            scene.render.resolution_x, scene.render.resolution_y = int(width), int(height)
-            path = Path(self._tmp.name) / "layers.exr"
-            scene.render.filepath = str(path)
-            t0 = time.perf_counter()
-            with _quiet():
-                bpy.ops.render.render(write_still=True, scene=scene.name)
-            self.stats.render_seconds += time.perf_counter() - t0
-            self.stats.renders += 1
-            pixels = read_exr(path)[..., 0].astype(np.float32)
+            pixels = self._render_exr(scene, width, height, "layers.exr")[..., 0].astype(np.float32)
         finally:
             for obj in objects:
                 mesh = obj.data
@@ -508,6 +492,18 @@ class SummaryRenderer:
             r0, c0 = (k // per_row) * cell + margin, (k % per_row) * cell + margin
             self.accumulator.counts[view] += counts[r0:r0 + size, c0:c0 + size].astype(np.int64)
             self.stats.figures += end - first
+
+    def _render_exr(self, scene, width: int, height: int, name: str) -> np.ndarray:
+        """Render the scene at width x height into a temporary EXR and read it back."""
+        scene.render.resolution_x, scene.render.resolution_y = int(width), int(height)
+        path = Path(self._tmp.name) / name
+        scene.render.filepath = str(path)
+        t0 = time.perf_counter()
+        with _quiet():
+            bpy.ops.render.render(write_still=True, scene=scene.name)
+        self.stats.render_seconds += time.perf_counter() - t0
+        self.stats.renders += 1
+        return read_exr(path)
 
 
 def _even(n) -> int:
