@@ -641,27 +641,6 @@ def render_summary(clips: Iterable, *, engine: str = "workbench", size: int = 25
     return result, stats
 
 
-def render_summary_sets(clips: Iterable, sets: dict, *, engine: str = "workbench", size: int = 256, step: int = 1,
-                        log: Callable[[str], None] | None = None) -> dict:
-    """{name: SummaryAccumulator} of the clips whose ``trial`` is in each of ``sets`` ({name: trials}), in one
-    pass over ``clips``, rendered by ``engine``; sets without a clip are left out."""
-    frame = si.Frame(size=size)
-    renderers = {}
-    try:
-        for name in sets:
-            renderers[name] = SummaryRenderer(engine, frame)
-        for n, clip in enumerate(clips, 1):
-            for name, members in sets.items():
-                if clip.trial in members:
-                    renderers[name].add(clip.skeleton, clip.motion, step)
-            if log and n % 50 == 0:
-                log(f"summary ({engine}): {n} clips")
-        return {name: r.result() for name, r in renderers.items() if r.accumulator.frames}
-    finally:
-        for r in renderers.values():
-            r.close()
-
-
 def corpus_clips(data_dir, *, subset: str | None = None, trials=None):
     """Clips of the corpus at ``data_dir``: all, the named ``trials``, or a behaviour ``subset``."""
     from ..stats import behaviours, corpus

@@ -1,6 +1,7 @@
 """`python -m naturalness_addon stats`: the statistics of thesis chapter 4 on a motion corpus."""
 from __future__ import annotations
 
+import contextlib
 import sys
 import time
 from pathlib import Path
@@ -82,25 +83,6 @@ def _summary_render():
     return summary_render
 
 
-def _blender_summaries(summary_render, args, results, log) -> dict:
-    """The summary sets of ``run_analysis`` (the set, and the behaviours for the whole corpus), rendered."""
-    from ..stats import behaviours
-    from ..stats.analysis import SUMMARY_BEHAVIOURS
-    from ..stats.corpus import iter_clips
-
-    sets = {"all": set(results.trials)}
-    if not args.no_comparisons and args.subset is None:
-        descriptions = behaviours.read_descriptions(args.data)
-        sets.update({b: set(behaviours.select(b, descriptions, results.trials)) for b in SUMMARY_BEHAVIOURS})
-    sets = {name: members for name, members in sets.items() if members}
-    start = time.perf_counter()
-    out = summary_render.render_summary_sets(iter_clips(args.data, results.trials), sets, engine=args.summary_engine,
-                                             size=args.summary_size, step=args.summary_step, log=log)
-    log(f"summary images of {', '.join(out)} rendered by {args.summary_engine} every {args.summary_step} frames "
-        f"({time.perf_counter() - start:.1f} s)")
-    return out
-
-
 def run(args) -> int:
     from ..core.errors import NaturalnessError
     from ..stats import joint_stats
@@ -124,12 +106,17 @@ def run(args) -> int:
 
             out = args.out or Path("naturalness-stats")
             start = time.perf_counter()
-            results = run_analysis(args.data, args.subset, trials, estimator=args.estimator,
-                                   comparisons=not args.no_comparisons,
-                                   summary_step=None if blender_summaries else args.summary_step or None,
-                                   summary_size=args.summary_size, log=log)
+            with contextlib.ExitStack() as renderers:  # Blender's summary scenes go, whatever happens
+                maker = None
+                if blender_summaries:
+                    maker = lambda frame: renderers.enter_context(  # noqa: E731
+                        summary_render.SummaryRenderer(summary_engine, frame))
+                results = run_analysis(args.data, args.subset, trials, estimator=args.estimator,
+                                       comparisons=not args.no_comparisons, summary_step=args.summary_step or None,
+                                       summary_size=args.summary_size, summary_maker=maker, log=log)
             if blender_summaries:
-                results.summaries = _blender_summaries(summary_render, args, results, log)
+                log(f"summary images of {', '.join(results.summaries)} rendered by {summary_engine} every "
+                    f"{args.summary_step} frames, in the same pass as the statistics")
             rendered = []
             if render_poses:
                 images = pose_render.render_pca_poses(results.pca, out, engine=args.engine, size=args.pose_size, log=log)

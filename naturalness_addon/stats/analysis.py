@@ -48,11 +48,14 @@ class Results:
 
 def run_analysis(data_dir, subset: str | None = None, trials=None, *, estimator: str = "binned",
                  comparisons: bool = True, compression_frames: int = 1000, summary_step: int | None = None,
-                 summary_size: int = 256, log=None) -> Results:
+                 summary_size: int = 256, summary_maker=None, log=None) -> Results:
     """Everything the report shows. ``subset``: a behaviour name; ``trials``: an explicit list (overrides).
 
     ``summary_step``: make summary images (every step-th frame) of the set and, for the whole corpus, of
-    the behaviours; None skips them.
+    the behaviours; None skips them. ``summary_maker``: frame -> what draws one set's summary while the clips
+    stream past (``add(skeleton, motion, step)``, and ``result()`` giving the counts if it renders them later,
+    as ``blender.summary_render.SummaryRenderer`` does); default the NumPy ``SummaryAccumulator``. One pass
+    over the corpus either way: each clip is parsed once.
     """
     log = log or (lambda message: None)
     t0 = time.perf_counter()
@@ -74,7 +77,8 @@ def run_analysis(data_dir, subset: str | None = None, trials=None, *, estimator:
         summary_sets = {"all": set(trials)}
         if comparisons and subset is None:
             summary_sets.update({b: set(behaviours.select(b, descriptions, trials)) for b in SUMMARY_BEHAVIOURS})
-    summaries = {name: summary_images.SummaryAccumulator(summary_images.Frame(size=summary_size))
+    summary_maker = summary_maker or summary_images.SummaryAccumulator
+    summaries = {name: summary_maker(summary_images.Frame(size=summary_size))
                  for name, members in summary_sets.items() if members}
     for clip in iter_clips(data_dir, trials):
         p = pose_vectors(clip.skeleton, clip.motion)
@@ -89,6 +93,8 @@ def run_analysis(data_dir, subset: str | None = None, trials=None, *, estimator:
             if clip.trial in summary_sets[name]:
                 acc.add(clip.skeleton, clip.motion, summary_step)
         skeleton = skeleton or clip.skeleton  # the reference skeleton (mirror signs, compression FK)
+    summaries = {name: acc.result() if hasattr(acc, "result") else acc for name, acc in summaries.items()}
+    summaries = {name: acc for name, acc in summaries.items() if acc.frames}
     timings = {"load_and_accumulate": time.perf_counter() - t0}
     log(f"loaded {len(trials)} clips, {cov.n} frames in {timings['load_and_accumulate']:.1f} s")
     t = time.perf_counter()
