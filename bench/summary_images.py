@@ -4,17 +4,19 @@
   cells of a 4096-pixel render, one object per layer, each counted once per pixel by Eevee's per-object
   depth prepass, up to 49 cells x 1024 layers per render. Workbench (``--clip-engines``): exact binary
   silhouettes, three per cell of 2048-pixel atlases.
-- numpy: ``stats.summary_images.SummaryAccumulator`` (the stats engineer's capsule rasteriser).
+- numpy: ``stats.summary_images.SummaryAccumulator``, the scan-line rasteriser (each capsule's run of
+  pixels per row in closed form, a frame's runs merged, +1/-1 into a difference image): exact, the same
+  pixel test as the per-pixel reference ``silhouette``.
 
-Two jobs: a clip (CMU 02_01, 343 frames, every frame, front and side; each of --clip-engines) and the whole
-corpus (353 clips, 516k frames at 120 Hz) every --step-th frame (default 24, 5 Hz). The corpus is parsed
-once (timed on its own: both methods need it) and each method's time is its own plus the parse. Each
-Blender row is followed by its agreement with the NumPy image (IoU of the supports, correlation of log
-densities, L1: the share of the count mass that differs). ``--compare-step N`` also
-rasterises the corpus with NumPy every N-th frame at 128 pixels, to say how the subsampling changes the image.
+Three jobs: a clip (CMU 02_01, 343 frames, every frame, front and side; each of --clip-engines), the whole
+corpus (353 clips, 516k frames at 120 Hz) every --step-th frame (default 24, 5 Hz) with both, and the whole
+corpus at 30 Hz (--fine-step 4: every pose of the thesis's 30 Hz data) with NumPy, then how the 5 Hz
+image differs from it. The corpus is parsed once (timed on its own: every method needs it) and each
+method's time is its own plus the parse. Each Blender row is followed by its agreement with the NumPy
+image (IoU of the supports, correlation of log densities, L1: the share of the count mass that differs).
 
-``python -m bench summary_images [--size 512] [--step 24] [--engine eevee] [--clip-engines workbench,eevee]
-[--skip-numpy]``
+``python -m bench summary_images [--size 512] [--step 24] [--fine-step 4] [--engine eevee]
+[--clip-engines workbench,eevee] [--skip-numpy]``
 """
 from __future__ import annotations
 
@@ -88,10 +90,8 @@ def _job(title, clips, size, step, engines, skip_numpy, parse_seconds=0.0):
     return results[0]
 
 
-def _subsampling(clips, step, compare_step):
-    """How every step-th frame changes the image against every compare_step-th (NumPy, 128 pixels)."""
-    coarse, _ = _numpy(clips, 128, step)
-    fine, _ = _numpy(clips, 128, compare_step)
+def _subsampling(coarse, fine, step, compare_step):
+    """How every step-th frame changes the image against every compare_step-th."""
     for v in coarse.views:
         a, b = coarse.mean(v), fine.mean(v)
         iou, corr = agreement(a, b)
@@ -106,14 +106,15 @@ def main(argv) -> int:
     p = argparse.ArgumentParser(prog="python -m bench summary_images")
     p.add_argument("--size", type=int, default=512)
     p.add_argument("--step", type=int, default=24,
-                   help="corpus frame step (default 24, 5 Hz: the whole corpus in 1.7 minutes here with eevee; every "
-                        "16th frame took 2.0 to 2.6 minutes as the machine's other load varied)")
+                   help="corpus frame step for NumPy and Blender side by side (default 24, 5 Hz: the whole corpus in "
+                        "1.4 minutes here with eevee; every 16th frame took 2.0 to 2.6 minutes)")
+    p.add_argument("--fine-step", type=int, default=4,
+                   help="corpus frame step for the NumPy rasteriser alone (default 4: 30 Hz; 0 skips it)")
     p.add_argument("--clip-step", type=int, default=1)
     p.add_argument("--engine", default="eevee", choices=("workbench", "eevee", "cycles"), help="for the corpus")
     p.add_argument("--clip-engines", default="workbench,eevee", help="comma-separated engines for the clip")
     p.add_argument("--skip-numpy", action="store_true", help="leave out the NumPy peer (it is slow on the corpus)")
     p.add_argument("--skip-corpus", action="store_true")
-    p.add_argument("--compare-step", type=int, default=0, help="also measure the subsampling's effect (NumPy)")
     p.add_argument("--out", type=Path, help="also write the Blender summary images (PNG) here")
     args = p.parse_args(argv)
     import bpy  # noqa: F401 - Blender as a module
@@ -140,6 +141,12 @@ def main(argv) -> int:
                   args.skip_numpy, parse)
     if args.out:
         write_summary_images(result, args.out, f"all_step{args.step}_{args.engine}")
-    if args.compare_step:
-        _subsampling(clips, args.step, args.compare_step)
+    if args.fine_step:
+        print(f"corpus every {args.fine_step} frame(s), {args.size}x{args.size}, front and side "
+              f"(+ {parse:.1f} s parsing in the total)", flush=True)
+        fine, seconds = _numpy(clips, args.size, args.fine_step)
+        _row("numpy rasteriser", fine.frames, seconds + parse)
+        _subsampling(result, fine, args.step, args.fine_step)
+        if args.out:
+            write_summary_images(fine, args.out, f"all_step{args.fine_step}_numpy")
     return 0

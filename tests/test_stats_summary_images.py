@@ -25,8 +25,27 @@ def test_capsule_area_and_batch_equals_per_frame(clip):
     scale = frame.size / frame.span
     pa, pb = (si._pixel_coordinates(x, "side", frame) for x in (starts, ends))
     reference = sum(si.silhouette(pa[f], pb[f], radii * scale, frame.size).astype(np.int64) for f in range(len(pa)))
-    np.testing.assert_array_equal(si.silhouette_counts(pa, pb, radii * scale, frame.size, chunk=4), reference)
+    np.testing.assert_array_equal(si.silhouette_counts(pa, pb, radii * scale, frame.size, chunk_spans=500), reference)
     assert len(names) == 30 and np.all(radii > 0)
+
+
+def test_scanline_counts_equal_the_pixel_test_on_awkward_capsules():
+    """Random capsules with the special cases of the closed form: points (zero length), exactly horizontal
+    and vertical bones, ends outside the image, per-frame radii, and heavy overlaps within a frame."""
+    rng = np.random.default_rng(6)
+    n, bones, size = 8, 9, 64
+    a = rng.uniform(-20, size + 20, (n, bones, 2))
+    b = a + rng.normal(0, 15, (n, bones, 2))
+    b[:, 0] = a[:, 0]  # points
+    b[:, 1, 1] = a[:, 1, 1]  # horizontal
+    b[:, 2, 0] = a[:, 2, 0]  # vertical
+    a[:, 3:6] = a[:, 3:4] + rng.normal(0, 2, (n, 3, 2))  # a cluster: overlapping capsules
+    radii = rng.uniform(0.3, 9.0, (n, bones))
+    reference = sum(si.silhouette(a[f], b[f], radii[f], size).astype(np.int64) for f in range(n))
+    for chunk in (1, 50, 10_000_000):  # one capsule's rows at a time (whole frames still), a few frames, all
+        np.testing.assert_array_equal(si.silhouette_counts(a, b, radii, size, chunk_spans=chunk), reference)
+    assert reference.max() > 3 and (reference == 0).any()
+    assert not si.silhouette_counts(a[:0], b[:0], radii[:0], size).any()
 
 
 def test_still_pose_summary_is_its_silhouette(clip):

@@ -24,11 +24,12 @@ def add_arguments(parser) -> None:
     parser.add_argument("--estimator", choices=("binned", "ksg"), default="binned",
                         help="mutual-information estimator for the synergies (default binned)")
     parser.add_argument("--summary-step", type=int, default=0, metavar="N",
-                        help="also draw summary images (Fig. 4.15-4.16) from every N-th frame (0: none; with the "
-                             "NumPy rasteriser or eevee, 24 draws the whole corpus at 512 pixels in under two minutes)")
+                        help="also draw summary images (Fig. 4.15-4.16) from every N-th frame (0: none; the NumPy "
+                             "rasteriser draws the whole corpus at 512 pixels every 4th frame, 30 Hz, in about a minute; "
+                             "eevee every 24th in under two minutes)")
     parser.add_argument("--summary-engine", choices=SUMMARY_ENGINES, default="numpy",
-                        help="who draws the summary images: the NumPy rasteriser (default) or a Blender render "
-                             "engine (needs the bpy module; eevee stacks many poses per render and is the fastest)")
+                        help="who draws the summary images: the NumPy scan-line rasteriser (default, the fastest) or "
+                             "a Blender render engine (needs the bpy module; eevee stacks many poses per render)")
     parser.add_argument("--summary-size", type=int, default=256, help="summary image size in pixels (default 256)")
     parser.add_argument("--no-comparisons", action="store_true",
                         help="skip the behaviour comparisons and the compression study (faster)")

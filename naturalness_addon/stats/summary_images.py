@@ -10,7 +10,8 @@ stature)``, the same proportions as the add-on's render puppet, ``stature`` the 
 Projection is orthographic: ``front`` looks along the root's rest Z axis (image right = +X, the
 subject's left, up = +Y); ``side`` looks along -X (image right = -Z). The orthographic image of a
 capsule is exactly a 2-D capsule (a disc swept along the projected segment), so each frame's
-silhouette is the union of those, tested at pixel centres. The summary is the per-pixel mean of the
+silhouette is the union of those, tested at pixel centres (``silhouette`` tests every pixel, the
+reference; ``silhouette_counts`` finds the same pixels row by row, the fast path). The summary is the per-pixel mean of the
 silhouettes over frames, shown as log(mean) mapped linearly from the smallest non-zero mean (blue) to 1
 (dark red), background white.
 """
@@ -92,41 +93,84 @@ def silhouette(a: np.ndarray, b: np.ndarray, radii: np.ndarray, size: int) -> np
     return mask
 
 
-def silhouette_counts(a: np.ndarray, b: np.ndarray, radii: np.ndarray, size: int, chunk: int = 128) -> np.ndarray:
-    """(size, size) int: in how many frames each pixel is inside the union of the frame's capsules.
+TINY = 1e-9  # pixels: the tilt given to horizontal bones and points (then no row needs a case of its own)
 
-    ``a``, ``b``: (F, B, 2) pixel endpoints. Vectorised over frames: each bone is evaluated in a window of
-    fixed size (its largest extent over the frames) placed per frame on a padded canvas, and the windows
-    are OR-ed in, so each frame's union counts once. Equals summing :func:`silhouette` over frames.
+
+def silhouette_counts(a: np.ndarray, b: np.ndarray, radii: np.ndarray, size: int,
+                      chunk_spans: int = 4_000_000) -> np.ndarray:
+    """(size, size) int64: in how many frames each pixel centre is inside the union of the frame's capsules.
+
+    ``a``, ``b``: (F, B, 2) pixel endpoints (col, row); ``radii``: (B,) or (F, B) pixels. Equals summing
+    :func:`silhouette` over frames (the same test, dist(centre, segment) <= r, tested against it), by scan
+    lines instead of pixels: a capsule meets a pixel row in one run of pixels, found in closed form (a
+    capsule is convex: the run spans those of its two end discs and its band); each frame's runs on a row are
+    merged (sorted, overlaps joined) so its union counts once; every merged run adds +1 at its first pixel
+    and -1 past its last into a difference image, summed along rows at the end. The work goes with the
+    figures' rows, not their pixels: the whole corpus every 4th frame at 512 pixels in about a minute.
+    ``chunk_spans`` bounds the memory (about 100 bytes a run).
     """
     n, bones = a.shape[:2]
-    lo = np.floor(np.minimum(a, b) - radii[None, :, None]).astype(int)  # (F, B, 2)
-    extent = (np.ceil(np.maximum(a, b) + radii[None, :, None]).astype(int) - lo + 1).max(axis=0)  # (B, 2)
-    pad = int(extent.max()) + 1
-    counts = np.zeros((size, size), np.int64)
-    for f0 in range(0, n, chunk):
-        f1 = min(n, f0 + chunk)
-        m = f1 - f0
-        canvas = np.zeros((m, size + 2 * pad, size + 2 * pad), bool)
-        for k in range(bones):
-            wc, wr = extent[k]
-            c0 = np.clip(lo[f0:f1, k, 0], -pad, size)  # (m,)
-            r0 = np.clip(lo[f0:f1, k, 1], -pad, size)
-            px = (c0[:, None] + np.arange(wc)[None, :] + 0.5)[:, None, :]  # (m, 1, wc)
-            py = (r0[:, None] + np.arange(wr)[None, :] + 0.5)[:, :, None]  # (m, wr, 1)
-            ax, ay = a[f0:f1, k, 0, None, None], a[f0:f1, k, 1, None, None]
-            dx = (b[f0:f1, k, 0] - a[f0:f1, k, 0])[:, None, None]
-            dy = (b[f0:f1, k, 1] - a[f0:f1, k, 1])[:, None, None]
-            length2 = dx * dx + dy * dy
-            t = np.clip(((px - ax) * dx + (py - ay) * dy) / np.where(length2 > 0, length2, 1.0), 0.0, 1.0)
-            ex, ey = px - ax - t * dx, py - ay - t * dy
-            inside = ex * ex + ey * ey <= radii[k] * radii[k]  # (m, wr, wc)
-            rows = (r0 + pad)[:, None, None] + np.arange(wr)[None, :, None]
-            cols = (c0 + pad)[:, None, None] + np.arange(wc)[None, None, :]
-            frames = np.arange(m)[:, None, None]
-            canvas[frames, rows, cols] |= inside
-        counts += canvas[:, pad:pad + size, pad:pad + size].sum(axis=0)
-    return counts
+    if n == 0:
+        return np.zeros((size, size), np.int64)
+    rad = np.broadcast_to(np.asarray(radii, float), (n, bones)).ravel()
+    a, b = a.reshape(-1, 2), b.reshape(-1, 2)
+    down = (b[:, 1] >= a[:, 1])[:, None]  # each capsule from its upper end (a capsule is symmetric)
+    top, bottom = np.where(down, a, b), np.where(down, b, a)
+    ax, ay = top[:, 0], top[:, 1]
+    dx, dy = bottom[:, 0] - ax, np.maximum(bottom[:, 1] - ay, TINY)  # horizontal bones, points: tilted by TINY
+    # rows whose centre (row + 0.5) may meet each capsule, clipped to the image
+    first = np.clip(np.ceil(np.minimum(ay, ay + dy) - rad - 0.5), 0, size).astype(np.int64)
+    last = np.clip(np.floor(np.maximum(ay, ay + dy) + rad - 0.5), -1, size - 1).astype(np.int64)
+    rows_of = np.maximum(last - first + 1, 0)
+    frame_end = np.cumsum(rows_of.reshape(n, bones).sum(axis=1))
+    bits = int(size).bit_length()  # a column 0..size fits in ``bits`` bits
+    diff = np.zeros(size * (size + 1), np.int64)
+    f0 = 0
+    while f0 < n:  # whole frames, about chunk_spans runs at a time
+        done = int(frame_end[f0 - 1]) if f0 else 0
+        f1 = max(f0 + 1, int(np.searchsorted(frame_end, done + chunk_spans, side="right")))
+        capsules = np.arange(f0 * bones, f1 * bones)
+        count = rows_of[capsules]
+        idx = np.repeat(capsules, count)
+        if idx.size:
+            offset = np.arange(idx.size) - np.repeat(np.cumsum(count) - count, count)
+            row = first[idx] + offset
+            lo, hi = _capsule_runs(ax[idx], (row + 0.5) - ay[idx], dx[idx], dy[idx], rad[idx])
+            c_lo = np.clip(np.ceil(lo - 0.5), 0, size).astype(np.int64)
+            c_end = np.clip(np.floor(hi - 0.5) + 1, 0, size).astype(np.int64)  # exclusive
+            keep = c_end > c_lo
+            group = (idx[keep] // bones - f0) * size + row[keep]  # (frame in the chunk, row)
+            key = np.sort((group << (2 * bits)) | (c_lo[keep] << bits) | c_end[keep])  # by group, then start
+            group, start, end = key >> (2 * bits), (key >> bits) & ((1 << bits) - 1), key & ((1 << bits) - 1)
+            # the farthest end so far within the group (group ascending: the running max restarts with it)
+            reach = np.maximum.accumulate((group << bits) | end) & ((1 << bits) - 1)
+            new = np.ones(key.size, bool)
+            new[1:] = (group[1:] != group[:-1]) | (start[1:] >= reach[:-1])
+            heads = np.flatnonzero(new)
+            tails = np.append(heads[1:], key.size) - 1
+            rows = group[heads] % size
+            diff += np.bincount(rows * (size + 1) + start[heads], minlength=diff.size)
+            diff -= np.bincount(rows * (size + 1) + reach[tails], minlength=diff.size)
+        f0 = f1
+    return np.cumsum(diff.reshape(size, size + 1), axis=1)[:, :size]
+
+
+def _capsule_runs(ax, y, dx, dy, r):
+    """(lo, hi) x-extent of {x : dist((x, y), segment) <= r} for capsules from (ax, 0) to (ax + dx, dy),
+    dy > 0, on the line at height ``y`` (relative to the capsule's start) within the capsule's height.
+
+    The right end is the largest x + sqrt(r^2 - (y - t dy)^2) over the discs at t in [0, 1] that meet the
+    line: a concave function of t, so its maximum is its stationary point (where the outline's normal is
+    horizontal, y - t dy = -dx r / L) clipped to those t; the left end likewise (+dx r / L)."""
+    inv = 1.0 / dy
+    first, last = np.maximum((y - r) * inv, 0.0), np.minimum((y + r) * inv, 1.0)  # the discs meeting the line
+    tangent = dx * r / np.sqrt(dx * dx + dy * dy)
+    ends = []
+    for w, side in ((tangent, -1.0), (-tangent, 1.0)):
+        t = np.minimum(np.maximum((y - w) * inv, first), last)
+        off = y - t * dy
+        ends.append(ax + t * dx + side * np.sqrt(np.maximum(r * r - off * off, 0.0)))
+    return ends[0], ends[1]
 
 
 class SummaryAccumulator:
