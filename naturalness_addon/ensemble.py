@@ -43,6 +43,7 @@ from __future__ import annotations
 
 import io
 import json
+import math
 import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -261,10 +262,10 @@ class Method:
             floor = max(MIN_SHORT_ROWS, min_frames)
             f = features.factor
             if not allow_short or longest < floor:
-                least = f"{floor / 30.0:g} s ({(floor + 2) * f} frames at {30 * f:g} Hz) scored as one window, " \
-                    if allow_short else ""
+                least = f"{floor / 30.0:g} s ({math.ceil((floor + 2) * f)} frames at {30 * f:g} Hz) scored as one " \
+                    "window, " if allow_short else ""
                 raise ClipTooShortError(
-                    f"expected a clip of at least {least}{length / 30.0:g} s ({(length + 2) * f} frames at "
+                    f"expected a clip of at least {least}{length / 30.0:g} s ({math.ceil((length + 2) * f)} frames at "
                     f"{30 * f:g} Hz) for method {self.name!r}'s full windows, found {len(features.clip_frames)} "
                     f"frames ({n_rows} usable feature rows at 30 Hz, the longest continuous run {longest})")
             length = step = longest

@@ -141,11 +141,11 @@ def find_asf(clip) -> Path:
                            f"found {len(others)} other .asf files there")
 
 
-def score_file(method: ensemble.Method, clip, asf=None) -> ScoreResult:
-    """Parse ``clip`` (``.amc``, ``.amc.gz``, ``.amc.xz``) with its skeleton and score it."""
+def score_file(method: ensemble.Method, clip, asf=None, *, frame_rate: float = 120.0) -> ScoreResult:
+    """Parse ``clip`` (``.amc``, ``.amc.gz``, ``.amc.xz``; at ``frame_rate`` Hz) with its skeleton and score it."""
     from .core.amc import parse_amc
     from .core.asf import parse_asf
 
     skeleton = parse_asf(Path(asf) if asf else find_asf(clip))
-    motion = parse_amc(Path(clip), skeleton)
+    motion = parse_amc(Path(clip), skeleton, frame_rate=frame_rate)
     return score_motion(method, skeleton, motion, clip=str(clip))

@@ -45,7 +45,7 @@ def is_clip(path) -> bool:
     return str(path).lower().endswith(CLIP_SUFFIXES)
 
 
-def clip_item(path, asf=None) -> Item:
+def clip_item(path, asf=None, frame_rate: float = 120.0) -> Item:
     path = Path(path)
 
     def load():
@@ -54,7 +54,7 @@ def clip_item(path, asf=None) -> Item:
         from .scoring import find_asf
 
         skeleton = parse_asf(Path(asf) if asf else find_asf(path))
-        return skeleton, parse_amc(path, skeleton)
+        return skeleton, parse_amc(path, skeleton, frame_rate=frame_rate)
 
     name = path.name
     for suffix in sorted(CLIP_SUFFIXES, key=len, reverse=True):
@@ -64,23 +64,23 @@ def clip_item(path, asf=None) -> Item:
     return Item(name=name, source=str(path), kind="clip", load=load)
 
 
-def folder_items(folder, asf=None) -> list[Item]:
+def folder_items(folder, asf=None, frame_rate: float = 120.0) -> list[Item]:
     """Every clip under ``folder`` (recursively, sorted), each with the ASF beside it unless ``asf``."""
     folder = Path(folder)
     clips = sorted(p for p in folder.rglob("*") if p.is_file() and is_clip(p))
     if not clips:
         raise ValidationError(f"expected .amc, .amc.gz or .amc.xz clips under {folder}, found none")
-    return [clip_item(p, asf) for p in clips]
+    return [clip_item(p, asf, frame_rate) for p in clips]
 
 
-def input_items(paths, *, asf=None, blend_items=None) -> tuple[list[Item], list[dict]]:
+def input_items(paths, *, asf=None, blend_items=None, frame_rate: float = 120.0) -> tuple[list[Item], list[dict]]:
     """(items, errors) for command-line inputs: folders, clips and (with ``blend_items``) .blend files."""
     items, errors = [], []
     for raw in paths:
         path = Path(raw)
         try:
             if path.is_dir():
-                items.extend(folder_items(path, asf))
+                items.extend(folder_items(path, asf, frame_rate))
             elif path.suffix.lower() == ".blend":
                 if not path.is_file():
                     raise ValidationError(f"expected a .blend file at {path}, found none")
@@ -91,7 +91,7 @@ def input_items(paths, *, asf=None, blend_items=None) -> tuple[list[Item], list[
             elif is_clip(path):
                 if not path.is_file():
                     raise ValidationError(f"expected a clip at {path}, found no such file")
-                items.append(clip_item(path, asf))
+                items.append(clip_item(path, asf, frame_rate))
             else:
                 raise ValidationError(f"expected a folder, a clip (.amc, .amc.gz, .amc.xz) or a .blend file, "
                                       f"found {path}" + ("" if path.exists() else " (no such path)"))
@@ -178,10 +178,10 @@ def stderr_progress(done: int, total: int, label: str = "") -> None:
 
 
 def run(paths, *, method_name: str, models_dir=None, asf=None, report_path=None, as_json: bool = False,
-        blend_items=None, out=None, progress=stderr_progress) -> int:
+        blend_items=None, out=None, progress=stderr_progress, frame_rate: float = 120.0) -> int:
     """The ``validate`` command shared by ``python -m naturalness_addon`` and Blender's ``-c naturalness``:
     score, print the table on stdout (or the JSON report with ``as_json``), write the report to
-    ``report_path`` if given, return the exit status."""
+    ``report_path`` if given, return the exit status. ``frame_rate``: the AMC clips' (they do not record it)."""
     from .scoring import load_method
 
     out = out or sys.stdout
@@ -190,7 +190,7 @@ def run(paths, *, method_name: str, models_dir=None, asf=None, report_path=None,
     except NaturalnessError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
-    items, errors = input_items(paths, asf=asf, blend_items=blend_items)
+    items, errors = input_items(paths, asf=asf, blend_items=blend_items, frame_rate=frame_rate)
     for e in errors:
         print(f"error: {e['error']}", file=sys.stderr)
     report = score_items(method, items, progress=progress, errors=errors, inputs=paths)

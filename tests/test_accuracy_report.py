@@ -321,3 +321,17 @@ def test_every_thesis_method_has_a_row(scored):
     assert "| Dynamics (ours) | ours |" in table  # ours beyond the thesis: a row, no thesis row beneath
     order = [table.index(f"| {label} | thesis |") for label in thesis]
     assert order == sorted(order)  # Table 3.1's order
+
+
+def test_clips_brought_to_another_rate_keep_their_source_frame_numbers():
+    """bench accuracy --frame-rate: 24 divides 120 (every 5th frame), 25 does not (interpolated); frame
+    numbers stay the source's, so the ground truth's altered frames still apply."""
+    _, motion = load_trial("02_01")
+    every_5th = benchmark.at_rate(motion, 24.0)
+    assert every_5th.frame_rate == 24.0
+    np.testing.assert_array_equal(every_5th.frame_numbers, motion.frame_numbers[::5])
+    np.testing.assert_array_equal(every_5th.channels["lfemur"], motion.channels["lfemur"][::5])
+    pal = benchmark.at_rate(motion, 25.0)
+    assert pal.frame_rate == 25.0 and abs(pal.n_frames - motion.n_frames * 25 / 120) <= 1
+    assert set(pal.frame_numbers.tolist()) <= set(motion.frame_numbers.tolist())
+    assert np.all(np.diff(pal.frame_numbers) > 0)

@@ -44,9 +44,16 @@ def clips(cmu_dir, tmp_path_factory):
     text[at] = "lfemur 0 nan 0"
     (folder / "02_94.amc").write_text("\n".join(text) + "\n")
     write_amc(folder / "02_95.amc.gz", motion)
+    every_5th = np.arange(0, motion.n_frames, 5)  # as exported from a 24 fps scene, numbered 1, 2, ...
+    natural_24, shaken_24 = motion.take(every_5th), bad.take(every_5th)
+    for m in (natural_24, shaken_24):
+        m.frame_numbers = np.arange(1, m.n_frames + 1)
+    write_amc(folder / "02_97.amc", natural_24)
+    write_amc(folder / "02_98.amc", shaken_24)
     return {"natural": natural, "shaken": folder / "02_91.amc", "garbage": folder / "02_92.amc",
             "short": folder / "02_93.amc.gz", "nan": folder / "02_94.amc", "gz": folder / "02_95.amc.gz",
-            "one_window": folder / "02_96.amc", "folder": folder}
+            "one_window": folder / "02_96.amc", "natural_24": folder / "02_97.amc", "shaken_24": folder / "02_98.amc",
+            "folder": folder}
 
 
 def test_natural_clip_exits_0_with_every_field(clips):
@@ -77,6 +84,21 @@ def test_shaken_arm_exits_1_and_names_the_arm_and_the_frames(clips):
     # the shaken frames lie in a flagged window, and the flagged windows stay near them
     assert any(w["start"] <= 300 <= w["end"] for w in result["windows"])
     assert all(w["end"] >= 201 - 60 * 4 and w["start"] <= 440 + 60 * 4 for w in result["windows"])
+
+
+def test_clips_at_24_fps_are_scored_at_their_rate(clips):
+    """--frame-rate 24 (AMC files do not record their rate): the 24 fps clips are brought to 30 Hz by
+    interpolation; the natural one is natural, the shaken arm is flagged on its own frames (24 fps numbers)."""
+    status, lines, proc = run_score("--json", "--frame-rate", "24", clips["natural_24"], clips["shaken_24"])
+    assert status == 1, proc.stderr
+    natural, shaken = lines
+    assert natural["natural"] is True and shaken["natural"] is False
+    assert {b["bone"] for b in shaken["flagged_bones"][:3]} <= {"rhumerus", "rradius", "rwrist"}
+    shaken_frames = (201 // 5 + 1, 440 // 5 + 1)  # frames 201-440 at 120 Hz are 41-89 at 24 fps
+    assert any(w["start"] <= 60 <= w["end"] for w in shaken["windows"])
+    assert all(w["end"] >= shaken_frames[0] - 60 and w["start"] <= shaken_frames[1] + 60 for w in shaken["windows"])
+    status, _, proc = run_score("--frame-rate", "fast", clips["natural_24"])
+    assert status == 2 and "expected a frame rate in Hz above 0, found 'fast'" in proc.stderr
 
 
 def test_a_bad_file_among_good_ones_exits_2_and_the_others_are_scored(clips):

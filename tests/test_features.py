@@ -4,6 +4,7 @@ import pytest
 from sklearn.decomposition import PCA as SkPCA
 
 from .conftest import cmu_trials, load_trial
+from naturalness_addon.core import resample
 from naturalness_addon.core import rotations as rot
 from naturalness_addon.core.cmu import GROUPS, JOINTS, LIMBS
 from naturalness_addon.features import groups
@@ -132,6 +133,25 @@ def test_rows_map_to_the_clips_own_frame_numbers_after_decimation(walk):
     g = qf.clip_features(skeleton, spiked, reference)
     changed = np.flatnonzero(np.any(np.abs(np.concatenate(g.segments) - np.concatenate(f.segments)) > 1e-9, axis=1))
     assert 9 in changed and set(changed) <= {8, 9, 10}
+
+
+def test_a_24_fps_clip_is_interpolated_to_30_hz_and_its_rows_map_to_its_frames(walk):
+    """Blender's default scene rate: 24 fps is not a divisor of 30 Hz; the features come from the clip
+    interpolated to 30 Hz (factor 0.8) and are close to those of the same motion captured at 30 Hz."""
+    skeleton, motion, reference = walk
+    at_30 = qf.clip_features(skeleton, resample.decimate(motion, 4), reference)
+    at_24 = resample.decimate(motion, 5)
+    at_24.frame_rate = 24.0
+    f = qf.clip_features(skeleton, at_24, reference)
+    assert f.factor == pytest.approx(0.8)
+    spans = np.concatenate(f.spans)
+    assert np.all(np.diff(spans[:, 0]) >= 0) and np.all(spans[:, 1] >= spans[:, 0])
+    assert set(spans.ravel()) <= set(at_24.frame_numbers.tolist())
+    rows_24, rows_30 = np.concatenate(f.segments), np.concatenate(at_30.segments)
+    n = min(len(rows_24), len(rows_30))
+    assert abs(len(rows_24) - len(rows_30)) <= 2
+    pose = slice(0, 72)  # the joint orientations (velocities differ more: 24 fps keeps less of the texture)
+    assert np.median(np.abs(rows_24[:n, pose] - rows_30[:n, pose])) < 0.01
 
 
 def test_not_a_cmu_skeleton_or_missing_bones_or_nan_give_clear_errors(walk):

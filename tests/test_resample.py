@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from naturalness_addon.core.errors import NaturalnessError
-from naturalness_addon.core.resample import ResampleError, decimate, resample, smooth
+from naturalness_addon.core.resample import ResampleError, decimate, interpolate, resample, smooth
 
 from .conftest import load_trial
 
@@ -113,3 +113,30 @@ def test_smooth_real_joint_angles():
     acc = np.diff(angles, 2, axis=0)
     acc_s = np.diff(smoothed, 2, axis=0)
     assert np.abs(acc_s).mean() < np.abs(acc).mean()
+
+
+def test_interpolate_reproduces_cubic_motion_and_keeps_the_duration():
+    """24 fps to 30 Hz: a cubic in time is reproduced exactly by the splines (not-a-knot ends), rotation
+    channels turning through +-180 degrees are unwrapped, and frame numbers are the nearest source frame's."""
+    _, motion = load_trial("02_01")
+    clip = decimate(motion, 5).take(slice(0, 48))  # 2 s at 24 fps
+    clip.frame_rate = 24.0
+    t = np.arange(48) / 24.0
+    clip.channels["lfemur"][:, 0] = 3.0 + 10.0 * t - 4.0 * t ** 2 + 1.5 * t ** 3
+    clip.channels["rfemur"][:, 1] = (170.0 + 40.0 * t + 180.0) % 360.0 - 180.0  # wraps from +180 to -180
+    out = interpolate(clip, 30.0)
+    s = np.arange(out.n_frames) / 30.0
+    assert out.frame_rate == 30.0 and out.n_frames == 59 and s[-1] <= t[-1] < s[-1] + 1 / 30
+    np.testing.assert_allclose(out.channels["lfemur"][:, 0], 3.0 + 10.0 * s - 4.0 * s ** 2 + 1.5 * s ** 3, atol=1e-9)
+    np.testing.assert_allclose(out.channels["rfemur"][:, 1], 170.0 + 40.0 * s, atol=1e-9)
+    np.testing.assert_array_equal(out.frame_numbers, clip.frame_numbers[np.rint(s * 24.0).astype(int)])
+    assert out.dofs == clip.dofs and set(out.channels) == set(clip.channels)
+    assert clip.channels["rfemur"][:, 1].max() <= 180.0  # the source is left as it was
+
+
+def test_interpolate_refuses_what_it_cannot_do():
+    _, motion = load_trial("02_01")
+    with pytest.raises(ResampleError, match="at least 2 frames"):
+        interpolate(motion.take(slice(0, 1)), 30.0)
+    with pytest.raises(ResampleError, match="positive frame rates"):
+        interpolate(motion, 0.0)

@@ -129,7 +129,8 @@ def execute(argv) -> int:
         items = current_file_items(opened)
         return _run_items(items, args, [opened])
     return validation.run(args.inputs, method_name=args.method, models_dir=args.models, asf=args.asf,
-                          report_path=args.report, as_json=args.json, blend_items=blend_items)
+                          report_path=args.report, as_json=args.json, blend_items=blend_items,
+                          frame_rate=args.frame_rate)
 
 
 def _run_items(items, args, inputs) -> int:

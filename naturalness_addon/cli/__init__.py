@@ -1,6 +1,19 @@
 """Command-line commands (see naturalness_addon/__main__.py)."""
 
 
+def _positive_rate(text: str) -> float:
+    import argparse
+    import math
+
+    try:
+        value = float(text)
+    except ValueError:
+        value = float("nan")
+    if not (math.isfinite(value) and value > 0):
+        raise argparse.ArgumentTypeError(f"expected a frame rate in Hz above 0, found {text!r}")
+    return value
+
+
 def add_method_arguments(parser) -> None:
     """--method, --models and --asf: how every scoring command picks its method and skeleton."""
     from ..ensemble import METHODS
@@ -11,3 +24,6 @@ def add_method_arguments(parser) -> None:
                              "our dynamics and foot-contact members)")
     parser.add_argument("--models", default=None, metavar="DIR", help="folder of trained model files (default: models/)")
     parser.add_argument("--asf", default=None, metavar="FILE", help="skeleton for every clip (default: found beside it)")
+    parser.add_argument("--frame-rate", type=_positive_rate, default=120.0, metavar="HZ",
+                        help="frame rate of the AMC clips, which do not record it (default 120, CMU's; e.g. 24 for "
+                             "clips exported from a 24 fps scene)")

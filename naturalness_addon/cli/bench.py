@@ -40,6 +40,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     p.add_argument("--no-windows", action="store_true",
                    help="do not report the windowed variant of each method (clip score = worst 2 s window, §3.4)")
     p.add_argument("--bootstrap", type=int, default=1000, help="bootstrap resamples for the AUC interval (0: none)")
+    p.add_argument("--frame-rate", type=float, default=None, metavar="HZ",
+                   help="score every clip brought to this rate first (24: as in a 24 fps Blender scene; default: the "
+                        "clips' 120 Hz)")
 
 
 def _repository_root() -> Path:
@@ -111,7 +114,10 @@ def run(args) -> int:
                   f"see the manifest's 'skipped')", file=sys.stderr)
         print(f"scoring {len(manifest['clips'])} clips with {', '.join(methods)} ...", file=sys.stderr)
         scorers = benchmark.method_scorers(methods, args.models_dir)
-        results = benchmark.score_suite(manifest, {m: s for m, (s, _) in scorers.items()}, progress=_progress)
+        if args.frame_rate is not None and not args.frame_rate > 0:
+            raise NaturalnessError(f"expected --frame-rate above 0 Hz, found {args.frame_rate:g}")
+        results = benchmark.score_suite(manifest, {m: s for m, (s, _) in scorers.items()}, progress=_progress,
+                                        frame_rate=args.frame_rate)
         if not args.no_windows:
             results = benchmark.with_window_variants(results)
         infos = {m: i for m, (_, i) in scorers.items()}

@@ -1,4 +1,4 @@
-"""`python -m naturalness_addon score [--method M] [--models DIR] [--asf FILE] [--json] CLIP...`
+"""`python -m naturalness_addon score [--method M] [--models DIR] [--asf FILE] [--frame-rate HZ] [--json] CLIP...`
 
 Exit status: 0 when every clip is natural, 1 when any is not, 2 when any clip (or the method) could not be
 scored (each error on stderr; the other clips are still scored and reported).
@@ -40,7 +40,7 @@ def run(args) -> int:
     status = 0
     for clip in args.clips:
         try:
-            result = score_file(method, clip, args.asf)
+            result = score_file(method, clip, args.asf, frame_rate=args.frame_rate)
         except (NaturalnessError, OSError) as exc:
             message = str(exc) if str(clip) in str(exc) else f"{clip}: {exc}"
             print(f"error: {message}", file=sys.stderr)

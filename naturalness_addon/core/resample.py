@@ -2,7 +2,8 @@
 
 The thesis captures at 120 Hz and works at 30 Hz (§3.1, §4.1) by keeping every fourth frame; we do
 the same (plain decimation, no interpolation, so every kept frame is a real captured pose with its
-original frame number). Only rates that divide the source rate exactly are offered.
+original frame number): ``resample`` offers only rates that divide the source rate exactly. A clip at
+another rate (Blender's default 24 fps, 25, 50...) goes through ``interpolate`` (cubic splines) instead.
 """
 from __future__ import annotations
 
@@ -44,6 +45,35 @@ def resample(motion: Motion, target_rate: float) -> Motion:
         raise ResampleError(f"expected a target rate that divides the source rate {source:g} Hz exactly "
                             f"({examples}, ...), found {target:g} Hz")
     return decimate(motion, step)
+
+
+def interpolate(motion: Motion, target_rate: float) -> Motion:
+    """The clip at ``target_rate`` Hz by cubic-spline interpolation of every channel over time, for rates
+    that do not divide the clip's (24 fps to 30 Hz). Rotation channels are unwrapped first, so a turn
+    through +-180 degrees stays a turn; each new frame keeps the number of the source frame nearest in time.
+    The clip's duration is kept (the last sample at or before its last frame)."""
+    from scipy.interpolate import CubicSpline
+
+    source, target = float(motion.frame_rate), float(target_rate)
+    if not (math.isfinite(target) and target > 0 and math.isfinite(source) and source > 0):
+        raise ResampleError(f"expected positive frame rates, found {source:g} Hz to {target_rate!r}")
+    n = motion.n_frames
+    if n < 2:
+        raise ResampleError(f"expected at least 2 frames to interpolate, found {n}")
+    m = int(math.floor((n - 1) / source * target + 1e-9)) + 1
+    t_source, t = np.arange(n) / source, np.arange(m) / target
+    period = 360.0 if motion.angle_unit == "deg" else 2.0 * math.pi
+    channels = {}
+    for bone, values in motion.channels.items():
+        values = np.array(values, dtype=np.float64)
+        rotation = [i for i, d in enumerate(motion.dofs[bone]) if d.startswith("r")]
+        if rotation:
+            values[:, rotation] = np.unwrap(values[:, rotation], period=period, axis=0)
+        channels[bone] = CubicSpline(t_source, values, axis=0)(t) if values.shape[1] else np.zeros((m, 0))
+    nearest = np.clip(np.rint(t * source).astype(np.int64), 0, n - 1)
+    out = motion.take(nearest, frame_rate=target)
+    out.channels = channels
+    return out
 
 
 def smooth(values, window: int = 5) -> np.ndarray:

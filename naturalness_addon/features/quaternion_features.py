@@ -20,6 +20,8 @@ the clip (1-based, as in the AMC file) after decimation and after hemisphere spl
 """
 from __future__ import annotations
 
+import math
+
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -46,7 +48,7 @@ class ClipFeatures:
     spans: list[np.ndarray]  # each (T_i, 2): first and last clip frame number a row stands for
     clip_frames: np.ndarray  # (n,) every frame number of the clip at its own rate
     split_frames: list[int] = field(default_factory=list)  # clip frame numbers where a new segment begins
-    factor: int = 1  # clip frames per feature row (4 for a 120 Hz clip)
+    factor: float = 1  # clip frames per feature row (4 for a 120 Hz clip, 0.8 for 24 fps)
     #: each (T_i, 4), aligned with ``segments``: the toes' heights above the clip's ground and horizontal
     #: speeds (``features.dynamics.contact_rows``); empty when not computed (synthetic features)
     contacts: list[np.ndarray] = field(default_factory=list)
@@ -88,12 +90,18 @@ def joint_quaternions(skeleton, motion) -> np.ndarray:
 
 
 def to_feature_rate(motion):
-    """``motion`` at 30 Hz (every k-th frame of a 120 Hz clip) and the decimation factor k."""
+    """``motion`` at 30 Hz and its clip frames per 30 Hz frame: every k-th frame of a clip at a multiple of
+    30 Hz (k = 4 for 120 Hz), else interpolated (``resample.interpolate``; 0.8 for 24 fps)."""
+    rate = float(motion.frame_rate)
+    if not (math.isfinite(rate) and rate > 0):
+        raise FeatureError(f"expected a clip with a positive frame rate, found {motion.frame_rate!r}")
+    ratio = rate / FEATURE_RATE
     try:
-        low = resample.resample(motion, FEATURE_RATE)
+        if ratio >= 1 and abs(ratio - round(ratio)) <= 1e-9 * ratio:
+            return resample.resample(motion, FEATURE_RATE), int(round(ratio))
+        return resample.interpolate(motion, FEATURE_RATE), ratio
     except resample.ResampleError as exc:
-        raise FeatureError(f"expected a clip whose frame rate is a multiple of {FEATURE_RATE:g} Hz: {exc}") from None
-    return low, int(round(motion.frame_rate / FEATURE_RATE))
+        raise FeatureError(f"expected a clip that can be brought to {FEATURE_RATE:g} Hz: {exc}") from None
 
 
 # ----------------------------------------------------------------------------------------- features
@@ -133,13 +141,13 @@ def clip_features(skeleton, motion, reference) -> ClipFeatures:
     clip_frames = np.asarray(motion.frame_numbers)
     low, factor = to_feature_rate(motion)
     if low.n_frames < 3:
-        raise FeatureError(f"expected a clip of at least {3 * factor} frames at {motion.frame_rate:g} Hz, "
-                           f"found {motion.n_frames}")
+        raise FeatureError(f"expected a clip of at least {math.ceil(2 * factor) + 1} frames at "
+                           f"{motion.frame_rate:g} Hz, found {motion.n_frames}")
     root = kinematics.root_velocity_in_root_frame(skeleton, low)
     rows, side = features_from_trajectories(joint_quaternions(skeleton, low), root.linear, root.angular, reference)
-    # row k is 30 Hz frame k+1, i.e. clip index (k+1)*factor, standing for the following factor-1 frames too
-    first = (np.arange(1, low.n_frames - 1)) * factor
-    last = np.minimum(first + factor - 1, len(clip_frames) - 1)
+    # row k is 30 Hz frame k+1, i.e. clip index (k+1)*factor, standing for the clip frames up to the next row's
+    first = np.rint(np.arange(1, low.n_frames - 1) * factor).astype(np.int64)
+    last = np.clip(np.rint(np.arange(2, low.n_frames) * factor).astype(np.int64) - 1, first, len(clip_frames) - 1)
     spans = np.stack([clip_frames[first], clip_frames[last]], axis=1)
     cuts = np.flatnonzero(np.any(side[1:] != side[:-1], axis=1)) + 1
     bounds = [0, *cuts.tolist(), len(rows)]

@@ -389,6 +389,27 @@ def test_shipped_models_flag_the_corrupted_limb_of_a_held_out_subject(method):
     fresh()
 
 
+def test_a_clip_in_a_24_fps_scene_is_scored_at_its_rate():
+    """Blender's default scene rate, 24 fps (the clip imported every 5th frame): the action is interpolated
+    to 30 Hz for the models, the natural clip passes and the corrupted left arm is flagged on its frames."""
+    context = fresh()
+    assert context.scene.render.fps == 24 and context.scene.render.fps_base == 1.0
+    subject = subject_dir()
+    obj = import_asf_amc.load(context, asf_path=subject / f"{NATURAL.split('_')[0]}.asf",
+                              amc_paths=[subject / f"{NATURAL}.amc.xz"], frame_rate_mode="SUBSAMPLE").armature
+    context.scene.naturalness_scoring.model_source = "SHIPPED"
+    assert bpy.ops.naturalness.score() == {"FINISHED"}
+    assert results.get(obj.animation_data.action).natural
+    corrupt = (CORRUPT[0] // 5, CORRUPT[1] // 5)  # the same clip frames in the 24 fps scene
+    corrupt_in_blender(obj, frames=corrupt)
+    assert bpy.ops.naturalness.score() == {"FINISHED"}
+    stored = results.get(obj.animation_data.action)
+    assert not stored.natural and {b.name for b in stored.bones} <= set(LEFT_ARM)
+    arm_ranges = [(r.start, r.end) for r in stored.ranges if set(r.bones.split(", ")) & set(LEFT_ARM)]
+    assert arm_ranges and all(a <= corrupt[1] and b >= corrupt[0] for a, b in arm_ranges)
+    fresh()
+
+
 class _Layout:
     """Stands in for ``UILayout`` in headless draw calls: every ``prop`` must name a real property and every
     ``operator`` a registered operator; everything else returns another stub."""
