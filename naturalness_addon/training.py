@@ -521,6 +521,8 @@ def model_card(models_dir) -> str:
         "## Data and split", "",
         f"- Data: the shared CMU corpus (`{info.get('data', '?')}`: mocap.cs.cmu.edu, 120 Hz, decimated to 30 Hz). "
         "Only natural motion is used for training.",
+        "- Clips at other rates are brought to 30 Hz for scoring: every n-th frame at a multiple of 30 Hz, else",
+        "  cubic-spline interpolation (a 24 fps scene, say).",
         f"- Split by subject, seed {info.get('split_seed')} (`training.split_subjects`):",
         f"  - training subjects: {', '.join(split.get('train', []))} "
         f"({sizes.get('train_clips')} clips, {sizes.get('train_frames_30hz')} feature rows at 30 Hz);",
