@@ -72,8 +72,11 @@ METHODS: dict[str, tuple[str, tuple[str, ...]]] = {
     "ens-slds": ("slds", GROUPS),
     # beyond the thesis: window statistics of each joint's dynamics and of each foot's contacts
     "dynamics": ("window_gaussian", fgroups.DYNAMICS_GROUPS + fgroups.CONTACT_GROUPS),
+    # the joints' dynamics at the capture rate (clips at 120 Hz only: raw mocap, pipelines)
+    "dynamics120": ("window_gaussian", fgroups.FINE_GROUPS),
     # the members of other methods together ("composite": the groups name those methods)
     "hybrid": ("composite", ("ens-slds", "dynamics")),
+    "hybrid120": ("composite", ("ens-slds", "dynamics", "dynamics120")),
 }
 #: Model kinds whose groups are reduced with PCA first (thesis §3.2).
 PCA_KINDS = ("hmm", "slds")
@@ -175,6 +178,12 @@ class Member:
 
     def inputs(self, features: ClipFeatures, segment: int) -> np.ndarray:
         """The member's input rows for one segment of a clip's features."""
+        if fgroups.is_fine(self.group):
+            if len(features.fine) != len(features.segments):
+                raise NaturalnessError(
+                    f"expected a clip at {fgroups.FINE_RATE:g} Hz (or a multiple) for the capture-rate member "
+                    f"{self.group!r}, found one at {30 * features.factor:g} Hz (methods without '120' score any rate)")
+            return features.fine[segment][:, fgroups.fine_joint(self.group)]
         if fgroups.is_contact(self.group):
             if len(features.contacts) != len(features.segments):
                 raise NaturalnessError(f"member {self.group!r} needs the clip's foot contact rows, found features "
@@ -461,7 +470,7 @@ def method_from_arrays(arrays: dict, source: str = "<arrays>") -> Method:
         raise MethodFileError(f"{source}: expected a non-empty list of members in the header, found {entries!r}")
     for i, entry in enumerate(entries):
         group = entry.get("group")
-        if group not in fgroups.COLUMNS and not fgroups.is_contact(group):
+        if group not in fgroups.COLUMNS and not fgroups.is_contact(group) and not fgroups.is_fine(group):
             raise MethodFileError(f"{source}: expected member {i}'s group among the feature groups, found {group!r}")
         model_arrays = {k[len(f"m{i}.model."):]: v for k, v in arrays.items() if k.startswith(f"m{i}.model.")}
         pca_arrays = {k[len(f"m{i}.pca."):]: v for k, v in arrays.items() if k.startswith(f"m{i}.pca.")}

@@ -215,7 +215,8 @@ def make_estimator(kind: str, n_components: int, seed: int, group: str = "", win
     if kind == "window_gaussian":
         from .models.window_gaussian import WindowGaussian
 
-        return WindowGaussian(statistic="contact" if fgroups.is_contact(group) else "joint",
+        statistic = "contact" if fgroups.is_contact(group) else "joint_fine" if fgroups.is_fine(group) else "joint"
+        return WindowGaussian(statistic=statistic,
                               window_length=window[0], window_step=window[1])
     if kind == "naive_bayes":
         from .models.naive_bayes import NaiveBayes
@@ -557,6 +558,8 @@ def model_card(models_dir) -> str:
         "Beyond the thesis: `dynamics` holds one full-covariance Gaussian per joint over six window statistics",
         "of its motion texture and one per foot over its sliding speed while planted (`models.window_gaussian`);",
         "`hybrid` holds the members of `ens-slds` and `dynamics` (each with its own normalisation), the default.",
+        "`dynamics120` holds the same joint statistics at the capture rate (clips at 120 Hz only) and `hybrid120`",
+        "the members of `hybrid` and `dynamics120`: for raw mocap and pipelines that keep the capture rate.",
         "Thesis sizes (`--profile thesis`): MoG 500 spherical components, HMM 180 states full body / 60 per group,",
         "SLDS 50 switching states full body / 5 per group, naive Bayes 300 buckets. `--profile default` is what",
         "ships where the thesis's sizes did not fit the 2-core machine this was trained on; the table says which:",

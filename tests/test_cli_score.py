@@ -101,6 +101,17 @@ def test_clips_at_24_fps_are_scored_at_their_rate(clips):
     assert status == 2 and "expected a frame rate in Hz above 0, found 'fast'" in proc.stderr
 
 
+def test_the_capture_rate_method_scores_120_hz_clips_and_refuses_others(clips):
+    status, lines, proc = run_score("--json", "--method", "hybrid120", clips["natural"], clips["shaken"])
+    assert status == 1, proc.stderr
+    natural, shaken = lines
+    assert natural["natural"] is True and len(natural["models"]) == 64
+    assert shaken["natural"] is False and any(g.endswith(".dynamics120") for g in shaken["models"])
+    status, lines, proc = run_score("--method", "hybrid120", "--frame-rate", "24", clips["natural_24"])
+    assert status == 2 and not lines
+    assert "expected a clip at 120 Hz (or a multiple)" in proc.stderr and "found one at 24 Hz" in proc.stderr
+
+
 def test_a_bad_file_among_good_ones_exits_2_and_the_others_are_scored(clips):
     status, lines, proc = run_score("--json", clips["natural"], clips["garbage"], clips["short"], clips["shaken"],
                                     clips["nan"], clips["folder"] / "absent_01.amc", clips["gz"])

@@ -220,3 +220,53 @@ def test_shipped_hybrid_holds_both_parts_and_passes_a_natural_held_out_clip(held
     assert scoring.DEFAULT_METHOD == "hybrid"
     result = scoring.score_motion(method, *held_out_walk)
     assert result.natural and np.isfinite(result.score)
+
+
+# ----------------------------------------------------------------------------- capture rate (120 Hz)
+def test_capture_rate_rows_are_the_four_120_hz_quaternions_behind_each_row(held_out_walk):
+    skeleton, motion = held_out_walk
+    reference = scoring.load_method("hybrid").reference
+    f = qf.clip_features(skeleton, motion, reference)
+    q = qf.joint_quaternions(skeleton, motion)  # (T, 18, 4) at 120 Hz
+    assert len(f.fine) == len(f.segments) and f.fine[0].shape == (len(f.segments[0]), 18, 16)
+    fine = np.concatenate(f.fine)
+    for k in (0, 7, len(fine) - 1):  # row k is 30 Hz frame k+1: capture frames 4(k+1) .. 4(k+1)+3
+        np.testing.assert_array_equal(fine[k].reshape(18, 4, 4), q[4 * (k + 1): 4 * (k + 1) + 4].transpose(1, 0, 2))
+    # window statistics of the rows are the joint statistics of the 120 Hz series, windows 4x as long
+    j = 5
+    from naturalness_addon.models.window_gaussian import window_statistics
+
+    np.testing.assert_array_equal(window_statistics(fine[:, j], [0, 15], 60, "joint_fine"),
+                                  dynamics.joint_statistics(q[4:, j], [0, 60], 240, rate=120.0))
+    # other rates have no capture-rate rows: 60 Hz and 30 Hz (decimated) and 24 fps (interpolated)
+    for step in (2, 4, 5):
+        low = motion.take(slice(None, None, step), frame_rate=120.0 / step)
+        assert qf.clip_features(skeleton, low, reference).fine == []
+
+
+def test_capture_rate_members_refuse_clips_at_other_rates_clearly(held_out_walk):
+    skeleton, motion = held_out_walk
+    method = scoring.load_method("hybrid120")
+    assert method.groups == scoring.load_method("hybrid").groups + list(fgroups.FINE_GROUPS)
+    assert method.combination == "val-z"
+    result = scoring.score_motion(method, skeleton, motion)
+    assert result.natural and len(result.models) == 64
+    low = motion.take(slice(None, None, 4), frame_rate=30.0)
+    with pytest.raises(Exception, match=r"expected a clip at 120 Hz \(or a multiple\) .* found one at 30 Hz"):
+        scoring.score_motion(method, skeleton, low)
+
+
+def test_shipped_capture_rate_members_see_jitter_more_sharply_than_the_30_hz_ones(held_out_walk):
+    """The reason for them: much of the jitter lives above 15 Hz, beyond what 30 Hz rows hold."""
+    skeleton, motion = held_out_walk
+    fine, coarse = scoring.load_method("dynamics120"), scoring.load_method("dynamics")
+    defect = dfx.make_defect("jitter", skeleton, motion, 1, np.random.default_rng(3))
+    joints = [b for b in defect.truth.bones if b + fgroups.FINE_SUFFIX in fgroups.FINE_GROUPS]
+    assert joints
+    drop = {}
+    for name, method in (("fine", fine), ("coarse", coarse)):
+        before = scoring.score_motion(method, skeleton, motion).models
+        after = scoring.score_motion(method, skeleton, defect.motion).models
+        suffix = fgroups.FINE_SUFFIX if name == "fine" else fgroups.DYNAMICS_SUFFIX
+        drop[name] = max(before[b + suffix] - after[b + suffix] for b in joints)
+    assert drop["fine"] > drop["coarse"] + 2.0, drop  # in each member's own normalised units

@@ -17,6 +17,8 @@ from bpy.props import BoolProperty, EnumProperty, FloatProperty, IntProperty, Po
 METHOD_ITEMS = (
     ("hybrid", "Ensemble SLDS + Dynamics", "The thesis's 26 SLDS with our 18 joint-dynamics and 2 foot-contact "
      "models: the most accurate (it also flags procedural or keyframed motion as too smooth)"),
+    ("hybrid120", "Hybrid at 120 Hz", "Hybrid plus 18 joint-dynamics models at the capture rate: for actions "
+     "keyed at 120 fps (raw mocap); sharper on jitter, flips and slowed motion"),
     ("dynamics", "Dynamics", "18 joint-dynamics and 2 foot-contact models: motion texture, sliding feet"),
     ("ens-hmm", "Ensemble HMM", "26 hidden Markov models, one per feature group (the thesis's best)"),
     ("ens-mog", "Ensemble MoG", "26 mixtures of Gaussians"),

@@ -14,8 +14,10 @@ def add_arguments(parser) -> None:
     here = Path(__file__).resolve().parents[2]
     parser.add_argument("--data", default=str(here.parent / "shared" / "data" / "cmu"), metavar="DIR",
                         help="folder of ASF/AMC clips (searched recursively; default ../shared/data/cmu)")
-    parser.add_argument("--methods", nargs="+", default=["naive_bayes", "mog", "ens-mog", "hmm", "ens-hmm", "slds", "ens-slds", "dynamics", "hybrid"],
-                        help="methods to train (default: all nine: the thesis's seven, dynamics and hybrid)")
+    parser.add_argument("--methods", nargs="+", default=["naive_bayes", "mog", "ens-mog", "hmm", "ens-hmm", "slds",
+                                                         "ens-slds", "dynamics", "hybrid", "dynamics120", "hybrid120"],
+                        help="methods to train (default: all eleven: the thesis's seven, dynamics and hybrid, and "
+                             "their capture-rate variants dynamics120 and hybrid120)")
     parser.add_argument("--out", default=str(here / "models"), metavar="DIR", help="where model files go (default models/)")
     parser.add_argument("--jobs", type=int, default=-1, help="parallel fits (default: all cores)")
     parser.add_argument("--profile", default=None, choices=["thesis", "default", "quick"],

@@ -30,7 +30,8 @@ from .suite import iter_clips
 #: The bones the models observe (the 18 joints and the root): localisation is judged on these.
 OBSERVED_BONES = frozenset(JOINTS) | {"root"}
 #: Methods in the order of Table 3.1, and the cheap ones for the quick form.
-METHOD_ORDER = ("naive_bayes", "mog", "ens-mog", "hmm", "ens-hmm", "slds", "ens-slds", "dynamics", "hybrid")
+METHOD_ORDER = ("naive_bayes", "mog", "ens-mog", "hmm", "ens-hmm", "slds", "ens-slds", "dynamics", "hybrid",
+                "dynamics120", "hybrid120")
 QUICK_METHODS = ("naive_bayes", "mog", "ens-mog", "hybrid")  # the cheap ones and the default
 
 

@@ -21,7 +21,8 @@ REPORT_SCHEMA_VERSION = 1
 #: Table 3.1's row names for our method names.
 METHOD_LABELS = {"naive_bayes": "Naive Bayes", "mog": "MoG", "ens-mog": "Ensemble MoG", "hmm": "HMM",
                  "ens-hmm": "Ensemble HMM", "slds": "SLDS", "ens-slds": "Ensemble SLDS",
-                 "dynamics": "Dynamics (ours)", "hybrid": "Ensemble SLDS + dynamics (ours)"}
+                 "dynamics": "Dynamics (ours)", "hybrid": "Ensemble SLDS + dynamics (ours)",
+                 "dynamics120": "Dynamics at 120 Hz (ours)", "hybrid120": "Hybrid + dynamics at 120 Hz (ours)"}
 #: Table 3.1's columns (share classified correctly at the equal-error point), then ours beyond it.
 THESIS_COLUMNS = (dfx.CATEGORY_POSITIVE, dfx.CATEGORY_BAD_CAPTURE, dfx.CATEGORY_EDITED, dfx.CATEGORY_KEYFRAMED,
                   dfx.CATEGORY_NOISE, dfx.CATEGORY_TRANSITION)
@@ -75,7 +76,7 @@ def _params(x) -> str:
 def member_columns(groups) -> tuple[list[str], list[tuple[str, int, int]]]:
     """Members in Fig. 3.4's order (A joints and root, B limbs, C full body), then ours (D: joint dynamics
     and foot contacts), and the bands."""
-    d = [g for g in groups if g.endswith(fgroups.DYNAMICS_SUFFIX) or fgroups.is_contact(g)]
+    d = [g for g in groups if g.endswith(fgroups.DYNAMICS_SUFFIX) or fgroups.is_contact(g) or fgroups.is_fine(g)]
     a = [g for g in groups if g in JOINTS or g == "root"]
     b = [g for g in groups if g in LIMBS]
     c = [g for g in groups if g not in a and g not in b and g not in d]

@@ -9,7 +9,9 @@ Besides the 26 ensemble groups there is ``"all"``: the whole 151-D vector, used 
 Beyond the thesis, the dynamics members (``models.window_gaussian``) use two more kinds of group:
 ``"<joint>.dynamics"`` (the joint's 8 columns, judged by their window statistics) and the foot contact
 groups ``"left_foot.contact"``/``"right_foot.contact"``, whose columns index the clip's contact rows
-(``ClipFeatures.contacts``: height and horizontal speed of each toe), not the 151-D vector.
+(``ClipFeatures.contacts``: height and horizontal speed of each toe), not the 151-D vector; and
+``"<joint>.dynamics120"``, the same statistics at the capture rate, whose 16 columns are the joint's four
+120 Hz orientation quaternions behind each 30 Hz row (``ClipFeatures.fine``; clips at 120 Hz only).
 """
 from __future__ import annotations
 
@@ -44,6 +46,9 @@ assert tuple(COLUMNS)[:26] == GROUPS
 DYNAMICS_SUFFIX = ".dynamics"
 DYNAMICS_GROUPS: tuple[str, ...] = tuple(joint + DYNAMICS_SUFFIX for joint in JOINTS)
 COLUMNS.update({joint + DYNAMICS_SUFFIX: joint_columns(joint) for joint in JOINTS})
+FINE_SUFFIX = ".dynamics120"
+FINE_RATE = 120.0  # Hz: the capture rate the fine groups see (4 capture frames per 30 Hz row)
+FINE_GROUPS: tuple[str, ...] = tuple(joint + FINE_SUFFIX for joint in JOINTS)
 #: Foot contact groups -> columns of the contact rows (see ``features.dynamics.contact_rows``).
 CONTACT_COLUMNS: dict[str, tuple[int, ...]] = {"left_foot.contact": (0, 1), "right_foot.contact": (2, 3)}
 CONTACT_GROUPS: tuple[str, ...] = tuple(CONTACT_COLUMNS)
@@ -60,6 +65,7 @@ def _bones() -> dict[str, tuple[str, ...]]:
     bones[ALL] = JOINTS + ("root",)
     for joint in JOINTS:
         bones[joint + DYNAMICS_SUFFIX] = (joint,)
+        bones[joint + FINE_SUFFIX] = (joint,)
     for group, limb in CONTACT_LIMBS.items():
         bones[group] = tuple(LIMBS[limb])
     return bones
@@ -72,7 +78,7 @@ BONES: dict[str, tuple[str, ...]] = _bones()
 def group_level(group: str) -> int:
     """0 for a joint or the root (or a joint's dynamics), 1 for a limb (or a foot's contacts), 2 for the full
     body (or all 151 features)."""
-    if group in JOINTS or group == "root" or group in DYNAMICS_GROUPS:
+    if group in JOINTS or group == "root" or group in DYNAMICS_GROUPS or group in FINE_GROUPS:
         return 0
     if group in LIMBS or group in CONTACT_COLUMNS:
         return 1
@@ -83,9 +89,21 @@ def is_contact(group: str) -> bool:
     return group in CONTACT_COLUMNS
 
 
+def is_fine(group: str) -> bool:
+    """A capture-rate dynamics group (its inputs are ``ClipFeatures.fine``)."""
+    return group in FINE_GROUPS
+
+
+def fine_joint(group: str) -> int:
+    """The index into ``core.cmu.JOINTS`` of a capture-rate group's joint."""
+    return JOINTS.index(group[: -len(FINE_SUFFIX)])
+
+
 def width(group: str) -> int:
     """How many input columns the group's members see."""
-    return len(CONTACT_COLUMNS[group]) if group in CONTACT_COLUMNS else len(columns(group))
+    if group in CONTACT_COLUMNS:
+        return len(CONTACT_COLUMNS[group])
+    return 16 if group in FINE_GROUPS else len(columns(group))
 
 
 def columns(group: str) -> np.ndarray:

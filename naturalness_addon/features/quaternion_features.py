@@ -52,6 +52,9 @@ class ClipFeatures:
     #: each (T_i, 4), aligned with ``segments``: the toes' heights above the clip's ground and horizontal
     #: speeds (``features.dynamics.contact_rows``); empty when not computed (synthetic features)
     contacts: list[np.ndarray] = field(default_factory=list)
+    # per segment (rows, 18, 16): the joints' 120 Hz quaternions behind each row; empty unless the clip is at
+    # 120 Hz or a multiple (``capture_rate_rows``; the "dynamics120" members need them)
+    fine: list[np.ndarray] = field(default_factory=list)
 
     @property
     def n_rows(self) -> int:
@@ -155,8 +158,24 @@ def clip_features(skeleton, motion, reference) -> ClipFeatures:
     seg_spans = [spans[a:b] for a, b in zip(bounds[:-1], bounds[1:])]
     contact = toe_contact_rows(skeleton, low)[1:-1]
     contacts = [contact[a:b] for a, b in zip(bounds[:-1], bounds[1:])]
+    fine = capture_rate_rows(skeleton, motion, len(rows))
     return ClipFeatures(segments=segments, spans=seg_spans, clip_frames=clip_frames,
-                        split_frames=[int(spans[c, 0]) for c in cuts], factor=factor, contacts=contacts)
+                        split_frames=[int(spans[c, 0]) for c in cuts], factor=factor, contacts=contacts,
+                        fine=[] if fine is None else [fine[a:b] for a, b in zip(bounds[:-1], bounds[1:])])
+
+
+def capture_rate_rows(skeleton, motion, n_rows: int) -> np.ndarray | None:
+    """(n_rows, 18, 16): for each feature row, each joint's four 120 Hz orientation quaternions behind it
+    (row k is 30 Hz frame k+1, capture frames 4(k+1) to 4(k+1)+3), sign-continuous; None unless the clip
+    is at 120 Hz or a multiple (then brought to 120 Hz by decimation)."""
+    ratio = float(motion.frame_rate) / 120.0
+    if ratio < 1 or abs(ratio - round(ratio)) > 1e-9 * ratio:
+        return None
+    q = joint_quaternions(skeleton, resample.resample(motion, 120.0))  # (T, 18, 4)
+    fine = q[4: 4 + 4 * n_rows]
+    if len(fine) != 4 * n_rows:
+        raise FeatureError(f"expected {4 * n_rows} capture frames behind {n_rows} feature rows, found {len(fine)}")
+    return fine.reshape(n_rows, 4, q.shape[1], 4).transpose(0, 2, 1, 3).reshape(n_rows, q.shape[1], 16)
 
 
 def toe_contact_rows(skeleton, motion) -> np.ndarray:

@@ -3,7 +3,8 @@ texture, fitted on natural motion only.
 
 Unlike the thesis's models, it scores windows, not frames: a window of ``length`` rows is reduced to a few
 statistics (``statistic="joint"``: six, from the joint's orientation quaternion, columns 0-3 of its group;
-``"contact"``: one, from a foot's height and horizontal speed) and scored by their log density under one
+``"joint_fine"``: the same six at the capture rate, from the four 120 Hz quaternions in each row's 16
+columns; ``"contact"``: one, from a foot's height and horizontal speed) and scored by their log density under one
 full-covariance Gaussian (for contacts one-sided: only a foot sliding faster than usual counts against a
 window). The covariance is Ledoit-Wolf shrunk (scikit-learn) so that six numbers
 estimated from a few thousand windows stay well conditioned. A statistic that is undefined in a window
@@ -23,12 +24,17 @@ from ..features import dynamics
 from . import serialization as ser
 from .base import ModelInputError, SequenceModel, check_sequences
 
-STATISTICS = ("joint", "contact")
+STATISTICS = ("joint", "joint_fine", "contact")
+FINE_PER_ROW = 4  # capture frames per 30 Hz row for "joint_fine" (120 Hz)
 
 
 def window_statistics(X: np.ndarray, starts, length: int, statistic: str) -> np.ndarray:
     if statistic == "joint":
         return dynamics.joint_statistics(X[:, :4], starts, length)
+    if statistic == "joint_fine":  # rows of 4 quaternions: the 120 Hz series, windows of 4x the rows
+        k = FINE_PER_ROW
+        q = np.asarray(X)[:, : 4 * k].reshape(-1, 4)
+        return dynamics.joint_statistics(q, np.asarray(starts) * k, length * k, rate=30.0 * k)
     if statistic == "contact":
         return dynamics.contact_statistics(X[:, :2], starts, length)
     raise ModelInputError(f"expected a statistic among {', '.join(STATISTICS)}, found {statistic!r}")
@@ -46,7 +52,7 @@ class WindowGaussian(SequenceModel):
 
     # ----------------------------------------------------------------------------------------- fitting
     def _min_width(self) -> int:
-        return 4 if self.statistic == "joint" else 2
+        return {"joint": 4, "joint_fine": 4 * FINE_PER_ROW}.get(self.statistic, 2)
 
     def _starts(self, n: int) -> tuple[np.ndarray, int]:
         length = min(int(self.window_length), n)
@@ -119,7 +125,7 @@ class WindowGaussian(SequenceModel):
         statistic = np.asarray(arrays.get("statistic", np.array("")))
         if statistic.dtype.kind != "U" or statistic.shape != () or str(statistic) not in STATISTICS:
             raise ser.ModelFormatError(f"expected 'statistic' among {', '.join(STATISTICS)}, found {statistic!r}")
-        width = len(dynamics.JOINT_STATISTICS if str(statistic) == "joint" else dynamics.CONTACT_STATISTICS)
+        width = len(dynamics.CONTACT_STATISTICS if str(statistic) == "contact" else dynamics.JOINT_STATISTICS)
         model = cls(statistic=str(statistic), window_length=ser.integer(arrays, "window_length", minimum=cls.MIN_FRAMES),
                     window_step=ser.integer(arrays, "window_step", minimum=1))
         model.mean_ = ser.array(arrays, "mean", (width,))
