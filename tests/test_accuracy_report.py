@@ -324,14 +324,16 @@ def test_every_thesis_method_has_a_row(scored):
 
 
 def test_clips_brought_to_another_rate_keep_their_source_frame_numbers():
-    """bench accuracy --frame-rate: 24 divides 120 (every 5th frame), 25 does not (interpolated); frame
-    numbers stay the source's, so the ground truth's altered frames still apply."""
+    """bench accuracy --frame-rate (core.resample.to_rate): 24 divides 120 (every 5th frame), 25 does not
+    (interpolated); frame numbers stay the source's, so the ground truth's altered frames still apply."""
+    from naturalness_addon.core.resample import to_rate
+
     _, motion = load_trial("02_01")
-    every_5th = benchmark.at_rate(motion, 24.0)
+    every_5th = to_rate(motion, 24.0)
     assert every_5th.frame_rate == 24.0
     np.testing.assert_array_equal(every_5th.frame_numbers, motion.frame_numbers[::5])
     np.testing.assert_array_equal(every_5th.channels["lfemur"], motion.channels["lfemur"][::5])
-    pal = benchmark.at_rate(motion, 25.0)
+    pal = to_rate(motion, 25.0)
     assert pal.frame_rate == 25.0 and abs(pal.n_frames - motion.n_frames * 25 / 120) <= 1
     assert set(pal.frame_numbers.tolist()) <= set(motion.frame_numbers.tolist())
     assert np.all(np.diff(pal.frame_numbers) > 0)

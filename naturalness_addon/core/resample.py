@@ -76,6 +76,15 @@ def interpolate(motion: Motion, target_rate: float) -> Motion:
     return out
 
 
+def to_rate(motion: Motion, target_rate: float) -> Motion:
+    """The clip at ``target_rate`` Hz: every n-th frame where the rate divides the clip's (``resample``),
+    else interpolated (``interpolate``)."""
+    try:
+        return resample(motion, target_rate)
+    except ResampleError:
+        return interpolate(motion, target_rate)
+
+
 def smooth(values, window: int = 5) -> np.ndarray:
     """Centred moving average along axis 0 over ``window`` (odd) frames.
 

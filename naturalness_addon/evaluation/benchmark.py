@@ -63,27 +63,19 @@ def method_scorers(names, models_dir=None) -> dict[str, tuple[Callable, dict]]:
     return out
 
 
-def at_rate(motion, frame_rate: float):
-    """``motion`` as a tool at ``frame_rate`` would hold it: every n-th frame where the rate divides the clip's,
-    else interpolated (``core.resample``); frame numbers stay the source's, so the ground truth still applies."""
-    from ..core import resample
-
-    try:
-        return resample.resample(motion, frame_rate)
-    except resample.ResampleError:
-        return resample.interpolate(motion, frame_rate)
-
-
 def score_suite(manifest: dict, scorers: dict[str, Callable], progress=None,
                 frame_rate: float | None = None) -> dict[str, list[dict]]:
     """method -> one record per clip (manifest order): score, threshold, models, flagged bones, windows,
     seconds, or the error that stopped it (a clip too short for the models, say). ``frame_rate``: bring
-    every clip to that rate first (``at_rate``; a 24 fps scene, say)."""
+    every clip to that rate first (``core.resample.to_rate``; a 24 fps scene, say): frame numbers stay the
+    source's, so the ground truth still applies."""
+    from ..core.resample import to_rate
+
     results: dict[str, list[dict]] = {name: [] for name in scorers}
     total = len(manifest["clips"])
     for done, (entry, skeleton, motion) in enumerate(iter_clips(manifest), start=1):
         if frame_rate:
-            motion = at_rate(motion, frame_rate)
+            motion = to_rate(motion, frame_rate)
         for name, scorer in scorers.items():
             started = time.perf_counter()
             try:

@@ -99,10 +99,9 @@ def to_feature_rate(motion):
     if not (math.isfinite(rate) and rate > 0):
         raise FeatureError(f"expected a clip with a positive frame rate, found {motion.frame_rate!r}")
     ratio = rate / FEATURE_RATE
+    whole = ratio >= 1 and abs(ratio - round(ratio)) <= 1e-9 * ratio
     try:
-        if ratio >= 1 and abs(ratio - round(ratio)) <= 1e-9 * ratio:
-            return resample.resample(motion, FEATURE_RATE), int(round(ratio))
-        return resample.interpolate(motion, FEATURE_RATE), ratio
+        return resample.to_rate(motion, FEATURE_RATE), int(round(ratio)) if whole else ratio
     except resample.ResampleError as exc:
         raise FeatureError(f"expected a clip that can be brought to {FEATURE_RATE:g} Hz: {exc}") from None
 
