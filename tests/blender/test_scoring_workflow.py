@@ -362,10 +362,10 @@ def test_train_models_from_the_panel_on_own_clips(tmp_path):
     fresh()
 
 
-@pytest.mark.parametrize("method", ["ens-hmm", "hybrid"])
+@pytest.mark.parametrize("method", ["ens-hmm", "hybrid", "hybrid120"])
 def test_shipped_models_flag_the_corrupted_limb_of_a_held_out_subject(method):
-    """The shipped ens-hmm and hybrid (the default; subject 02 is one of their test subjects, never trained
-    on) through the operator."""
+    """The shipped ens-hmm, hybrid (the default) and hybrid120 (the clip is imported at 120 fps; subject 02 is
+    one of their test subjects, never trained on) through the operator."""
     context = fresh()
     obj = import_clip(context, models=None)
     context.scene.naturalness_scoring.model_source = "SHIPPED"
