@@ -11,9 +11,9 @@ Projection is orthographic: ``front`` looks along the root's rest Z axis (image 
 subject's left, up = +Y); ``side`` looks along -X (image right = -Z). The orthographic image of a
 capsule is exactly a 2-D capsule (a disc swept along the projected segment), so each frame's
 silhouette is the union of those, tested at pixel centres (``silhouette`` tests every pixel, the
-reference; ``silhouette_counts`` finds the same pixels row by row, the fast path). The summary is the per-pixel mean of the
-silhouettes over frames, shown as log(mean) mapped linearly from the smallest non-zero mean (blue) to 1
-(dark red), background white.
+reference; ``silhouette_counts`` finds the same pixels row by row, the fast path). The summary is the
+per-pixel mean of the silhouettes over frames, shown as log(mean) mapped linearly from the smallest
+non-zero mean (blue) to 1 (dark red), background white.
 """
 from __future__ import annotations
 
