@@ -59,6 +59,13 @@ def test_folder_report_names_the_unnatural_clip_and_its_limb(clips, models):
     json.dumps(report)  # plain types throughout
 
 
+def test_clips_are_read_at_the_frame_rate_given(clips):
+    """AMC files do not record their rate: --frame-rate (validate's frame_rate) reaches every clip's load."""
+    default = {i.name: i.load()[1].frame_rate for i in validation.input_items([clips])[0]}
+    given = {i.name: i.load()[1].frame_rate for i in validation.input_items([clips], frame_rate=24.0)[0]}
+    assert default == {NATURAL: 120.0, "02_91": 120.0} and given == {NATURAL: 24.0, "02_91": 24.0}
+
+
 def test_a_broken_clip_is_an_error_entry_and_the_others_are_still_scored(clips):
     (clips / "02_92.amc").write_text("this is not an AMC file\n")
     report = validation.score_items(tiny_method(), validation.input_items([clips])[0])
