@@ -107,9 +107,10 @@ def main(argv) -> int:
     p.add_argument("--size", type=int, default=512)
     p.add_argument("--step", type=int, default=24,
                    help="corpus frame step for NumPy and Blender side by side (default 24, 5 Hz: the whole corpus in "
-                        "1.4 minutes here with eevee; every 16th frame took 2.0 to 2.6 minutes)")
+                        "1.2 minutes here with eevee; every 4th frame took 5.3 minutes)")
     p.add_argument("--fine-step", type=int, default=4,
-                   help="corpus frame step for the NumPy rasteriser alone (default 4: 30 Hz; 0 skips it)")
+                   help="corpus frame step for the NumPy rasteriser alone (default 4: 30 Hz; 1: every frame at "
+                        "120 Hz; 0 skips it)")
     p.add_argument("--clip-step", type=int, default=1)
     p.add_argument("--engine", default="eevee", choices=("workbench", "eevee", "cycles"), help="for the corpus")
     p.add_argument("--clip-engines", default="workbench,eevee", help="comma-separated engines for the clip")

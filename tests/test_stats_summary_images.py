@@ -43,7 +43,13 @@ def test_scanline_counts_equal_the_pixel_test_on_awkward_capsules():
     radii = rng.uniform(0.3, 9.0, (n, bones))
     reference = sum(si.silhouette(a[f], b[f], radii[f], size).astype(np.int64) for f in range(n))
     for chunk in (1, 50, 10_000_000):  # one capsule's rows at a time (whole frames still), a few frames, all
-        np.testing.assert_array_equal(si.silhouette_counts(a, b, radii, size, chunk_spans=chunk), reference)
+        np.testing.assert_array_equal(si.silhouette_counts(a, b, radii, size, chunk_spans=chunk, threads=1), reference)
+    # frames shared among threads (the per-frame radii go with their frames)
+    repeat = np.arange(3 * si.MIN_FRAMES_PER_THREAD) % n  # enough frames for three threads
+    serial = si.silhouette_counts(a[repeat], b[repeat], radii[repeat], size, threads=1)
+    np.testing.assert_array_equal(serial, sum(np.bincount(repeat, minlength=n)[f] * si.silhouette(
+        a[f], b[f], radii[f], size).astype(np.int64) for f in range(n)))
+    np.testing.assert_array_equal(si.silhouette_counts(a[repeat], b[repeat], radii[repeat], size, threads=3), serial)
     assert reference.max() > 3 and (reference == 0).any()
     assert not si.silhouette_counts(a[:0], b[:0], radii[:0], size).any()
 

@@ -25,8 +25,8 @@ def add_arguments(parser) -> None:
                         help="mutual-information estimator for the synergies (default binned)")
     parser.add_argument("--summary-step", type=int, default=0, metavar="N",
                         help="also draw summary images (Fig. 4.15-4.16) from every N-th frame (0: none; the NumPy "
-                             "rasteriser draws the whole corpus at 512 pixels every 4th frame, 30 Hz, in about a minute; "
-                             "eevee every 24th in under two minutes)")
+                             "rasteriser draws the whole corpus at 512 pixels every 4th frame, 30 Hz, in under a "
+                             "minute; eevee every 24th in under two minutes)")
     parser.add_argument("--summary-engine", choices=SUMMARY_ENGINES, default="numpy",
                         help="who draws the summary images: the NumPy scan-line rasteriser (default, the fastest) or "
                              "a Blender render engine (needs the bpy module; eevee stacks many poses per render)")

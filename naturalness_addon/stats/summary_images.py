@@ -17,6 +17,8 @@ non-zero mean (blue) to 1 (dark red), background white.
 """
 from __future__ import annotations
 
+import os
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
@@ -94,10 +96,11 @@ def silhouette(a: np.ndarray, b: np.ndarray, radii: np.ndarray, size: int) -> np
 
 
 TINY = 1e-9  # pixels: the tilt given to horizontal bones and points (then no row needs a case of its own)
+MIN_FRAMES_PER_THREAD = 32  # fewer frames are not worth a thread
 
 
 def silhouette_counts(a: np.ndarray, b: np.ndarray, radii: np.ndarray, size: int,
-                      chunk_spans: int = 4_000_000) -> np.ndarray:
+                      chunk_spans: int = 2_000_000, threads: int | None = None) -> np.ndarray:
     """(size, size) int64: in how many frames each pixel centre is inside the union of the frame's capsules.
 
     ``a``, ``b``: (F, B, 2) pixel endpoints (col, row); ``radii``: (B,) or (F, B) pixels. Equals summing
@@ -106,9 +109,23 @@ def silhouette_counts(a: np.ndarray, b: np.ndarray, radii: np.ndarray, size: int
     capsule is convex: the run spans those of its two end discs and its band); each frame's runs on a row are
     merged (sorted, overlaps joined) so its union counts once; every merged run adds +1 at its first pixel
     and -1 past its last into a difference image, summed along rows at the end. The work goes with the
-    figures' rows, not their pixels: the whole corpus every 4th frame at 512 pixels in about a minute.
-    ``chunk_spans`` bounds the memory (about 100 bytes a run).
+    figures' rows, not their pixels. ``chunk_spans`` bounds the memory (about 100 bytes a run, per thread).
+    ``threads`` (default: the machine's cores, at most 4) share the frames: NumPy releases the GIL in
+    the work that counts, so two threads take about half the time on two cores.
     """
+    n = a.shape[0]
+    threads = min(os.cpu_count() or 1, 4) if threads is None else int(threads)
+    parts = [p for p in np.array_split(np.arange(n), max(1, min(threads, n // MIN_FRAMES_PER_THREAD))) if p.size]
+    if len(parts) <= 1:
+        return _silhouette_counts(a, b, radii, size, chunk_spans)
+    radii = np.asarray(radii, float)
+    with ThreadPoolExecutor(len(parts)) as pool:
+        counts = pool.map(lambda p: _silhouette_counts(a[p], b[p], radii[p] if radii.ndim == 2 else radii, size,
+                                                       chunk_spans), parts)
+        return sum(counts)
+
+
+def _silhouette_counts(a, b, radii, size: int, chunk_spans: int) -> np.ndarray:
     n, bones = a.shape[:2]
     if n == 0:
         return np.zeros((size, size), np.int64)
