@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from . import ensemble
+from .core.amc import CMU_FRAME_RATE
 from .core.errors import NaturalnessError
 from .features.quaternion_features import check_cmu_motion, clip_features
 
@@ -141,7 +142,7 @@ def find_asf(clip) -> Path:
                            f"found {len(others)} other .asf files there")
 
 
-def score_file(method: ensemble.Method, clip, asf=None, *, frame_rate: float = 120.0) -> ScoreResult:
+def score_file(method: ensemble.Method, clip, asf=None, *, frame_rate: float = CMU_FRAME_RATE) -> ScoreResult:
     """Parse ``clip`` (``.amc``, ``.amc.gz``, ``.amc.xz``; at ``frame_rate`` Hz) with its skeleton and score it."""
     from .core.amc import parse_amc
     from .core.asf import parse_asf

@@ -19,6 +19,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable, Iterable
 
+from .core.amc import CMU_FRAME_RATE
 from .core.errors import NaturalnessError
 from .core.fileio import atomic_write_text
 
@@ -45,7 +46,7 @@ def is_clip(path) -> bool:
     return str(path).lower().endswith(CLIP_SUFFIXES)
 
 
-def clip_item(path, asf=None, frame_rate: float = 120.0) -> Item:
+def clip_item(path, asf=None, frame_rate: float = CMU_FRAME_RATE) -> Item:
     path = Path(path)
 
     def load():
@@ -64,7 +65,7 @@ def clip_item(path, asf=None, frame_rate: float = 120.0) -> Item:
     return Item(name=name, source=str(path), kind="clip", load=load)
 
 
-def folder_items(folder, asf=None, frame_rate: float = 120.0) -> list[Item]:
+def folder_items(folder, asf=None, frame_rate: float = CMU_FRAME_RATE) -> list[Item]:
     """Every clip under ``folder`` (recursively, sorted), each with the ASF beside it unless ``asf``."""
     folder = Path(folder)
     clips = sorted(p for p in folder.rglob("*") if p.is_file() and is_clip(p))
@@ -73,7 +74,7 @@ def folder_items(folder, asf=None, frame_rate: float = 120.0) -> list[Item]:
     return [clip_item(p, asf, frame_rate) for p in clips]
 
 
-def input_items(paths, *, asf=None, blend_items=None, frame_rate: float = 120.0) -> tuple[list[Item], list[dict]]:
+def input_items(paths, *, asf=None, blend_items=None, frame_rate: float = CMU_FRAME_RATE) -> tuple[list[Item], list[dict]]:
     """(items, errors) for command-line inputs: folders, clips and (with ``blend_items``) .blend files."""
     items, errors = [], []
     for raw in paths:
@@ -178,7 +179,7 @@ def stderr_progress(done: int, total: int, label: str = "") -> None:
 
 
 def run(paths, *, method_name: str, models_dir=None, asf=None, report_path=None, as_json: bool = False,
-        blend_items=None, out=None, progress=stderr_progress, frame_rate: float = 120.0) -> int:
+        blend_items=None, out=None, progress=stderr_progress, frame_rate: float = CMU_FRAME_RATE) -> int:
     """The ``validate`` command shared by ``python -m naturalness_addon`` and Blender's ``-c naturalness``:
     score, print the table on stdout (or the JSON report with ``as_json``), write the report to
     ``report_path`` if given, return the exit status. ``frame_rate``: the AMC clips' (they do not record it)."""

@@ -1,7 +1,8 @@
 """Command-line commands (see naturalness_addon/__main__.py)."""
 
 
-def _positive_rate(text: str) -> float:
+def positive_rate(text: str) -> float:
+    """argparse type: a frame rate in Hz above 0."""
     import argparse
     import math
 
@@ -15,7 +16,9 @@ def _positive_rate(text: str) -> float:
 
 
 def add_method_arguments(parser) -> None:
-    """--method, --models and --asf: how every scoring command picks its method and skeleton."""
+    """--method, --models, --asf and --frame-rate: how every scoring command picks its method, skeleton and
+    the clips' rate."""
+    from ..core.amc import CMU_FRAME_RATE
     from ..ensemble import METHODS
     from ..scoring import DEFAULT_METHOD
 
@@ -24,6 +27,6 @@ def add_method_arguments(parser) -> None:
                              "our dynamics and foot-contact members)")
     parser.add_argument("--models", default=None, metavar="DIR", help="folder of trained model files (default: models/)")
     parser.add_argument("--asf", default=None, metavar="FILE", help="skeleton for every clip (default: found beside it)")
-    parser.add_argument("--frame-rate", type=_positive_rate, default=120.0, metavar="HZ",
+    parser.add_argument("--frame-rate", type=positive_rate, default=CMU_FRAME_RATE, metavar="HZ",
                         help="frame rate of the AMC clips, which do not record it (default 120, CMU's; e.g. 24 for "
                              "clips exported from a 24 fps scene)")

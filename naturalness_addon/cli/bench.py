@@ -14,6 +14,8 @@ import sys
 import tempfile
 from pathlib import Path
 
+from . import positive_rate
+
 HELP = "benchmarks: `bench accuracy` builds the unnatural-motion suite and reports Table 3.1 measured"
 DEFAULT_DATA = Path(__file__).resolve().parents[3] / "shared" / "data" / "cmu"
 
@@ -40,7 +42,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     p.add_argument("--no-windows", action="store_true",
                    help="do not report the windowed variant of each method (clip score = worst 2 s window, §3.4)")
     p.add_argument("--bootstrap", type=int, default=1000, help="bootstrap resamples for the AUC interval (0: none)")
-    p.add_argument("--frame-rate", type=float, default=None, metavar="HZ",
+    p.add_argument("--frame-rate", type=positive_rate, default=None, metavar="HZ",
                    help="score every clip brought to this rate first (24: as in a 24 fps Blender scene; default: the "
                         "clips' 120 Hz)")
 
@@ -114,8 +116,6 @@ def run(args) -> int:
                   f"see the manifest's 'skipped')", file=sys.stderr)
         print(f"scoring {len(manifest['clips'])} clips with {', '.join(methods)} ...", file=sys.stderr)
         scorers = benchmark.method_scorers(methods, args.models_dir)
-        if args.frame_rate is not None and not args.frame_rate > 0:
-            raise NaturalnessError(f"expected --frame-rate above 0 Hz, found {args.frame_rate:g}")
         results = benchmark.score_suite(manifest, {m: s for m, (s, _) in scorers.items()}, progress=_progress,
                                         frame_rate=args.frame_rate)
         if not args.no_windows:
