@@ -135,9 +135,9 @@ def _silhouette_counts(a, b, radii, size: int, chunk_spans: int) -> np.ndarray:
     top, bottom = np.where(down, a, b), np.where(down, b, a)
     ax, ay = top[:, 0], top[:, 1]
     dx, dy = bottom[:, 0] - ax, np.maximum(bottom[:, 1] - ay, TINY)  # horizontal bones, points: tilted by TINY
-    # rows whose centre (row + 0.5) may meet each capsule, clipped to the image
-    first = np.clip(np.ceil(np.minimum(ay, ay + dy) - rad - 0.5), 0, size).astype(np.int64)
-    last = np.clip(np.floor(np.maximum(ay, ay + dy) + rad - 0.5), -1, size - 1).astype(np.int64)
+    # rows whose centre (row + 0.5) may meet each capsule (from ay - r down to ay + dy + r), clipped to the image
+    first = np.clip(np.ceil(ay - rad - 0.5), 0, size).astype(np.int64)
+    last = np.clip(np.floor(ay + dy + rad - 0.5), -1, size - 1).astype(np.int64)
     rows_of = np.maximum(last - first + 1, 0)
     frame_end = np.cumsum(rows_of.reshape(n, bones).sum(axis=1))
     bits = int(size).bit_length()  # a column 0..size fits in ``bits`` bits
