@@ -27,6 +27,46 @@ def _spin(n: int, rad_per_s: float, axis=(0.0, 0.0, 1.0)) -> np.ndarray:
 
 
 # ------------------------------------------------------------------------------------------ statistics
+def _hinge(degrees: np.ndarray) -> np.ndarray:
+    """Unit quaternions of a hinge (rotation about x) at these angles."""
+    return rot.expmap_to_quat(np.outer(np.radians(degrees), [1.0, 0.0, 0.0]))
+
+
+def test_row_percentiles_match_numpys_nanpercentile():
+    rng = np.random.default_rng(11)
+    values = rng.normal(size=(40, 57))
+    values[rng.random(values.shape) < 0.3] = np.nan
+    values[3] = np.nan  # a row with nothing left
+    values[4, 1:] = np.nan  # and one with one value
+    qs = (0.0, 10.0, 50.0, 99.5, 100.0)
+    with np.errstate(invalid="ignore"), pytest.warns(RuntimeWarning):
+        expected = np.nanpercentile(values, qs, axis=1)
+    np.testing.assert_allclose(np.array(dynamics.row_percentiles(values, qs)), expected, rtol=0, atol=1e-12)
+    full = rng.normal(size=(5, 30))
+    np.testing.assert_array_equal(np.array(dynamics.row_percentiles(full, qs)), np.percentile(full, qs, axis=1))
+
+
+def test_a_knee_resting_straight_at_its_stop_is_not_frozen_but_one_stuck_bent_is():
+    rng = np.random.default_rng(4)
+    flex = 40.0 + np.cumsum(rng.normal(scale=1.5, size=60))  # a living knee, 40 degrees give or take
+    moving = dynamics.joint_statistics(_hinge(flex), [0], 60)[0]
+    for stop in (0.0, 0.2):  # clamped straight by the solver, or with invisible noise on top of that
+        straight = flex.copy()
+        straight[40:] = stop + 0.05 * np.sin(np.arange(20) / 3.0) * (stop > 0)
+        at_stop = dynamics.joint_statistics(_hinge(straight), [0], 60)[0]
+        assert at_stop[5] < moving[5] + 1.0, (stop, at_stop, moving)  # no frozen stretch in the low tail
+    stuck = flex.copy()
+    stuck[40:] = 15.0  # held bent: a knee that does not extend
+    assert dynamics.joint_statistics(_hinge(stuck), [0], 60)[0][5] > moving[5] + 5.0
+    # a window entirely at the stop has no statistics (NaN), which the Gaussian treats as typical
+    resting = dynamics.joint_statistics(_hinge(np.zeros(60)), [0], 60)[0]
+    assert np.isnan(resting).all()
+    model = WindowGaussian(window_length=60, window_step=15).fit(
+        [np.c_[_hinge(40.0 + np.cumsum(rng.normal(scale=1.5, size=200))), np.zeros((200, 4))] for _ in range(4)])
+    typical = model.window_log_density(np.c_[_hinge(np.zeros(60)), np.zeros((60, 4))], [0], 60)[0]
+    assert typical == pytest.approx(float(model._log_density(model.mean_[None])[0]))
+
+
 def test_a_steady_spin_has_its_speed_and_no_acceleration():
     q = _spin(60, 2.0)
     stats = dynamics.joint_statistics(q, [0], 60)
@@ -220,6 +260,15 @@ def test_shipped_hybrid_holds_both_parts_and_passes_a_natural_held_out_clip(held
     assert scoring.DEFAULT_METHOD == "hybrid"
     result = scoring.score_motion(method, *held_out_walk)
     assert result.natural and np.isfinite(result.score)
+
+
+def test_shipped_tibia_members_pass_a_natural_clip_whose_knee_rests_clamped_straight(cmu_dir):
+    skeleton, motion = load_trial("49_22")  # a test subject; the solver holds the left knee at exactly 0
+    excerpt = motion.take(np.arange(60, 60 + 6 * 120))  # the accuracy suite's clip
+    assert np.mean(np.abs(excerpt.channel("ltibia", "rx")) < 1e-6) > 0.05
+    for name in ("hybrid", "hybrid120"):
+        result = scoring.score_motion(scoring.load_method(name), skeleton, excerpt)
+        assert result.natural, (name, result.score, sorted(result.models.items(), key=lambda kv: kv[1])[:3])
 
 
 # ----------------------------------------------------------------------------- capture rate (120 Hz)

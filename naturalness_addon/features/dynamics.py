@@ -18,6 +18,12 @@ Velocities come from consecutive frames (the rotation from one to the next, as a
 the rate), accelerations and jerks from differences of those; ``EPS`` keeps the log of an exactly frozen
 joint finite (it lands far below anything natural).
 
+A joint held exactly at its zero pose is *at its stop*, not frozen: CMU's solver clamps a straight knee or
+elbow at exactly 0 degrees (a tenth of the frames of some natural trials), and anatomy stops a real knee
+there. Samples whose frames all rest within ``STOP_TOLERANCE_RAD`` of the zero pose are left out of the
+statistics; a window entirely at the stop has none (NaN: the model treats it as typical). A knee that
+never straightens (stuck at 15 degrees) or a limb frozen mid-motion is not at its stop and still shows.
+
 ``contact_statistics`` (one foot, from ``contact_rows``): the log of the median horizontal speed of the toe
 over the window's frames where it is within ``CONTACT_HEIGHT_M`` of the clip's ground (the 2nd percentile
 of the lower toe's height over the clip), NaN when fewer than ``MIN_CONTACT_ROWS`` frames are in contact
@@ -43,6 +49,9 @@ CONTACT_STATISTICS = ("log_contact_speed_median",)
 TOES = ("ltoes", "rtoes")
 #: The fewest rows a window needs for a jerk (three differences) and a percentile of it.
 MIN_ROWS = 6
+#: A joint within this angle of its zero pose is at its stop (module docstring): half a degree, twice the
+#: invisible noise a positive of the accuracy suite may add to a clamped knee (``SMALL_NOISE_DEG``).
+STOP_TOLERANCE_RAD = float(np.radians(0.5))
 
 
 class DynamicsError(NaturalnessError, ValueError):
@@ -67,25 +76,55 @@ def _windows(values: np.ndarray, starts: np.ndarray, length: int) -> np.ndarray:
 
 def joint_statistics(orientation: np.ndarray, starts, length: int, rate: float = 30.0) -> np.ndarray:
     """(W, 6) statistics (module docstring) of windows ``orientation[s:s+length]`` of one joint's
-    sign-continuous unit quaternions (T, 4)."""
+    sign-continuous unit quaternions (T, 4); NaN where a window has no sample off the joint's stop."""
     q = np.asarray(orientation, dtype=np.float64)
     starts = _check_starts(len(q), starts, length)
     relative = rot.quat_mul(rot.quat_conj(q[:-1]), q[1:])  # frame t to t+1, in the joint's frame at t
     omega = rot.quat_to_expmap(relative) * rate  # (T-1, 3) rad/s, at half frames
     acc = np.diff(omega, axis=0) * rate  # (T-2, 3)
     jerk = np.diff(acc, axis=0) * rate  # (T-3, 3)
-    speed = _windows(np.linalg.norm(omega, axis=-1), starts, length - 1)
-    log_acc = np.log(_windows(np.linalg.norm(acc, axis=-1), starts, length - 2) + EPS)
-    log_jerk = np.log(_windows(np.linalg.norm(jerk, axis=-1), starts, length - 3) + EPS)
-    acc_median, jerk_median = np.median(log_acc, axis=1), np.median(log_jerk, axis=1)
-    return np.stack([
-        acc_median,
-        np.percentile(log_acc, TAIL_PERCENTILE, axis=1) - acc_median,
-        np.log(speed.mean(axis=1) + EPS),
-        jerk_median,
-        np.percentile(log_jerk, TAIL_PERCENTILE, axis=1) - jerk_median,
-        acc_median - np.percentile(log_acc, LOW_PERCENTILE, axis=1),
-    ], axis=1)
+    # sin(angle / 2) of each frame's rotation from the zero pose, against the stop tolerance
+    at_stop = np.linalg.norm(q[:, 1:], axis=-1) < np.sin(STOP_TOLERANCE_RAD / 2)
+    speed = _windows(_off_stop(np.linalg.norm(omega, axis=-1), at_stop, 2), starts, length - 1)
+    log_acc = _windows(_off_stop(np.log(np.linalg.norm(acc, axis=-1) + EPS), at_stop, 3), starts, length - 2)
+    log_jerk = _windows(_off_stop(np.log(np.linalg.norm(jerk, axis=-1) + EPS), at_stop, 4), starts, length - 3)
+    acc_median, acc_tail, acc_low = row_percentiles(log_acc, (50.0, TAIL_PERCENTILE, LOW_PERCENTILE))
+    jerk_median, jerk_tail = row_percentiles(log_jerk, (50.0, TAIL_PERCENTILE))
+    moving = ~np.isnan(speed)
+    count = moving.sum(axis=1)
+    mean_speed = np.where(moving, speed, 0.0).sum(axis=1) / np.maximum(count, 1)
+    mean_speed[count == 0] = np.nan  # a window entirely at the stop
+    return np.stack([acc_median, acc_tail - acc_median, np.log(mean_speed + EPS), jerk_median,
+                     jerk_tail - jerk_median, acc_median - acc_low], axis=1)
+
+
+def _off_stop(values: np.ndarray, at_stop: np.ndarray, frames: int) -> np.ndarray:
+    """``values`` with NaN where every one of the ``frames`` orientation frames behind a sample is at the stop."""
+    if not at_stop.any():
+        return values
+    n = len(values)
+    resting = np.logical_and.reduce([at_stop[k:k + n] for k in range(frames)])
+    return np.where(resting, np.nan, values)
+
+
+def row_percentiles(values: np.ndarray, percentiles) -> list[np.ndarray]:
+    """Each row's percentiles (linear interpolation, as ``np.percentile``), ignoring NaN: the same as
+    ``np.nanpercentile(values, p, axis=1)`` without its per-row loop; NaN for a row of NaN only."""
+    values = np.asarray(values, dtype=np.float64)
+    if not np.isnan(values).any():
+        return list(np.percentile(values, percentiles, axis=1))
+    ordered = np.sort(values, axis=1)  # NaN sort last
+    count = np.sum(~np.isnan(values), axis=1)
+    rows = np.arange(len(values))
+    out = []
+    for p in percentiles:
+        position = p / 100.0 * np.maximum(count - 1, 0)
+        low = np.floor(position).astype(np.intp)
+        high = np.minimum(low + 1, np.maximum(count - 1, 0))
+        a, b = ordered[rows, low], ordered[rows, high]
+        result = a + (b - a) * (position - low)
+        out.append(np.where(count > 0, result, np.nan))
+    return out
 
 
 def contact_statistics(contact: np.ndarray, starts, length: int) -> np.ndarray:
