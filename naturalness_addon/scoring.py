@@ -96,7 +96,7 @@ def score_motion(method: ensemble.Method | str, skeleton, motion, *, clip: str |
     if isinstance(method, str):
         method = load_method(method)
     check_cmu_motion(skeleton, motion)
-    features = clip_features(skeleton, motion, method.reference)
+    features = clip_features(skeleton, motion, method.reference, capture_rate=method.uses_capture_rate)
     raw = method.raw_scores(features, allow_short=True)
     notes = []
     if raw.short:

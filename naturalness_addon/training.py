@@ -196,17 +196,19 @@ def excerpts(motion, seconds: float = EXCERPT_SECONDS, minimum: float = 2.5):
     return [(int(motion.frame_numbers[a]), motion.take(slice(a, a + size))) for a in range(0, n - size + 1, size)]
 
 
-def validation_items(loaded: list[LoadedClip], reference, seed: int) -> list[ValidationItem]:
-    """Natural excerpts of the validation clips and one corrupted copy of each per corruption kind."""
+def validation_items(loaded: list[LoadedClip], reference, seed: int, *, capture_rate: bool = True) -> list[ValidationItem]:
+    """Natural excerpts of the validation clips and one corrupted copy of each per corruption kind (with the
+    120 Hz rows only when ``capture_rate``: ``qf.clip_features``)."""
     items = []
     for item in loaded:
         for start, motion in excerpts(item.motion):
             name = f"{item.clip.name}@{start}"
-            items.append(ValidationItem(name, "natural", qf.clip_features(item.skeleton, motion, reference)))
+            items.append(ValidationItem(name, "natural", qf.clip_features(item.skeleton, motion, reference,
+                                                                          capture_rate=capture_rate)))
             for kind in CORRUPTIONS:
                 bad, bones, frames = corrupt(item.skeleton, motion, kind, clip_rng(seed, name, kind))
-                items.append(ValidationItem(name, kind, qf.clip_features(item.skeleton, bad, reference),
-                                            bones, frames))
+                items.append(ValidationItem(name, kind, qf.clip_features(item.skeleton, bad, reference,
+                                                                         capture_rate=capture_rate), bones, frames))
     return items
 
 
@@ -427,8 +429,9 @@ def train(data_dir, methods, out_dir, *, jobs: int = -1, profile: str = "default
     started = time.time()
     train_loaded = load_clips(parts["train"], progress)
     reference = fit_reference(train_loaded)
-    train_features = [qf.clip_features(c.skeleton, c.motion, reference) for c in train_loaded]
-    val_items = validation_items(load_clips(parts["validation"], progress), reference, seed)
+    capture = any(ensemble.uses_capture_rate(m) for m in methods)  # the 120 Hz rows cost memory: only if read
+    train_features = [qf.clip_features(c.skeleton, c.motion, reference, capture_rate=capture) for c in train_loaded]
+    val_items = validation_items(load_clips(parts["validation"], progress), reference, seed, capture_rate=capture)
     sizes = {"train_clips": len(train_loaded), "train_frames_30hz": int(sum(f.n_rows for f in train_features)),
              "validation_clips": len(parts["validation"]),
              "validation_frames_30hz": int(sum(i.features.n_rows for i in val_items if i.kind == "natural")),
@@ -495,10 +498,10 @@ def rethreshold(models_dir, data_dir, methods, *, seed: int | None = None, log=N
         if not subjects:
             raise NaturalnessError(f"{path}: expected the training split in the file's header, found none")
         use_seed = int(method.info.get("split_seed", DEFAULT_SEED) if seed is None else seed)
-        key = (subjects, use_seed, method.reference.tobytes())
+        key = (subjects, use_seed, method.reference.tobytes(), method.uses_capture_rate)
         if key not in cache:
             loaded = load_clips([c for c in clips if c.subject in subjects])
-            cache[key] = validation_items(loaded, method.reference, use_seed)
+            cache[key] = validation_items(loaded, method.reference, use_seed, capture_rate=method.uses_capture_rate)
         set_combination(method, cache[key], combination or default_combination(name))
         out[name] = set_thresholds(method, cache[key])
         method.save(path)

@@ -319,3 +319,21 @@ def test_shipped_capture_rate_members_see_jitter_more_sharply_than_the_30_hz_one
         suffix = fgroups.FINE_SUFFIX if name == "fine" else fgroups.DYNAMICS_SUFFIX
         drop[name] = max(before[b + suffix] - after[b + suffix] for b in joints)
     assert drop["fine"] > drop["coarse"] + 2.0, drop  # in each member's own normalised units
+
+
+def test_only_methods_with_capture_rate_members_compute_the_120_hz_rows(held_out_walk, monkeypatch):
+    assert [n for n in ensemble.METHODS if ensemble.uses_capture_rate(n)] == ["dynamics120", "hybrid120"]
+    assert scoring.load_method("hybrid120").uses_capture_rate and not scoring.load_method("hybrid").uses_capture_rate
+    skeleton, motion = held_out_walk
+    reference = scoring.load_method("hybrid").reference
+    with_rows, without = (qf.clip_features(skeleton, motion, reference, capture_rate=c) for c in (True, False))
+    assert with_rows.fine and without.fine == []
+    for a, b in zip(with_rows.segments, without.segments):
+        np.testing.assert_array_equal(a, b)
+    calls = []
+    real = qf.capture_rate_rows
+    monkeypatch.setattr(qf, "capture_rate_rows", lambda *a: calls.append(1) or real(*a))
+    hybrid = scoring.score_motion("hybrid", skeleton, motion)
+    assert calls == []
+    hybrid120 = scoring.score_motion("hybrid120", skeleton, motion)
+    assert calls == [1] and hybrid.natural and hybrid120.natural

@@ -137,8 +137,10 @@ def features_from_trajectories(joint_q, root_linear, root_angular, reference):
     return rows, side
 
 
-def clip_features(skeleton, motion, reference) -> ClipFeatures:
-    """The clip's feature segments at 30 Hz (see the module docstring)."""
+def clip_features(skeleton, motion, reference, *, capture_rate: bool = True) -> ClipFeatures:
+    """The clip's feature segments at 30 Hz (see the module docstring); with ``capture_rate`` also the 120 Hz
+    rows behind them (``ClipFeatures.fine``, for clips at 120 Hz or a multiple), which only the methods with
+    capture-rate members read (``Method.uses_capture_rate``)."""
     check_cmu_motion(skeleton, motion)
     clip_frames = np.asarray(motion.frame_numbers)
     low, factor = to_feature_rate(motion)
@@ -157,7 +159,7 @@ def clip_features(skeleton, motion, reference) -> ClipFeatures:
     seg_spans = [spans[a:b] for a, b in zip(bounds[:-1], bounds[1:])]
     contact = toe_contact_rows(skeleton, low)[1:-1]
     contacts = [contact[a:b] for a, b in zip(bounds[:-1], bounds[1:])]
-    fine = capture_rate_rows(skeleton, motion, len(rows))
+    fine = capture_rate_rows(skeleton, motion, len(rows)) if capture_rate else None
     return ClipFeatures(segments=segments, spans=seg_spans, clip_frames=clip_frames,
                         split_frames=[int(spans[c, 0]) for c in cuts], factor=factor, contacts=contacts,
                         fine=[] if fine is None else [fine[a:b] for a, b in zip(bounds[:-1], bounds[1:])])
