@@ -7,6 +7,7 @@ another rate (Blender's default 24 fps, 25, 50...) goes through ``interpolate`` 
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 import numbers
 
@@ -71,9 +72,8 @@ def interpolate(motion: Motion, target_rate: float) -> Motion:
             values[:, rotation] = np.unwrap(values[:, rotation], period=period, axis=0)
         channels[bone] = CubicSpline(t_source, values, axis=0)(t) if values.shape[1] else np.zeros((m, 0))
     nearest = np.clip(np.rint(t * source).astype(np.int64), 0, n - 1)
-    out = motion.take(nearest, frame_rate=target)
-    out.channels = channels
-    return out
+    return dataclasses.replace(motion, channels=channels, dofs=dict(motion.dofs), comments=list(motion.comments),
+                               frame_numbers=motion.frame_numbers[nearest], frame_rate=target)
 
 
 def to_rate(motion: Motion, target_rate: float) -> Motion:
