@@ -80,14 +80,6 @@ METHODS: dict[str, tuple[str, tuple[str, ...]]] = {
 }
 #: Model kinds whose groups are reduced with PCA first (thesis §3.2).
 PCA_KINDS = ("hmm", "slds")
-
-
-def uses_capture_rate(name: str) -> bool:
-    """Whether the method ``name`` (of ``METHODS``) has members on the 120 Hz rows (``ClipFeatures.fine``)."""
-    kind, groups = METHODS[name]
-    if kind == "composite":
-        return any(uses_capture_rate(part) for part in groups)
-    return any(fgroups.is_fine(g) for g in groups)
 DEFAULT_WINDOW_LENGTH = 60  # rows at 30 Hz: 2 s
 DEFAULT_WINDOW_STEP = 15
 #: The fewest feature rows (0.5 s at 30 Hz) a clip shorter than the window is scored from (one window).
@@ -97,6 +89,14 @@ TRIM = 0.05
 COMBINATIONS = ("thesis", "selfref", "val-z")
 #: The per-member statistics the "selfref" rule needs.
 SELFREF_FIELDS = ("val_clip_mean", "val_clip_std", "selfref_mean", "selfref_std")
+
+
+def uses_capture_rate(name: str) -> bool:
+    """Whether the method ``name`` (of ``METHODS``) has members on the 120 Hz rows (``ClipFeatures.fine``)."""
+    kind, groups = METHODS[name]
+    if kind == "composite":
+        return any(uses_capture_rate(part) for part in groups)
+    return any(fgroups.is_fine(g) for g in groups)
 
 
 class MethodFileError(NaturalnessError, ValueError):

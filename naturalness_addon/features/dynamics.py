@@ -49,8 +49,9 @@ CONTACT_STATISTICS = ("log_contact_speed_median",)
 TOES = ("ltoes", "rtoes")
 #: The fewest rows a window needs for a jerk (three differences) and a percentile of it.
 MIN_ROWS = 6
-#: A joint within this angle of its zero pose is at its stop (module docstring): half a degree, twice the
-#: invisible noise a positive of the accuracy suite may add to a clamped knee (``SMALL_NOISE_DEG``).
+#: A joint within this angle of its zero pose is at its stop (module docstring): half a degree, so that a
+#: clamped knee with invisible noise on it (an edit's smoothing, a resample; the accuracy suite's positives
+#: add up to 0.25 degrees) still counts as resting there.
 STOP_TOLERANCE_RAD = float(np.radians(0.5))
 
 
