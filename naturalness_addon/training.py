@@ -281,6 +281,15 @@ def fit_method(name: str, train_features: list[qf.ClipFeatures], reference, *, p
         datasets.append([s for s in x if len(s) >= min_frames])
         estimators.append(estimator)
         pcas.append(pca)
+    if kind == "window_gaussian":
+        # the window statistics are norms and speeds, the same for a joint and its mirror image: a left and a
+        # right member learn from both sides (twice the windows, and a left-handed person is natural too)
+        index = {g: i for i, g in enumerate(method_groups)}
+        own = list(datasets)
+        for i, group in enumerate(method_groups):
+            other = fgroups.mirror_group(group)
+            if other in index:
+                datasets[i] = own[i] + own[index[other]]
     fitted = fit_many(estimators, datasets, n_jobs=jobs,
                       progress=(lambda d, t: progress(d, t, f"fitting {name}")) if progress else None)
     members = [ensemble.Member(group=g, model=m, pca=p) for g, m, p in zip(method_groups, fitted, pcas)]
@@ -295,7 +304,7 @@ def fit_method(name: str, train_features: list[qf.ClipFeatures], reference, *, p
         if progress:
             progress(i + 1, len(train_features), f"normalising {name}")
     method.set_statistics(raws)
-    method.info.update({"profile": profile, "seed": seed, "kind": kind,
+    method.info.update({"profile": profile, "seed": seed, "kind": kind, "mirror_pooled": kind == "window_gaussian",
                         "n_components": {"single": single, "per_group": per_group},
                         "pca_variance": {"full_body": FULL_BODY_VARIANCE, "groups": GROUP_VARIANCE}
                         if kind in ensemble.PCA_KINDS else None,

@@ -337,3 +337,22 @@ def test_only_methods_with_capture_rate_members_compute_the_120_hz_rows(held_out
     assert calls == []
     hybrid120 = scoring.score_motion("hybrid120", skeleton, motion)
     assert calls == [1] and hybrid.natural and hybrid120.natural
+
+
+def test_left_and_right_dynamics_members_learn_from_both_sides():
+    assert fgroups.mirror_group("lfemur.dynamics") == "rfemur.dynamics"
+    assert fgroups.mirror_group("rtibia.dynamics120") == "ltibia.dynamics120"
+    assert fgroups.mirror_group("left_foot.contact") == "right_foot.contact"
+    assert fgroups.mirror_group("left_arm") == "right_arm"
+    assert [fgroups.mirror_group(g) for g in ("lowerback.dynamics", "lowerneck", "head", "full_body", "root")] == [None] * 5
+    for name in ("dynamics", "dynamics120"):
+        method = scoring.load_method(name)
+        assert method.info["mirror_pooled"]
+        members = {m.group: m.model for m in method.members}
+        for group, model in members.items():
+            other = fgroups.mirror_group(group)
+            if other:  # one Gaussian fitted on both sides' windows
+                np.testing.assert_allclose(model.mean_, members[other].mean_, rtol=1e-10)
+                np.testing.assert_allclose(model.precision_, members[other].precision_, rtol=1e-8)
+        suffix = fgroups.FINE_SUFFIX if name == "dynamics120" else fgroups.DYNAMICS_SUFFIX
+        assert not np.allclose(members["lowerback" + suffix].mean_, members["upperback" + suffix].mean_)

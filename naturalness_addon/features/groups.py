@@ -85,6 +85,18 @@ def group_level(group: str) -> int:
     return 2
 
 
+def mirror_group(group: str) -> str | None:
+    """The same group on the other side of the body (``lfemur.dynamics`` and ``rfemur.dynamics``,
+    ``left_foot.contact`` and ``right_foot.contact``), or None for the spine, the head and the full body."""
+    joint, dot, suffix = group.partition(".")
+    for a, b in (("left_", "right_"), ("right_", "left_"), ("l", "r"), ("r", "l")):
+        if joint.startswith(a):
+            other = b + joint[len(a):] + dot + suffix
+            if other in COLUMNS or other in CONTACT_COLUMNS or other in FINE_GROUPS:
+                return other
+    return None
+
+
 def is_contact(group: str) -> bool:
     return group in CONTACT_COLUMNS
 
