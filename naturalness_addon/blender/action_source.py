@@ -105,19 +105,11 @@ def action_source(obj, action=None) -> Source:
     return _mapped(obj, action)
 
 
-def sampled_frames(obj, action) -> np.ndarray:
-    """The integer Blender frames ``export_amc`` samples ``action`` at."""
-    from . import export_amc
-
-    bag = export_amc._channelbag(obj, action)
-    return export_amc._frames(action, bag.fcurves)
-
-
 def _imported(obj, action) -> Source:
     from . import export_amc
 
     skeleton, motion = export_amc.action_to_motion(obj, action)
-    frames = sampled_frames(obj, action).astype(np.int64)
+    frames = export_amc.sampled_frames(obj, action).astype(np.int64)
     if frames.shape[0] != motion.n_frames:
         raise SourceError(f"expected {motion.n_frames} sampled frames of action {action.name!r}, found {frames.shape[0]}")
     motion.frame_numbers = frames

@@ -68,6 +68,11 @@ def _frames(action, curves) -> np.ndarray:
     return np.arange(lo, hi + 1, dtype=np.float64)
 
 
+def sampled_frames(obj, action) -> np.ndarray:
+    """The integer Blender frames ``read_pose`` and ``action_to_motion`` sample ``action`` at (float64)."""
+    return _frames(action, _channelbag(obj, action).fcurves)
+
+
 def _sample(curve, times: np.ndarray) -> np.ndarray:
     keys = curve.keyframe_points
     n = len(keys)

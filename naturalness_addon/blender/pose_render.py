@@ -202,7 +202,7 @@ class PoseRenderer:
         scene, points = self._scene, []
         for f in frames:
             scene.frame_set(int(f))
-            points.append(render._world_points(self._puppet, bpy.context.evaluated_depsgraph_get()) @ axes.T)
+            points.append(render.world_points(self._puppet, bpy.context.evaluated_depsgraph_get()) @ axes.T)
         p = np.concatenate(points)
         lo, hi = p.min(axis=0), p.max(axis=0)
         mid = (lo + hi) / 2

@@ -101,7 +101,7 @@ def remove_puppets(armature_obj=None):
                     bpy.data.materials.remove(m)
 
 
-def _world_points(obj, depsgraph) -> np.ndarray:
+def world_points(obj, depsgraph) -> np.ndarray:
     ev = obj.evaluated_get(depsgraph)
     mesh = ev.to_mesh()
     try:
@@ -126,7 +126,7 @@ def setup_stage(scene, targets, *, view: str = "front", margin: float = 1.15, le
         scene.frame_set(int(f))
         depsgraph = bpy.context.evaluated_depsgraph_get()
         for t in targets:
-            points.append(_world_points(t, depsgraph))
+            points.append(world_points(t, depsgraph))
     scene.frame_set(current)
     pts = np.concatenate(points)
     lo, hi = pts.min(axis=0), pts.max(axis=0)
