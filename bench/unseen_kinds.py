@@ -1,0 +1,137 @@
+"""Unseen kinds: how the methods do on defect kinds the accuracy suite does not have (and no design choice
+looked at), side by side per method. A probe of generalisation, since a user's defects are not our
+generators' (issue 4).
+
+    python -m bench unseen_kinds [--suite /tmp/acc_suite] [--methods ens-hmm hybrid hybrid120] [--every 3]
+
+Each kind is applied at three severities to every ``--every``-th natural clip of the suite (the held-out
+test subjects' clips, generated into ``--suite`` first if missing); the AUC of each is against all of the
+suite's natural clips, scored in the same run. The kinds: played faster (cubic splines, 1.25 / 1.5 / 2
+times), low-pass filtered capture (2nd-order Butterworth on every rotation channel at 6 / 3 / 1.5 Hz), dropped
+frames shown twice (every 6th / 3rd / 2nd 30 Hz frame repeats the one before), an occlusion gap filled
+linearly on one limb (0.25 / 0.5 / 1 s), and channels quantised to 0.5 / 1 / 2 degrees.
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+REPO = Path(__file__).resolve().parents[1]
+DEFAULT_SUITE = Path("/tmp/acc_suite")
+DEFAULT_METHODS = ("ens-hmm", "hybrid", "hybrid120")
+
+
+def _rotation_columns(motion, bone: str) -> list[int]:
+    return [i for i, d in enumerate(motion.dofs[bone]) if d.startswith("r")]
+
+
+def played_faster(motion, factor: float, rng):
+    from naturalness_addon.core import resample
+
+    out = resample.interpolate(motion, motion.frame_rate / factor)
+    out.frame_rate = motion.frame_rate  # the same samples played at the capture rate: factor times faster
+    out.frame_numbers = np.arange(1, out.n_frames + 1, dtype=np.int64)
+    return out
+
+
+def low_pass(motion, hz: float, rng):
+    from scipy.signal import butter, filtfilt
+
+    b, a = butter(2, hz / (motion.frame_rate / 2))
+    out = motion.copy()
+    for bone, values in out.channels.items():
+        cols = _rotation_columns(motion, bone)
+        if bone != "root" and cols:
+            values[:, cols] = filtfilt(b, a, np.unwrap(values[:, cols], period=360.0, axis=0), axis=0)
+    return out
+
+
+def frames_shown_twice(motion, every: int, rng):
+    per_row = int(round(motion.frame_rate / 30.0))  # capture frames per 30 Hz frame
+    index = np.arange(motion.n_frames)
+    held = ((index // per_row) % every == 0) & (index >= per_row)
+    source = np.where(held, index - per_row, index)
+    return motion.take(source)
+
+
+def gap_filled(motion, seconds: float, rng):
+    from naturalness_addon.core.cmu import LIMBS
+
+    limbs = [name for name in LIMBS if name != "torso_root"]
+    bones = [b for b in LIMBS[limbs[int(rng.integers(len(limbs)))]] if b in motion.channels]
+    n = int(round(seconds * motion.frame_rate))
+    start = int(rng.integers(motion.frame_rate // 2, motion.n_frames - n - motion.frame_rate // 2))
+    out = motion.copy()
+    w = np.linspace(0.0, 1.0, n)[:, None]
+    for bone in bones:
+        cols = _rotation_columns(motion, bone)
+        v = np.unwrap(out.channels[bone][:, cols], period=360.0, axis=0)
+        out.channels[bone][start:start + n, cols] = (1 - w) * v[start] + w * v[start + n]
+    return out
+
+
+def quantised(motion, degrees: float, rng):
+    out = motion.copy()
+    for bone, values in out.channels.items():
+        cols = _rotation_columns(motion, bone)
+        if bone != "root" and cols:
+            values[:, cols] = np.round(values[:, cols] / degrees) * degrees
+    return out
+
+
+KINDS = {"played_faster": (played_faster, (1.25, 1.5, 2.0)), "low_pass": (low_pass, (6.0, 3.0, 1.5)),
+         "frames_shown_twice": (frames_shown_twice, (6, 3, 2)), "gap_filled": (gap_filled, (0.25, 0.5, 1.0)),
+         "quantised": (quantised, (0.5, 1.0, 2.0))}
+
+
+def main(argv) -> int:
+    from naturalness_addon import scoring
+    from naturalness_addon.core.amc import parse_amc
+    from naturalness_addon.core.asf import parse_asf
+    from naturalness_addon.ensemble import roc_auc
+    from naturalness_addon.evaluation import suite as suite_mod
+
+    p = argparse.ArgumentParser(prog="python -m bench unseen_kinds", description=__doc__.split("\n")[0])
+    p.add_argument("--data", type=Path, default=(REPO / ".." / "shared" / "data" / "cmu").resolve())
+    p.add_argument("--suite", type=Path, default=DEFAULT_SUITE)
+    p.add_argument("--methods", nargs="+", default=list(DEFAULT_METHODS))
+    p.add_argument("--every", type=int, default=3, help="every n-th natural clip gets each defect (default 3)")
+    p.add_argument("--seed", type=int, default=7)
+    args = p.parse_args(argv)
+    started = time.time()
+    if not (args.suite / "manifest.json").is_file():
+        print(f"generating the accuracy suite in {args.suite} ...", file=sys.stderr, flush=True)
+        suite_mod.generate_suite(args.data, args.suite, suite_mod.SuiteConfig())
+    manifest = suite_mod.load_manifest(args.suite)
+    skeletons, natural = {}, []
+    for entry in manifest["clips"]:
+        if entry["natural"]:
+            if entry["asf"] not in skeletons:
+                skeletons[entry["asf"]] = parse_asf(args.suite / entry["asf"])
+            skeleton = skeletons[entry["asf"]]
+            natural.append((entry["kind"], skeleton, parse_amc(args.suite / entry["file"], skeleton)))
+    sources = [(s, m) for kind, s, m in natural if kind == "natural"][:: max(args.every, 1)]
+    methods = {name: scoring.load_method(name) for name in args.methods}
+    reference = {name: np.array([scoring.score_motion(m, s, mo).score for _, s, mo in natural])
+                 for name, m in methods.items()}
+    print(f"AUC against the suite's {len(natural)} natural clips; each defect on {len(sources)} of them")
+    print(f"{'kind':20s} {'severity':>8s} " + " ".join(f"{n:>10s}" for n in methods))
+    for kind, (make, severities) in KINDS.items():
+        for severity in severities:
+            rng = np.random.default_rng(args.seed)
+            altered = [(s, make(m, severity, rng)) for s, m in sources]
+            aucs = []
+            for name, method in methods.items():
+                scores = np.array([scoring.score_motion(method, s, m).score for s, m in altered])
+                aucs.append(roc_auc(reference[name], scores))
+            print(f"{kind:20s} {severity:8g} " + " ".join(f"{a:10.2f}" for a in aucs), flush=True)
+    print(f"({time.time() - started:.0f} s)")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))

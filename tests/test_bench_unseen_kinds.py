@@ -1,0 +1,42 @@
+"""The generalisation probe's defect kinds (bench/unseen_kinds.py) do what its report says they do."""
+from __future__ import annotations
+
+import numpy as np
+
+from bench import unseen_kinds as uk
+from naturalness_addon.core import resample
+from naturalness_addon.features import quaternion_features as qf
+
+from .conftest import load_trial
+
+
+def test_the_probes_defects_change_what_they_claim_and_nothing_else(cmu_dir):
+    skeleton, motion = load_trial("02_01")
+    rng = np.random.default_rng(0)
+    faster = uk.played_faster(motion, 2.0, rng)
+    assert faster.frame_rate == motion.frame_rate and abs(faster.n_frames - (motion.n_frames + 1) / 2) <= 1
+    np.testing.assert_allclose(faster.channels["lfemur"][10], motion.channels["lfemur"][20], atol=1e-9)
+
+    twice = uk.frames_shown_twice(motion, 3, rng)
+    low = resample.to_rate(twice, 30.0).channels["lfemur"]  # what the 30 Hz models see
+    repeated = np.flatnonzero(np.all(low[1:] == low[:-1], axis=1)) + 1
+    assert len(repeated) and np.all(repeated % 3 == 0)
+
+    quantised = uk.quantised(motion, 2.0, rng)
+    cols = uk._rotation_columns(motion, "lfemur")
+    values = quantised.channels["lfemur"][:, cols]
+    np.testing.assert_allclose(values / 2.0, np.round(values / 2.0), atol=1e-9)
+    np.testing.assert_array_equal(quantised.channels["root"], motion.channels["root"])
+
+    smooth = uk.low_pass(motion, 1.5, rng)
+    jerk = lambda m: np.abs(np.diff(m.channels["rtibia"], n=3, axis=0)).mean()
+    assert jerk(smooth) < 0.2 * jerk(motion)
+
+    filled = uk.gap_filled(motion, 0.5, np.random.default_rng(1))
+    changed = {b for b in motion.channels if not np.array_equal(filled.channels[b], motion.channels[b])}
+    assert changed and len(changed) <= 3
+    bone = sorted(changed)[0]
+    rows = np.flatnonzero(np.any(filled.channels[bone] != motion.channels[bone], axis=1))
+    second = np.diff(filled.channels[bone][rows[0]:rows[-1] + 1], n=2, axis=0)
+    np.testing.assert_allclose(second, 0.0, atol=1e-6)  # a straight line through the gap
+    assert qf.clip_features(skeleton, filled, np.tile([1.0, 0, 0, 0], (18, 1))).n_rows > 0
