@@ -25,10 +25,6 @@ DEFAULT_SUITE = Path("/tmp/acc_suite")
 DEFAULT_METHODS = ("ens-hmm", "hybrid", "hybrid120")
 
 
-def _rotation_columns(motion, bone: str) -> list[int]:
-    return [i for i, d in enumerate(motion.dofs[bone]) if d.startswith("r")]
-
-
 def played_faster(motion, factor: float, rng):
     from naturalness_addon.core import resample
 
@@ -44,7 +40,7 @@ def low_pass(motion, hz: float, rng):
     b, a = butter(2, hz / (motion.frame_rate / 2))
     out = motion.copy()
     for bone, values in out.channels.items():
-        cols = _rotation_columns(motion, bone)
+        cols = motion.rotation_columns(bone)
         if bone != "root" and cols:
             values[:, cols] = filtfilt(b, a, np.unwrap(values[:, cols], period=360.0, axis=0), axis=0)
     return out
@@ -68,7 +64,7 @@ def gap_filled(motion, seconds: float, rng):
     out = motion.copy()
     w = np.linspace(0.0, 1.0, n)[:, None]
     for bone in bones:
-        cols = _rotation_columns(motion, bone)
+        cols = motion.rotation_columns(bone)
         v = np.unwrap(out.channels[bone][:, cols], period=360.0, axis=0)
         out.channels[bone][start:start + n, cols] = (1 - w) * v[start] + w * v[start + n]
     return out
@@ -77,7 +73,7 @@ def gap_filled(motion, seconds: float, rng):
 def quantised(motion, degrees: float, rng):
     out = motion.copy()
     for bone, values in out.channels.items():
-        cols = _rotation_columns(motion, bone)
+        cols = motion.rotation_columns(bone)
         if bone != "root" and cols:
             values[:, cols] = np.round(values[:, cols] / degrees) * degrees
     return out

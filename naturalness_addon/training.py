@@ -154,7 +154,7 @@ def corrupt(skeleton, motion, kind: str, rng: np.random.Generator):
         scale = rng.uniform(8.0, 15.0) * degree
         for bone in bones:
             values = out.channels[bone]
-            rotation = [k for k, d in enumerate(motion.dofs[bone]) if d.startswith("r")]
+            rotation = motion.rotation_columns(bone)
             if kind == "noise":
                 values[start:stop, rotation] += rng.normal(0.0, scale, (length, len(rotation)))
             else:

@@ -23,7 +23,7 @@ def test_the_probes_defects_change_what_they_claim_and_nothing_else(cmu_dir):
     assert len(repeated) and np.all(repeated % 3 == 0)
 
     quantised = uk.quantised(motion, 2.0, rng)
-    cols = uk._rotation_columns(motion, "lfemur")
+    cols = motion.rotation_columns("lfemur")
     values = quantised.channels["lfemur"][:, cols]
     np.testing.assert_allclose(values / 2.0, np.round(values / 2.0), atol=1e-9)
     np.testing.assert_array_equal(quantised.channels["root"], motion.channels["root"])

@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .asf import Skeleton
+from .asf import ROTATION_DOFS, Skeleton
 from .errors import InvalidDataError, ParseError, SkeletonMismatchError, shorten
 from .fileio import atomic_write_bytes, compress_for, line_of_offset, source_bytes
 
@@ -51,6 +51,10 @@ class Motion:
         if dof in dofs:
             return self.channels[bone][:, dofs.index(dof)]
         return np.zeros(self.n_frames)
+
+    def rotation_columns(self, bone: str) -> list[int]:
+        """The indices of ``bone``'s rotation dofs (rx, ry, rz) in its channels; none for a bone it lacks."""
+        return [i for i, d in enumerate(self.dofs.get(bone, ())) if d in ROTATION_DOFS]
 
     def take(self, index, frame_rate: float | None = None) -> "Motion":
         """A new motion with the frames at ``index`` (a slice or an integer array)."""

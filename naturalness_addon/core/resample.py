@@ -67,7 +67,7 @@ def interpolate(motion: Motion, target_rate: float) -> Motion:
     channels = {}
     for bone, values in motion.channels.items():
         values = np.array(values, dtype=np.float64)
-        rotation = [i for i, d in enumerate(motion.dofs[bone]) if d.startswith("r")]
+        rotation = motion.rotation_columns(bone)
         if rotation:
             values[:, rotation] = np.unwrap(values[:, rotation], period=period, axis=0)
         channels[bone] = CubicSpline(t_source, values, axis=0)(t) if values.shape[1] else np.zeros((m, 0))

@@ -113,16 +113,12 @@ def wrap_deg(d):
     return (np.asarray(d, dtype=np.float64) + 180.0) % 360.0 - 180.0
 
 
-def _rotation_columns(motion: Motion, bone: str) -> list[int]:
-    return [i for i, d in enumerate(motion.dofs.get(bone, ())) if d in ROTATION_DOFS]
-
-
 def _rotation_order(motion: Motion, bone: str) -> str:
     return "".join(d[1].upper() for d in motion.dofs[bone] if d in ROTATION_DOFS)
 
 
 def _present(motion: Motion, bones) -> tuple[str, ...]:
-    return tuple(b for b in bones if _rotation_columns(motion, b))
+    return tuple(b for b in bones if motion.rotation_columns(b))
 
 
 def _ranges(indices, motion: Motion) -> list[tuple[int, int]]:
@@ -185,13 +181,13 @@ def _add_to_rotations(out: Motion, bones, start: int, delta: np.ndarray) -> None
     """Add ``delta`` (L, total rotation dofs of ``bones``) to their rotation channels from ``start``."""
     col = 0
     for bone in bones:
-        cols = _rotation_columns(out, bone)
+        cols = out.rotation_columns(bone)
         out.channels[bone][start:start + delta.shape[0], cols] += delta[:, col:col + len(cols)]
         col += len(cols)
 
 
 def _n_rotation_dofs(motion, bones) -> int:
-    return sum(len(_rotation_columns(motion, b)) for b in bones)
+    return sum(len(motion.rotation_columns(b)) for b in bones)
 
 
 def _unwrapped(values: np.ndarray) -> np.ndarray:
@@ -200,13 +196,13 @@ def _unwrapped(values: np.ndarray) -> np.ndarray:
 
 def _bone_local_rotation(motion: Motion, bone: str, index) -> np.ndarray:
     """(k, 3, 3) the dof rotation M of ``bone`` at frames ``index``."""
-    cols = _rotation_columns(motion, bone)
+    cols = motion.rotation_columns(bone)
     return euler_to_matrix(np.radians(motion.channels[bone][index][:, cols]), _rotation_order(motion, bone))
 
 
 def _set_bone_rotation(out: Motion, bone: str, index: np.ndarray, m: np.ndarray) -> None:
     """Write dof rotations ``m`` (k, 3, 3) of a 3-dof bone, the Euler angles nearest the old values."""
-    cols = _rotation_columns(out, bone)
+    cols = out.rotation_columns(bone)
     if len(cols) != 3:
         raise DefectError(f"expected a bone with three rotation dofs, found {bone} with {len(cols)}")
     old = out.channels[bone][index][:, cols]
@@ -346,7 +342,7 @@ def solve_two_bone(skeleton: Skeleton, motion: Motion, upper: str, lower: str, i
     hip, knee, ankle = fk.starts[:, iu], fk.ends[:, iu], fk.ends[:, il]
     target = ankle + offset_m
     axis = fk.rotations[:, il, :, 0]  # the hinge dof is the lower bone's local x axis
-    cols = _rotation_columns(motion, lower)
+    cols = motion.rotation_columns(lower)
     if len(cols) != 1 or motion.dofs[lower][cols[0]] != "rx":
         raise DefectError(f"expected {lower} to be a hinge with the single dof rx, found {motion.dofs[lower]}")
     h, s = hip - knee, ankle - knee
@@ -429,7 +425,7 @@ def keyframed(skeleton, motion, severity, rng, donors=()) -> Defect:
 # --------------------------------------------------------------------------------------- transition
 def _pose_vectors(motion: Motion) -> np.ndarray:
     bones = _present(motion, JOINTS)
-    return np.concatenate([motion.channels[b][:, _rotation_columns(motion, b)] for b in bones], axis=1)
+    return np.concatenate([motion.channels[b][:, motion.rotation_columns(b)] for b in bones], axis=1)
 
 
 def _heading(motion: Motion, skeleton: Skeleton, i: int) -> float:
@@ -535,7 +531,7 @@ def _align_root(skeleton: Skeleton, part: Motion, motion: Motion, t: int) -> Mot
     c_root = axis_matrices(skeleton)["root"]
     m = _bone_local_rotation(part, "root", np.arange(part.n_frames))
     w_new = turn[None] @ c_root[None] @ m
-    cols = _rotation_columns(part, "root")
+    cols = part.rotation_columns("root")
     old = part.channels["root"][:, cols]
     new = np.degrees(matrix_to_euler(c_root.T[None] @ w_new, _rotation_order(part, "root")))
     out.channels["root"][:, cols] = old + wrap_deg(new - old)
@@ -558,7 +554,7 @@ def knee_not_extending(skeleton, motion, severity, rng, donors=()) -> Defect:
     severity = _check_severity(severity)
     bone = ("rtibia", "ltibia")[int(rng.integers(2))]
     floor = (15.0, 30.0, 45.0)[severity - 1]
-    col = _rotation_columns(motion, bone)[0]
+    col = motion.rotation_columns(bone)[0]
     out = motion.copy()
     values = motion.channels[bone][:, col]
     changed = np.flatnonzero(values < floor - CHANGE_TOLERANCE_DEG)
@@ -591,7 +587,7 @@ def pops(skeleton, motion, severity, rng, donors=()) -> Defect:
     severity = _check_severity(severity)
     bones = _present(motion, JOINTS)
     bone = bones[int(rng.integers(len(bones)))]
-    cols = _rotation_columns(motion, bone)
+    cols = motion.rotation_columns(bone)
     n = motion.n_frames
     width = 4
     slots = np.sort(rng.choice(np.arange(width, n - 2 * width, 3 * width), size=3, replace=False))
@@ -633,7 +629,7 @@ def euler_flip(skeleton, motion, severity, rng, donors=()) -> Defect:
     Ground truth: the frames around both ends where the rotation really changed; the stretch between them
     holds the same rotation in other channel values (a documented knock-on change, invisible)."""
     severity = _check_severity(severity)
-    candidates = [b for b in ("rhumerus", "lhumerus", "rfemur", "lfemur", "head") if len(_rotation_columns(motion, b)) == 3]
+    candidates = [b for b in ("rhumerus", "lhumerus", "rfemur", "lfemur", "head") if len(motion.rotation_columns(b)) == 3]
     if not candidates:
         raise DefectError("expected a joint with three rotation dofs (humerus, femur or head), found none")
     bone = candidates[int(rng.integers(len(candidates)))]
@@ -643,7 +639,7 @@ def euler_flip(skeleton, motion, severity, rng, donors=()) -> Defect:
     a = _span(rng, n, length, margin=widest + 1)
     b = a + length - 1  # the flipped stretch is a .. b
     half = (2, 4, 8)[severity - 1]
-    cols = _rotation_columns(motion, bone)
+    cols = motion.rotation_columns(bone)
     values = motion.channels[bone][:, cols].copy()
     flipped = values.copy()
     flipped[a:b + 1, 0] += 180.0
@@ -699,7 +695,7 @@ def frozen_joint(skeleton, motion, severity, rng, donors=()) -> Defect:
     longest = _frames(2.0, rate)
     if n < longest + 2:
         raise DefectError(f"expected a clip of at least {longest + 2} frames to freeze a joint, found {n}")
-    pose = np.concatenate([motion.channels[b][:, _rotation_columns(motion, b)] for b in bones], axis=1)
+    pose = np.concatenate([motion.channels[b][:, motion.rotation_columns(b)] for b in bones], axis=1)
     speed = np.r_[0.0, np.sqrt(np.sum(wrap_deg(np.diff(pose, axis=0)) ** 2, 1))]
     busy = np.convolve(speed, np.ones(longest), "valid")[: n - longest]
     top = np.argsort(-busy, kind="stable")[: max(1, busy.size // 4)]
@@ -711,7 +707,7 @@ def frozen_joint(skeleton, motion, severity, rng, donors=()) -> Defect:
     out = motion.copy()
     index = np.arange(start + 1, start + length)
     for b in bones:
-        cols = _rotation_columns(motion, b)
+        cols = motion.rotation_columns(b)
         held = motion.channels[b][start, cols]
         now = motion.channels[b][np.ix_(index, cols)]
         out.channels[b][np.ix_(index, cols)] = now + weight[:, None] * wrap_deg(held - now)
@@ -781,7 +777,7 @@ def limb_transplant(skeleton, motion, severity, rng, donors=()) -> Defect:
     env = _envelope(length, _frames(0.1, rate))
     out = motion.copy()
     for b in bones:
-        cols = _rotation_columns(motion, b)
+        cols = motion.rotation_columns(b)
         here = motion.channels[b][start:start + length][:, cols]
         there = donor.channels[b][offset:offset + length][:, cols]
         out.channels[b][start:start + length, cols] = here + env[:, None] * wrap_deg(there - here)
@@ -821,7 +817,7 @@ def mirrored_phase(skeleton, motion, severity, rng, donors=()) -> Defect:
     env = _envelope(length, _frames(0.15, rate))
     out = motion.copy()
     for src, dst in zip(sources, targets):
-        cols = _rotation_columns(motion, dst)
+        cols = motion.rotation_columns(dst)
         here = motion.channels[dst][np.ix_(index, cols)]
         there = mirror_rotation(skeleton, motion, src, dst, index)
         out.channels[dst][np.ix_(index, cols)] = here + env[:, None] * wrap_deg(there - here)

@@ -31,7 +31,7 @@ from ..core import rotations as rot
 from ..core.cmu import JOINTS
 from ..core.errors import SkeletonMismatchError
 from . import dynamics
-from .groups import N_FEATURES
+from .groups import FINE_RATE, N_FEATURES
 
 FEATURE_RATE = 30.0
 
@@ -169,10 +169,11 @@ def capture_rate_rows(skeleton, motion, n_rows: int) -> np.ndarray | None:
     """(n_rows, 18, 16): for each feature row, each joint's four 120 Hz orientation quaternions behind it
     (row k is 30 Hz frame k+1, capture frames 4(k+1) to 4(k+1)+3), sign-continuous; None unless the clip
     is at 120 Hz or a multiple (then brought to 120 Hz by decimation)."""
-    ratio = float(motion.frame_rate) / 120.0
-    if ratio < 1 or abs(ratio - round(ratio)) > 1e-9 * ratio:
+    try:
+        capture = resample.resample(motion, FINE_RATE)
+    except resample.ResampleError:  # 120 Hz does not divide the clip's rate
         return None
-    q = joint_quaternions(skeleton, resample.resample(motion, 120.0))  # (T, 18, 4)
+    q = joint_quaternions(skeleton, capture)  # (T, 18, 4)
     fine = q[4: 4 + 4 * n_rows]
     if len(fine) != 4 * n_rows:
         raise FeatureError(f"expected {4 * n_rows} capture frames behind {n_rows} feature rows, found {len(fine)}")
