@@ -70,8 +70,9 @@ METHODS: dict[str, tuple[str, tuple[str, ...]]] = {
     "ens-hmm": ("hmm", GROUPS),
     "slds": ("slds", (fgroups.ALL,)),
     "ens-slds": ("slds", GROUPS),
-    # beyond the thesis: window statistics of each joint's dynamics and of each foot's contacts
-    "dynamics": ("window_gaussian", fgroups.DYNAMICS_GROUPS + fgroups.CONTACT_GROUPS),
+    # beyond the thesis: window statistics of each joint's dynamics, of each foot's contacts and of whether
+    # a limb copies its mirror image
+    "dynamics": ("window_gaussian", fgroups.DYNAMICS_GROUPS + fgroups.CONTACT_GROUPS + fgroups.SYMMETRY_GROUPS),
     # the joints' dynamics at the capture rate (clips at 120 Hz only: raw mocap, pipelines)
     "dynamics120": ("window_gaussian", fgroups.FINE_GROUPS),
     # the members of other methods together ("composite": the groups name those methods)
@@ -198,6 +199,13 @@ class Member:
                                        "without them (compute them with features.quaternion_features.clip_features)")
             return features.contacts[segment][:, list(fgroups.CONTACT_COLUMNS[self.group])]
         return self.project(features.segments[segment])
+
+    def spread(self, values, trim: float = TRIM) -> tuple[float, float]:
+        """Trimmed mean and standard deviation of natural scores of this member, the deviation at least the
+        model's ``min_spread``: a check that natural motion never fails (``WindowGaussian`` with a dead
+        zone) scores every natural clip alike, and its failures are measured in its own units instead."""
+        mean, std = trimmed_mean_std(values, trim)
+        return mean, max(std, float(getattr(self.model, "min_spread", 0.0) or 0.0))
 
     @property
     def windows_only(self) -> bool:
@@ -362,17 +370,17 @@ class Method:
             raise NaturalnessError(f"expected natural validation clips with at least two windows, found "
                                    f"{len(raws)} clips, {len(refs)} with two windows or more")
         for i, member in enumerate(self.members):
-            member.val_clip_mean, member.val_clip_std = trimmed_mean_std([r.clip[i] for r in raws], trim)
-            member.selfref_mean, member.selfref_std = trimmed_mean_std([r[i] for r in refs], trim)
+            member.val_clip_mean, member.val_clip_std = member.spread([r.clip[i] for r in raws], trim)
+            member.selfref_mean, member.selfref_std = member.spread([r[i] for r in refs], trim)
 
     def set_statistics(self, raws: list[RawScores], trim: float = TRIM) -> None:
         """Normalisation statistics from the raw scores of the training clips."""
         for i, member in enumerate(self.members):
-            member.clip_mean, member.clip_std = trimmed_mean_std([r.clip[i] for r in raws], trim)
+            member.clip_mean, member.clip_std = member.spread([r.clip[i] for r in raws], trim)
             windows = np.concatenate([r.windows[i] for r in raws])
             if windows.size == 0:
                 windows = np.array([r.clip[i] for r in raws])
-            member.window_mean, member.window_std = trimmed_mean_std(windows, trim)
+            member.window_mean, member.window_std = member.spread(windows, trim)
 
     # ---------------------------------------------------------------------------------------- files
     def header(self) -> dict:

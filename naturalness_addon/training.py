@@ -28,6 +28,7 @@ import numpy as np
 from . import ensemble
 from .core.cmu import LIMBS
 from .core.errors import NaturalnessError
+from .features import dynamics
 from .features import groups as fgroups
 from .features import quaternion_features as qf
 from .features.pca import FULL_BODY_VARIANCE, GROUP_VARIANCE, PCA
@@ -217,9 +218,10 @@ def make_estimator(kind: str, n_components: int, seed: int, group: str = "", win
     if kind == "window_gaussian":
         from .models.window_gaussian import WindowGaussian
 
-        statistic = "contact" if fgroups.is_contact(group) else "joint_fine" if fgroups.is_fine(group) else "joint"
-        return WindowGaussian(statistic=statistic,
-                              window_length=window[0], window_step=window[1])
+        statistic = ("contact" if fgroups.is_contact(group) else "joint_fine" if fgroups.is_fine(group)
+                     else "symmetry" if fgroups.is_symmetry(group) else "joint")
+        return WindowGaussian(statistic=statistic, window_length=window[0], window_step=window[1],
+                              dead_zone=dynamics.SYMMETRY_DEAD_ZONE if statistic == "symmetry" else 0.0)
     if kind == "naive_bayes":
         from .models.naive_bayes import NaiveBayes
 
@@ -568,7 +570,9 @@ def model_card(models_dir) -> str:
         "every ensemble member (the 72-D full-body pose member included) has the per-group size. Parameter",
         "counts include transition matrices and PCA bases (the thesis's counts seem to leave transitions out).",
         "Beyond the thesis: `dynamics` holds one full-covariance Gaussian per joint over six window statistics",
-        "of its motion texture and one per foot over its sliding speed while planted (`models.window_gaussian`);",
+        "of its motion texture, one per foot over how fast the stillest tenth of its planted frames slide, and one",
+        "per pair of mirror joints that fails only when one side moves at exactly the other's speed (a mirrored",
+        "or pasted copy: captured sides never match; a dead zone of 8 standard deviations) (`models.window_gaussian`);",
         "`hybrid` holds the members of `ens-slds` and `dynamics` (each with its own normalisation), the default.",
         "`dynamics120` holds the same joint statistics at the capture rate (clips at 120 Hz only) and `hybrid120`",
         "the members of `hybrid` and `dynamics120`: for raw mocap and pipelines that keep the capture rate.",

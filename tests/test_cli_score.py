@@ -9,9 +9,13 @@ import sys
 import numpy as np
 import pytest
 
+from naturalness_addon import ensemble
 from naturalness_addon.core.amc import format_amc, write_amc
 
 from .conftest import REPO, load_trial
+
+#: The default method's members: the 26 of ens-slds and the 26 of dynamics (18 joints, 2 feet, 6 mirror pairs).
+HYBRID_GROUPS = ensemble.METHODS["ens-slds"][1] + ensemble.METHODS["dynamics"][1]
 
 NATURAL = "02_01"  # a walk of test subject 02
 FIELDS = {"clip", "method", "score", "threshold", "natural", "models", "flagged_bones", "windows"}
@@ -65,7 +69,7 @@ def test_natural_clip_exits_0_with_every_field(clips):
     assert result["clip"] == str(clips["natural"]) and result["method"] == "hybrid"  # the default
     assert result["natural"] is True and result["score"] >= result["threshold"]
     # the 26 ens-slds members, 18 joint dynamics and 2 foot contacts
-    assert len(result["models"]) == 46 and min(result["models"].values()) == pytest.approx(result["score"])
+    assert len(result["models"]) == len(HYBRID_GROUPS) == 52 and min(result["models"].values()) == pytest.approx(result["score"])
     assert isinstance(result["flagged_bones"], list) and isinstance(result["windows"], list)
 
 
@@ -105,7 +109,7 @@ def test_the_capture_rate_method_scores_120_hz_clips_and_refuses_others(clips):
     status, lines, proc = run_score("--json", "--method", "hybrid120", clips["natural"], clips["shaken"])
     assert status == 1, proc.stderr
     natural, shaken = lines
-    assert natural["natural"] is True and len(natural["models"]) == 64
+    assert natural["natural"] is True and len(natural["models"]) == len(HYBRID_GROUPS) + 18  # and the 120 Hz members
     assert shaken["natural"] is False and any(g.endswith(".dynamics120") for g in shaken["models"])
     status, lines, proc = run_score("--method", "hybrid120", "--frame-rate", "24", clips["natural_24"])
     assert status == 2 and not lines
@@ -130,7 +134,7 @@ def test_a_clip_shorter_than_a_window_is_scored_with_a_note(clips):
     status, lines, proc = run_score("--json", clips["one_window"])
     assert status in (0, 1), proc.stderr
     result = lines[0]
-    assert np.isfinite(result["score"]) and len(result["models"]) == 46
+    assert np.isfinite(result["score"]) and len(result["models"]) == len(HYBRID_GROUPS)
     assert result["notes"] and "scored as one window of 1.2" in result["notes"][0]
     status, _, proc = run_score(clips["one_window"])
     assert "note: shorter than the method's 2 s window" in proc.stdout

@@ -126,6 +126,23 @@ def test_contact_rows_measure_height_above_the_clips_ground_and_sliding():
         dynamics.contact_rows(np.zeros((10, 3)), RATE)
 
 
+def test_contact_statistic_is_the_stance_still_core_not_its_median():
+    # a natural stance: planted for 1 s, still for 40% of it, rolling onto the toe for the rest
+    n = 30
+    height = np.zeros(n)
+    rolling = np.r_[np.full(12, 0.005), np.linspace(0.1, 0.6, 18)]
+    skating = np.full(n, 0.15)  # the whole stance slides at 0.15 m/s
+    low = dynamics.contact_statistics(np.stack([height, rolling], axis=1), [0], n)[0, 0]
+    slid = dynamics.contact_statistics(np.stack([height, skating], axis=1), [0], n)[0, 0]
+    assert low == pytest.approx(np.log(np.percentile(rolling, dynamics.CONTACT_PERCENTILE) + dynamics.SPEED_FLOOR))
+    assert np.median(rolling) > 0.005 and low < np.log(0.01) < np.log(0.1) < slid
+    # frames off the ground do not count, whatever their speed
+    lifted = np.r_[np.zeros(n), np.full(30, 0.5)]
+    speed = np.r_[rolling, np.full(30, 0.001)]
+    both = dynamics.contact_statistics(np.stack([lifted, speed], axis=1), [0], 60)[0, 0]
+    assert both == pytest.approx(low)
+
+
 # ------------------------------------------------------------------------------------------------ model
 @pytest.fixture(scope="module")
 def joint_model():
@@ -204,7 +221,7 @@ def test_dynamics_groups_name_their_bones():
     assert fgroups.BONES["left_foot.contact"] == ("lfemur", "ltibia", "lfoot")
     assert fgroups.group_level("left_foot.contact") == 1 and fgroups.width("left_foot.contact") == 2
     kind, groups = ensemble.METHODS["dynamics"]
-    assert kind == "window_gaussian" and len(groups) == 20
+    assert kind == "window_gaussian" and len(groups) == 26  # 18 joints, 2 feet, 6 mirror pairs
     assert ensemble.METHODS["hybrid"] == ("composite", ("ens-slds", "dynamics"))
     assert training.default_combination("hybrid") == "val-z"
 
@@ -299,7 +316,7 @@ def test_capture_rate_members_refuse_clips_at_other_rates_clearly(held_out_walk)
     assert method.groups == scoring.load_method("hybrid").groups + list(fgroups.FINE_GROUPS)
     assert method.combination == "val-z"
     result = scoring.score_motion(method, skeleton, motion)
-    assert result.natural and len(result.models) == 64
+    assert result.natural and len(result.models) == len(method.groups) == 26 + 26 + 18  # ens-slds, dynamics, 120 Hz
     low = motion.take(slice(None, None, 4), frame_rate=30.0)
     with pytest.raises(Exception, match=r"expected a clip at 120 Hz \(or a multiple\) .* found one at 30 Hz"):
         scoring.score_motion(method, skeleton, low)

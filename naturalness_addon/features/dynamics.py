@@ -24,10 +24,20 @@ there. Samples whose frames all rest within ``STOP_TOLERANCE_RAD`` of the zero p
 statistics; a window entirely at the stop has none (NaN: the model treats it as typical). A knee that
 never straightens (stuck at 15 degrees) or a limb frozen mid-motion is not at its stop and still shows.
 
-``contact_statistics`` (one foot, from ``contact_rows``): the log of the median horizontal speed of the toe
-over the window's frames where it is within ``CONTACT_HEIGHT_M`` of the clip's ground (the 2nd percentile
-of the lower toe's height over the clip), NaN when fewer than ``MIN_CONTACT_ROWS`` frames are in contact
-(nothing to judge; the model treats it as typical).
+``contact_statistics`` (one foot, from ``contact_rows``): the log of the ``CONTACT_PERCENTILE``th percentile
+of the toe's horizontal speed over the window's frames where it is within ``CONTACT_HEIGHT_M`` of the
+clip's ground (the 2nd percentile of the lower toe's height over the clip), NaN when fewer than
+``MIN_CONTACT_ROWS`` frames are in contact (nothing to judge; the model treats it as typical). A low
+percentile, not the median: a natural stance has a still core even when the foot rolls, pivots or lands
+(boxing, dance), while a skating foot slides through all of its stance.
+
+``symmetry_statistics`` (a joint and its mirror image on the other side): the log of the
+``SYMMETRY_PERCENTILE``th percentile, over the window's frames where both move, of the absolute log ratio
+of their angular speeds. Captured motion never repeats itself exactly: even a symmetric movement (jumping
+jacks) carries independent noise on the two sides, so the two speeds differ by some percent on almost every
+frame. A limb given a (mirrored) copy of the other limb's motion, as a mirror-pose or copy-paste edit does,
+moves at exactly the other's speed (speeds are mirror-invariant): the ratio's log sinks towards
+``SYMMETRY_FLOOR``, far below anything captured.
 """
 from __future__ import annotations
 
@@ -39,12 +49,13 @@ from ..core.errors import NaturalnessError
 EPS = 1e-6
 CONTACT_HEIGHT_M = 0.05
 MIN_CONTACT_ROWS = 3
+CONTACT_PERCENTILE = 10.0  # of a window's planted speeds (module docstring); the median before session 5
 SPEED_FLOOR = 1e-3  # m/s: the log of a perfectly still planted toe stays finite
 TAIL_PERCENTILE = 99.5
 LOW_PERCENTILE = 10.0
 JOINT_STATISTICS = ("log_acc_median", "log_acc_tail", "log_speed_mean", "log_jerk_median", "log_jerk_tail",
                     "log_acc_low_tail")
-CONTACT_STATISTICS = ("log_contact_speed_median",)
+CONTACT_STATISTICS = ("log_contact_speed_low",)
 #: The toe segments whose ends stand for the feet on the ground, left then right.
 TOES = ("ltoes", "rtoes")
 #: The fewest rows a window needs for a jerk (three differences) and a percentile of it.
@@ -53,6 +64,17 @@ MIN_ROWS = 6
 #: clamped knee with invisible noise on it (an edit's smoothing, a resample; the accuracy suite's positives
 #: add up to 0.25 degrees) still counts as resting there.
 STOP_TOLERANCE_RAD = float(np.radians(0.5))
+SYMMETRY_STATISTICS = ("log_speed_ratio_low",)
+SYMMETRY_PERCENTILE = 25.0
+#: rad/s: both sides must move for their speeds to be compared (a joint at rest repeats itself).
+MOVING_RAD_S = 0.05
+#: The fewest frames of a window where both sides move for the window to be judged.
+MIN_SYMMETRY_ROWS = 15
+SYMMETRY_FLOOR = 1e-6  # the log of an exact copy stays finite
+#: Standard deviations below the natural mean within which a symmetry window is not judged at all
+#: (``models.window_gaussian``'s dead zone): natural windows of the training and validation subjects stay
+#: within 6, exact (mirrored) copies lie 19 and more below it.
+SYMMETRY_DEAD_ZONE = 8.0
 
 
 class DynamicsError(NaturalnessError, ValueError):
@@ -75,13 +97,19 @@ def _windows(values: np.ndarray, starts: np.ndarray, length: int) -> np.ndarray:
     return values[index]
 
 
+def angular_velocity(orientation: np.ndarray, rate: float) -> np.ndarray:
+    """(T-1, 3) rad/s at half frames: the rotation from each frame to the next, in the joint's frame at the
+    first, as a rotation vector times the rate."""
+    q = np.asarray(orientation, dtype=np.float64)
+    return rot.quat_to_expmap(rot.quat_mul(rot.quat_conj(q[:-1]), q[1:])) * rate
+
+
 def joint_statistics(orientation: np.ndarray, starts, length: int, rate: float = 30.0) -> np.ndarray:
     """(W, 6) statistics (module docstring) of windows ``orientation[s:s+length]`` of one joint's
     sign-continuous unit quaternions (T, 4); NaN where a window has no sample off the joint's stop."""
     q = np.asarray(orientation, dtype=np.float64)
     starts = _check_starts(len(q), starts, length)
-    relative = rot.quat_mul(rot.quat_conj(q[:-1]), q[1:])  # frame t to t+1, in the joint's frame at t
-    omega = rot.quat_to_expmap(relative) * rate  # (T-1, 3) rad/s, at half frames
+    omega = angular_velocity(q, rate)
     acc = np.diff(omega, axis=0) * rate  # (T-2, 3)
     jerk = np.diff(acc, axis=0) * rate  # (T-3, 3)
     # sin(angle / 2) of each frame's rotation from the zero pose, against the stop tolerance
@@ -130,7 +158,8 @@ def row_percentiles(values: np.ndarray, percentiles) -> list[np.ndarray]:
 
 def contact_statistics(contact: np.ndarray, starts, length: int) -> np.ndarray:
     """(W, 1) statistics of windows of one foot's ``contact`` rows (T, 2): height above the clip's ground
-    (m) and horizontal speed (m/s); NaN where the foot is not in contact long enough."""
+    (m) and horizontal speed (m/s); NaN where the foot is not in contact long enough. The percentile is
+    NumPy's linear interpolation over the planted frames."""
     c = np.asarray(contact, dtype=np.float64)
     starts = _check_starts(len(c), starts, length)
     height, speed = _windows(c[:, 0], starts, length), _windows(c[:, 1], starts, length)
@@ -139,7 +168,30 @@ def contact_statistics(contact: np.ndarray, starts, length: int) -> np.ndarray:
     out = np.full((len(starts), 1), np.nan)
     enough = planted.sum(axis=1) >= MIN_CONTACT_ROWS
     if enough.any():
-        out[enough, 0] = np.log(np.nanmedian(masked[enough], axis=1) + SPEED_FLOOR)
+        low = row_percentiles(masked[enough], [CONTACT_PERCENTILE])[0]
+        out[enough, 0] = np.log(low + SPEED_FLOOR)
+    return out
+
+
+def symmetry_statistics(right: np.ndarray, left: np.ndarray, starts, length: int, rate: float = 30.0) -> np.ndarray:
+    """(W, 1) statistics (module docstring) of windows of two joints' sign-continuous unit quaternions
+    (T, 4) each: a joint and its mirror image; NaN where fewer than ``MIN_SYMMETRY_ROWS`` frames of the
+    window have both moving."""
+    r, l = np.asarray(right, dtype=np.float64), np.asarray(left, dtype=np.float64)
+    if r.shape != l.shape:
+        raise DynamicsError(f"expected the two sides' quaternions to have the same shape, found {r.shape} and {l.shape}")
+    starts = _check_starts(len(r), starts, length)
+    speed_r = np.linalg.norm(angular_velocity(r, rate), axis=-1)
+    speed_l = np.linalg.norm(angular_velocity(l, rate), axis=-1)
+    moving = (speed_r > MOVING_RAD_S) & (speed_l > MOVING_RAD_S)
+    with np.errstate(divide="ignore"):
+        ratio = np.abs(np.log(np.where(moving, speed_r, 1.0)) - np.log(np.where(moving, speed_l, 1.0)))
+    ratio = _windows(np.where(moving, ratio, np.nan), starts, length - 1)
+    out = np.full((len(starts), 1), np.nan)
+    enough = np.sum(~np.isnan(ratio), axis=1) >= MIN_SYMMETRY_ROWS
+    if enough.any():
+        low = row_percentiles(ratio[enough], [SYMMETRY_PERCENTILE])[0]
+        out[enough, 0] = np.log(low + SYMMETRY_FLOOR)
     return out
 
 

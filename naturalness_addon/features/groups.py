@@ -11,7 +11,9 @@ Beyond the thesis, the dynamics members (``models.window_gaussian``) use two mor
 groups ``"left_foot.contact"``/``"right_foot.contact"``, whose columns index the clip's contact rows
 (``ClipFeatures.contacts``: height and horizontal speed of each toe), not the 151-D vector; and
 ``"<joint>.dynamics120"``, the same statistics at the capture rate, whose 16 columns are the joint's four
-120 Hz orientation quaternions behind each 30 Hz row (``ClipFeatures.fine``; clips at 120 Hz only).
+120 Hz orientation quaternions behind each 30 Hz row (``ClipFeatures.fine``; clips at 120 Hz only); and
+``"<joint>.symmetry"`` (``humerus.symmetry``: ``rhumerus`` and ``lhumerus``), the orientation quaternions of a
+joint and its mirror image, right then left, judged by whether one copies the other.
 """
 from __future__ import annotations
 
@@ -52,6 +54,14 @@ FINE_GROUPS: tuple[str, ...] = tuple(joint + FINE_SUFFIX for joint in JOINTS)
 #: Foot contact groups -> columns of the contact rows (see ``features.dynamics.contact_rows``).
 CONTACT_COLUMNS: dict[str, tuple[int, ...]] = {"left_foot.contact": (0, 1), "right_foot.contact": (2, 3)}
 CONTACT_GROUPS: tuple[str, ...] = tuple(CONTACT_COLUMNS)
+#: Symmetry groups (``features.dynamics.symmetry_statistics``): a joint and its mirror image, right then
+#: left; their columns are the two joints' orientation quaternions.
+SYMMETRY_SUFFIX = ".symmetry"
+SYMMETRY_PAIRS: dict[str, tuple[str, str]] = {
+    j[1:] + SYMMETRY_SUFFIX: (j, "l" + j[1:]) for j in JOINTS if j.startswith("r") and "l" + j[1:] in JOINTS}
+SYMMETRY_GROUPS: tuple[str, ...] = tuple(SYMMETRY_PAIRS)
+COLUMNS.update({g: joint_columns(r, velocity=False) + joint_columns(l, velocity=False)
+                for g, (r, l) in SYMMETRY_PAIRS.items()})
 #: The leg whose bones a contact group describes.
 CONTACT_LIMBS = {"left_foot.contact": "left_leg", "right_foot.contact": "right_leg"}
 
@@ -68,6 +78,7 @@ def _bones() -> dict[str, tuple[str, ...]]:
         bones[joint + FINE_SUFFIX] = (joint,)
     for group, limb in CONTACT_LIMBS.items():
         bones[group] = tuple(LIMBS[limb])
+    bones.update(SYMMETRY_PAIRS)  # either side may be the copy: both are named
     return bones
 
 
@@ -76,9 +87,9 @@ BONES: dict[str, tuple[str, ...]] = _bones()
 
 
 def group_level(group: str) -> int:
-    """0 for a joint or the root (or a joint's dynamics), 1 for a limb (or a foot's contacts), 2 for the full
+    """0 for a joint or the root (or a joint's dynamics, or a pair of mirror joints), 1 for a limb (or a foot's contacts), 2 for the full
     body (or all 151 features)."""
-    if group in JOINTS or group == "root" or group in DYNAMICS_GROUPS or group in FINE_GROUPS:
+    if group in JOINTS or group == "root" or group in DYNAMICS_GROUPS or group in FINE_GROUPS or group in SYMMETRY_PAIRS:
         return 0
     if group in LIMBS or group in CONTACT_COLUMNS:
         return 1
@@ -99,6 +110,10 @@ def mirror_group(group: str) -> str | None:
 
 def is_contact(group: str) -> bool:
     return group in CONTACT_COLUMNS
+
+
+def is_symmetry(group: str) -> bool:
+    return group in SYMMETRY_PAIRS
 
 
 def is_fine(group: str) -> bool:

@@ -4,9 +4,14 @@ texture, fitted on natural motion only.
 Unlike the thesis's models, it scores windows, not frames: a window of ``length`` rows is reduced to a few
 statistics (``statistic="joint"``: six, from the joint's orientation quaternion, columns 0-3 of its group;
 ``"joint_fine"``: the same six at the capture rate, from the four 120 Hz quaternions in each row's 16
-columns; ``"contact"``: one, from a foot's height and horizontal speed) and scored by their log density under one
-full-covariance Gaussian (for contacts one-sided: only a foot sliding faster than usual counts against a
-window). The covariance is Ledoit-Wolf shrunk (scikit-learn) so that six numbers
+columns; ``"contact"``: one, from a foot's height and horizontal speed; ``"symmetry"``: one, from the
+quaternions of a joint and its mirror image in columns 0-3 and 4-7) and scored by their log density under
+one full-covariance Gaussian (one-sided for contacts, where only a foot sliding faster than usual counts
+against a window, and for symmetry, where only two sides more alike than usual do). A one-sided model
+may have a ``dead_zone``: deviations within that many standard deviations of the mean do not count, so
+that the model becomes a check natural motion never fails (symmetry: natural windows stay within 6 of
+them, exact copies lie 19 and more away); its natural scores are then all alike, and ``min_spread`` tells
+the ensemble to measure its failures in log-density units. The covariance is Ledoit-Wolf shrunk (scikit-learn) so that six numbers
 estimated from a few thousand windows stay well conditioned. A statistic that is undefined in a window
 (a foot that never touches the ground) is replaced by its mean: the window is judged on the rest.
 
@@ -24,7 +29,9 @@ from ..features import dynamics
 from . import serialization as ser
 from .base import ModelInputError, SequenceModel, check_sequences
 
-STATISTICS = ("joint", "joint_fine", "contact")
+STATISTICS = ("joint", "joint_fine", "contact", "symmetry")
+#: Statistics whose deviations count on one side only: +1 above the mean, -1 below it.
+ONE_SIDED = {"contact": 1.0, "symmetry": -1.0}
 FINE_PER_ROW = 4  # capture frames per 30 Hz row for "joint_fine" (120 Hz)
 
 
@@ -37,6 +44,8 @@ def window_statistics(X: np.ndarray, starts, length: int, statistic: str) -> np.
         return dynamics.joint_statistics(q, np.asarray(starts) * k, length * k, rate=30.0 * k)
     if statistic == "contact":
         return dynamics.contact_statistics(X[:, :2], starts, length)
+    if statistic == "symmetry":
+        return dynamics.symmetry_statistics(X[:, :4], X[:, 4:8], starts, length)
     raise ModelInputError(f"expected a statistic among {', '.join(STATISTICS)}, found {statistic!r}")
 
 
@@ -45,14 +54,21 @@ class WindowGaussian(SequenceModel):
     MIN_FRAMES = dynamics.MIN_ROWS
     WINDOWS_ONLY = True
 
-    def __init__(self, *, statistic: str = "joint", window_length: int = 60, window_step: int = 15):
+    def __init__(self, *, statistic: str = "joint", window_length: int = 60, window_step: int = 15,
+                 dead_zone: float = 0.0):
         self.statistic = statistic
         self.window_length = window_length
         self.window_step = window_step
+        self.dead_zone = dead_zone
+
+    @property
+    def min_spread(self) -> float:
+        """The least spread of natural scores the ensemble normalises with (see the module docstring)."""
+        return 1.0 if self.dead_zone > 0 else 0.0
 
     # ----------------------------------------------------------------------------------------- fitting
     def _min_width(self) -> int:
-        return {"joint": 4, "joint_fine": 4 * FINE_PER_ROW}.get(self.statistic, 2)
+        return {"joint": 4, "joint_fine": 4 * FINE_PER_ROW, "symmetry": 8}.get(self.statistic, 2)
 
     def _starts(self, n: int) -> tuple[np.ndarray, int]:
         length = min(int(self.window_length), n)
@@ -62,6 +78,9 @@ class WindowGaussian(SequenceModel):
         if self.statistic not in STATISTICS:
             raise ModelInputError(f"WindowGaussian: expected a statistic among {', '.join(STATISTICS)}, "
                                   f"found {self.statistic!r}")
+        if not (np.isfinite(self.dead_zone) and self.dead_zone >= 0) or (self.dead_zone > 0 and self.statistic not in ONE_SIDED):
+            raise ModelInputError(f"WindowGaussian: expected a dead zone >= 0, and 0 unless the statistic is one of the "
+                                  f"one-sided {', '.join(ONE_SIDED)}; found {self.dead_zone!r} for {self.statistic!r}")
         if int(self.window_length) < self.MIN_FRAMES or int(self.window_step) < 1:
             raise ModelInputError(f"WindowGaussian: expected window_length >= {self.MIN_FRAMES} and window_step >= 1, "
                                   f"found {self.window_length} and {self.window_step}")
@@ -87,8 +106,10 @@ class WindowGaussian(SequenceModel):
     def _log_density(self, stats: np.ndarray) -> np.ndarray:
         stats = np.where(np.isfinite(stats), stats, self.mean_)
         d = stats - self.mean_
-        if self.statistic == "contact":
-            d = np.maximum(d, 0.0)  # a planted foot that is stiller than usual is no defect
+        side = ONE_SIDED.get(self.statistic)
+        if side is not None:  # a stiller planted foot, two sides less alike than usual: no defect
+            sd = np.sqrt(np.diag(np.linalg.inv(self.precision_)))
+            d = np.maximum(d * side - self.dead_zone * sd, 0.0)
         sign, logdet = np.linalg.slogdet(self.precision_)
         return 0.5 * (logdet - d.shape[1] * np.log(2 * np.pi)) - 0.5 * np.einsum("wi,ij,wj->w", d, self.precision_, d)
 
@@ -118,16 +139,19 @@ class WindowGaussian(SequenceModel):
         return {"mean": self.mean_, "precision": self.precision_,
                 "statistic": np.array(self.statistic), "n_features": np.array(self.n_features_, dtype=np.int64),
                 "window_length": np.array(self.window_length, dtype=np.int64),
-                "window_step": np.array(self.window_step, dtype=np.int64)}
+                "window_step": np.array(self.window_step, dtype=np.int64),
+                "dead_zone": np.array(float(self.dead_zone))}
 
     @classmethod
     def _from_checked_arrays(cls, arrays):
         statistic = np.asarray(arrays.get("statistic", np.array("")))
         if statistic.dtype.kind != "U" or statistic.shape != () or str(statistic) not in STATISTICS:
             raise ser.ModelFormatError(f"expected 'statistic' among {', '.join(STATISTICS)}, found {statistic!r}")
-        width = len(dynamics.CONTACT_STATISTICS if str(statistic) == "contact" else dynamics.JOINT_STATISTICS)
+        width = len({"contact": dynamics.CONTACT_STATISTICS, "symmetry": dynamics.SYMMETRY_STATISTICS}.get(
+            str(statistic), dynamics.JOINT_STATISTICS))
         model = cls(statistic=str(statistic), window_length=ser.integer(arrays, "window_length", minimum=cls.MIN_FRAMES),
-                    window_step=ser.integer(arrays, "window_step", minimum=1))
+                    window_step=ser.integer(arrays, "window_step", minimum=1),
+                    dead_zone=_dead_zone(arrays, str(statistic)))
         model.mean_ = ser.array(arrays, "mean", (width,))
         precision = ser.array(arrays, "precision", (width, width))
         if not np.allclose(precision, precision.T, atol=1e-9 * max(1.0, float(np.abs(precision).max()))):
@@ -137,3 +161,15 @@ class WindowGaussian(SequenceModel):
         model.precision_ = precision
         model.n_features_ = ser.integer(arrays, "n_features", minimum=model._min_width())
         return model
+
+
+def _dead_zone(arrays, statistic: str) -> float:
+    """The file's dead zone; 0 in files written before there was one."""
+    if "dead_zone" not in arrays:
+        return 0.0
+    value = np.asarray(arrays["dead_zone"])
+    if value.shape != () or value.dtype.kind != "f" or not np.isfinite(value) or value < 0:
+        raise ser.ModelFormatError(f"expected 'dead_zone' to be one finite number >= 0, found {value!r}")
+    if value > 0 and statistic not in ONE_SIDED:
+        raise ser.ModelFormatError(f"expected no dead zone for the two-sided statistic {statistic!r}, found {float(value)}")
+    return float(value)
