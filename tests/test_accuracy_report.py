@@ -185,9 +185,10 @@ def test_heat_map_sample_and_columns(scored):
     order, bands = report.member_columns(["full_body", "left_arm", "root", "head"])
     assert order == ["root", "head", "left_arm", "full_body"]
     assert bands == [("A", 0, 2), ("B", 2, 1), ("C", 3, 1)]
-    order, bands = report.member_columns(["lwrist.dynamics", "full_body", "left_foot.contact", "head"])
-    assert order == ["head", "full_body", "lwrist.dynamics", "left_foot.contact"]
-    assert bands == [("A", 0, 1), ("C", 1, 1), ("D", 2, 2)]
+    order, bands = report.member_columns(["lwrist.dynamics", "full_body", "left_foot.contact", "head",
+                                          "humerus.symmetry"])
+    assert order == ["head", "full_body", "lwrist.dynamics", "left_foot.contact", "humerus.symmetry"]
+    assert bands == [("A", 0, 1), ("C", 1, 1), ("D", 2, 3)]
 
 
 def test_thesis_table_is_transcribed():

@@ -15,11 +15,12 @@ import bpy
 from bpy.props import BoolProperty, EnumProperty, FloatProperty, IntProperty, PointerProperty, StringProperty
 
 METHOD_ITEMS = (
-    ("hybrid", "Ensemble SLDS + Dynamics", "The thesis's 26 SLDS with our 18 joint-dynamics and 2 foot-contact "
-     "models: the most accurate (it also flags procedural or keyframed motion as too smooth)"),
+    ("hybrid", "Ensemble SLDS + Dynamics", "The thesis's 26 SLDS with our 18 joint-dynamics, 2 foot-contact and 6 "
+     "mirror-copy models: the most accurate (it also flags procedural or keyframed motion as too smooth)"),
     ("hybrid120", "Hybrid at 120 Hz", "Hybrid plus 18 joint-dynamics models at the capture rate: for actions "
      "keyed at 120 fps (raw mocap); sharper on jitter, flips and slowed motion"),
-    ("dynamics", "Dynamics", "18 joint-dynamics and 2 foot-contact models: motion texture, sliding feet"),
+    ("dynamics", "Dynamics", "18 joint-dynamics, 2 foot-contact and 6 mirror-copy models: motion texture, "
+     "sliding feet, a limb copying its mirror image"),
     ("ens-hmm", "Ensemble HMM", "26 hidden Markov models, one per feature group (the thesis's best)"),
     ("ens-mog", "Ensemble MoG", "26 mixtures of Gaussians"),
     ("ens-slds", "Ensemble SLDS", "26 switching linear dynamic systems"),
