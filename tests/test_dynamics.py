@@ -206,6 +206,35 @@ def test_contact_model_forgives_a_stiller_foot_but_not_a_sliding_one():
     assert model.score_windows(sliding, 30, 30)[0] < model.score_windows(typical, 30, 30)[0] - 10
 
 
+def test_contact_models_keep_the_percentile_they_were_fitted_on():
+    rng = np.random.default_rng(3)
+    train = [np.stack([np.zeros(120), np.exp(rng.normal(np.log(0.05), 0.5, size=120))], axis=1) for _ in range(8)]
+    model = WindowGaussian(statistic="contact", window_length=30, window_step=15).fit(train)
+    assert model.contact_percentile == dynamics.CONTACT_PERCENTILE
+    buffer = io.BytesIO()
+    np.savez(buffer, **model.to_arrays())
+    buffer.seek(0)
+    with np.load(buffer, allow_pickle=False) as data:
+        arrays = {k: data[k] for k in data.files}
+    assert load_model(arrays).contact_percentile == model.contact_percentile
+    older = {k: v for k, v in arrays.items() if k != "contact_percentile"}
+    median = load_model(older)  # written before the percentile was recorded: fitted on the median
+    assert median.contact_percentile == 50.0
+    x = train[0]
+    expected = dynamics.contact_statistics(x, [0, 15], 30, 50.0)
+    np.testing.assert_allclose(median.window_log_density(x, [0, 15], 30), model._log_density(expected))
+    with pytest.raises(ModelFormatError, match="contact_percentile"):
+        load_model(dict(arrays, contact_percentile=np.array(150.0)))
+    with pytest.raises(ModelInputError, match="contact percentile"):
+        WindowGaussian(statistic="contact", contact_percentile=-5.0).fit(train)
+
+
+def test_shipped_contact_members_judge_the_stillest_tenth_of_a_stance():
+    method = scoring.load_method("dynamics")
+    contacts = [m for m in method.members if fgroups.is_contact(m.group)]
+    assert len(contacts) == 2 and all(m.model.contact_percentile == dynamics.CONTACT_PERCENTILE for m in contacts)
+
+
 def test_fit_refuses_what_it_cannot_use():
     with pytest.raises(ModelInputError, match="statistic"):
         WindowGaussian(statistic="wobble").fit([np.zeros((60, 8))])

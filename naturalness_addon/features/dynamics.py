@@ -49,7 +49,7 @@ from ..core.errors import NaturalnessError
 EPS = 1e-6
 CONTACT_HEIGHT_M = 0.05
 MIN_CONTACT_ROWS = 3
-CONTACT_PERCENTILE = 10.0  # of a window's planted speeds (module docstring); the median before session 5
+CONTACT_PERCENTILE = 10.0  # of a window's planted speeds (module docstring); model files keep their own
 SPEED_FLOOR = 1e-3  # m/s: the log of a perfectly still planted toe stays finite
 TAIL_PERCENTILE = 99.5
 LOW_PERCENTILE = 10.0
@@ -156,10 +156,10 @@ def row_percentiles(values: np.ndarray, percentiles) -> list[np.ndarray]:
     return out
 
 
-def contact_statistics(contact: np.ndarray, starts, length: int) -> np.ndarray:
+def contact_statistics(contact: np.ndarray, starts, length: int, percentile: float = CONTACT_PERCENTILE) -> np.ndarray:
     """(W, 1) statistics of windows of one foot's ``contact`` rows (T, 2): height above the clip's ground
-    (m) and horizontal speed (m/s); NaN where the foot is not in contact long enough. The percentile is
-    NumPy's linear interpolation over the planted frames."""
+    (m) and horizontal speed (m/s); NaN where the foot is not in contact long enough. The ``percentile``
+    of the planted frames' speeds is NumPy's linear interpolation."""
     c = np.asarray(contact, dtype=np.float64)
     starts = _check_starts(len(c), starts, length)
     height, speed = _windows(c[:, 0], starts, length), _windows(c[:, 1], starts, length)
@@ -168,7 +168,7 @@ def contact_statistics(contact: np.ndarray, starts, length: int) -> np.ndarray:
     out = np.full((len(starts), 1), np.nan)
     enough = planted.sum(axis=1) >= MIN_CONTACT_ROWS
     if enough.any():
-        low = row_percentiles(masked[enough], [CONTACT_PERCENTILE])[0]
+        low = row_percentiles(masked[enough], [percentile])[0]
         out[enough, 0] = np.log(low + SPEED_FLOOR)
     return out
 
@@ -179,13 +179,13 @@ def symmetry_statistics(right: np.ndarray, left: np.ndarray, starts, length: int
     window have both moving."""
     r, l = np.asarray(right, dtype=np.float64), np.asarray(left, dtype=np.float64)
     if r.shape != l.shape:
-        raise DynamicsError(f"expected the two sides' quaternions to have the same shape, found {r.shape} and {l.shape}")
+        raise DynamicsError(f"expected the two sides' quaternions to have the same shape, found {r.shape} "
+                            f"and {l.shape}")
     starts = _check_starts(len(r), starts, length)
     speed_r = np.linalg.norm(angular_velocity(r, rate), axis=-1)
     speed_l = np.linalg.norm(angular_velocity(l, rate), axis=-1)
     moving = (speed_r > MOVING_RAD_S) & (speed_l > MOVING_RAD_S)
-    with np.errstate(divide="ignore"):
-        ratio = np.abs(np.log(np.where(moving, speed_r, 1.0)) - np.log(np.where(moving, speed_l, 1.0)))
+    ratio = np.abs(np.log(np.where(moving, speed_r, 1.0)) - np.log(np.where(moving, speed_l, 1.0)))
     ratio = _windows(np.where(moving, ratio, np.nan), starts, length - 1)
     out = np.full((len(starts), 1), np.nan)
     enough = np.sum(~np.isnan(ratio), axis=1) >= MIN_SYMMETRY_ROWS

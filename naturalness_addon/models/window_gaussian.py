@@ -11,8 +11,10 @@ against a window, and for symmetry, where only two sides more alike than usual d
 may have a ``dead_zone``: deviations within that many standard deviations of the mean do not count, so
 that the model becomes a check natural motion never fails (symmetry: natural windows stay within 6 of
 them, exact copies lie 19 and more away); its natural scores are then all alike, and ``min_spread`` tells
-the ensemble to measure its failures in log-density units. The covariance is Ledoit-Wolf shrunk (scikit-learn) so that six numbers
-estimated from a few thousand windows stay well conditioned. A statistic that is undefined in a window
+the ensemble to measure its failures in log-density units. A contact model keeps the percentile of the
+planted speeds it was fitted on (``contact_percentile``; files from before it was recorded used the
+median). The covariance is Ledoit-Wolf shrunk (scikit-learn) so that six numbers estimated from a few
+thousand windows stay well conditioned. A statistic that is undefined in a window
 (a foot that never touches the ground) is replaced by its mean: the window is judged on the rest.
 
 ``score_windows`` gives each window's log density (the base class divides the total by the length, so the
@@ -35,7 +37,8 @@ ONE_SIDED = {"contact": 1.0, "symmetry": -1.0}
 FINE_PER_ROW = 4  # capture frames per 30 Hz row for "joint_fine" (120 Hz)
 
 
-def window_statistics(X: np.ndarray, starts, length: int, statistic: str) -> np.ndarray:
+def window_statistics(X: np.ndarray, starts, length: int, statistic: str,
+                      contact_percentile: float = dynamics.CONTACT_PERCENTILE) -> np.ndarray:
     if statistic == "joint":
         return dynamics.joint_statistics(X[:, :4], starts, length)
     if statistic == "joint_fine":  # rows of 4 quaternions: the 120 Hz series, windows of 4x the rows
@@ -43,7 +46,7 @@ def window_statistics(X: np.ndarray, starts, length: int, statistic: str) -> np.
         q = np.asarray(X)[:, : 4 * k].reshape(-1, 4)
         return dynamics.joint_statistics(q, np.asarray(starts) * k, length * k, rate=30.0 * k)
     if statistic == "contact":
-        return dynamics.contact_statistics(X[:, :2], starts, length)
+        return dynamics.contact_statistics(X[:, :2], starts, length, contact_percentile)
     if statistic == "symmetry":
         return dynamics.symmetry_statistics(X[:, :4], X[:, 4:8], starts, length)
     raise ModelInputError(f"expected a statistic among {', '.join(STATISTICS)}, found {statistic!r}")
@@ -55,11 +58,12 @@ class WindowGaussian(SequenceModel):
     WINDOWS_ONLY = True
 
     def __init__(self, *, statistic: str = "joint", window_length: int = 60, window_step: int = 15,
-                 dead_zone: float = 0.0):
+                 dead_zone: float = 0.0, contact_percentile: float = dynamics.CONTACT_PERCENTILE):
         self.statistic = statistic
         self.window_length = window_length
         self.window_step = window_step
         self.dead_zone = dead_zone
+        self.contact_percentile = contact_percentile
 
     @property
     def min_spread(self) -> float:
@@ -78,9 +82,14 @@ class WindowGaussian(SequenceModel):
         if self.statistic not in STATISTICS:
             raise ModelInputError(f"WindowGaussian: expected a statistic among {', '.join(STATISTICS)}, "
                                   f"found {self.statistic!r}")
-        if not (np.isfinite(self.dead_zone) and self.dead_zone >= 0) or (self.dead_zone > 0 and self.statistic not in ONE_SIDED):
-            raise ModelInputError(f"WindowGaussian: expected a dead zone >= 0, and 0 unless the statistic is one of the "
-                                  f"one-sided {', '.join(ONE_SIDED)}; found {self.dead_zone!r} for {self.statistic!r}")
+        one_sided_only = self.dead_zone > 0 and self.statistic not in ONE_SIDED
+        if not (np.isfinite(self.dead_zone) and self.dead_zone >= 0) or one_sided_only:
+            raise ModelInputError(f"WindowGaussian: expected a dead zone >= 0, and 0 unless the statistic is one "
+                                  f"of the one-sided {', '.join(ONE_SIDED)}; found {self.dead_zone!r} for "
+                                  f"{self.statistic!r}")
+        if not 0 <= self.contact_percentile <= 100:
+            raise ModelInputError(f"WindowGaussian: expected a contact percentile in 0..100, "
+                                  f"found {self.contact_percentile!r}")
         if int(self.window_length) < self.MIN_FRAMES or int(self.window_step) < 1:
             raise ModelInputError(f"WindowGaussian: expected window_length >= {self.MIN_FRAMES} and window_step >= 1, "
                                   f"found {self.window_length} and {self.window_step}")
@@ -88,7 +97,8 @@ class WindowGaussian(SequenceModel):
         if sequences[0].shape[1] < self._min_width():
             raise ModelInputError(f"WindowGaussian({self.statistic!r}): expected at least {self._min_width()} "
                                   f"columns, found {sequences[0].shape[1]}")
-        stats = np.concatenate([window_statistics(x, *self._starts(len(x)), self.statistic) for x in sequences])
+        stats = np.concatenate([window_statistics(x, *self._starts(len(x)), self.statistic, self.contact_percentile)
+                                for x in sequences])
         stats = stats[np.all(np.isfinite(stats), axis=1)]
         if len(stats) < 2 * stats.shape[1] + 2:
             raise ModelInputError(f"WindowGaussian({self.statistic!r}): expected at least {2 * stats.shape[1] + 2} "
@@ -115,7 +125,7 @@ class WindowGaussian(SequenceModel):
 
     def window_log_density(self, X, starts, length: int) -> np.ndarray:
         """(W,) the log density of each window's statistics."""
-        return self._log_density(window_statistics(X, starts, length, self.statistic))
+        return self._log_density(window_statistics(X, starts, length, self.statistic, self.contact_percentile))
 
     def _window_log_likelihood(self, X, starts, length):
         return self.window_log_density(X, starts, length) * length
@@ -140,7 +150,9 @@ class WindowGaussian(SequenceModel):
                 "statistic": np.array(self.statistic), "n_features": np.array(self.n_features_, dtype=np.int64),
                 "window_length": np.array(self.window_length, dtype=np.int64),
                 "window_step": np.array(self.window_step, dtype=np.int64),
-                "dead_zone": np.array(float(self.dead_zone))}
+                "dead_zone": np.array(float(self.dead_zone)),
+                **({"contact_percentile": np.array(float(self.contact_percentile))}
+                   if self.statistic == "contact" else {})}
 
     @classmethod
     def _from_checked_arrays(cls, arrays):
@@ -151,7 +163,7 @@ class WindowGaussian(SequenceModel):
             str(statistic), dynamics.JOINT_STATISTICS))
         model = cls(statistic=str(statistic), window_length=ser.integer(arrays, "window_length", minimum=cls.MIN_FRAMES),
                     window_step=ser.integer(arrays, "window_step", minimum=1),
-                    dead_zone=_dead_zone(arrays, str(statistic)))
+                    dead_zone=_dead_zone(arrays, str(statistic)), contact_percentile=_contact_percentile(arrays))
         model.mean_ = ser.array(arrays, "mean", (width,))
         precision = ser.array(arrays, "precision", (width, width))
         if not np.allclose(precision, precision.T, atol=1e-9 * max(1.0, float(np.abs(precision).max()))):
@@ -171,5 +183,16 @@ def _dead_zone(arrays, statistic: str) -> float:
     if value.shape != () or value.dtype.kind != "f" or not np.isfinite(value) or value < 0:
         raise ser.ModelFormatError(f"expected 'dead_zone' to be one finite number >= 0, found {value!r}")
     if value > 0 and statistic not in ONE_SIDED:
-        raise ser.ModelFormatError(f"expected no dead zone for the two-sided statistic {statistic!r}, found {float(value)}")
+        raise ser.ModelFormatError(f"expected no dead zone for the two-sided statistic {statistic!r}, "
+                                   f"found {float(value)}")
+    return float(value)
+
+
+def _contact_percentile(arrays) -> float:
+    """The file's percentile of planted speeds; the median in files written before it was recorded."""
+    if "contact_percentile" not in arrays:
+        return 50.0
+    value = np.asarray(arrays["contact_percentile"])
+    if value.shape != () or value.dtype.kind != "f" or not 0 <= float(value) <= 100:
+        raise ser.ModelFormatError(f"expected 'contact_percentile' to be one number in 0..100, found {value!r}")
     return float(value)
