@@ -31,7 +31,7 @@ methods with dynamics members) is the clip term alone. Windows, the per-frame cu
 threshold are the same under every rule.
 
 Dynamics members (``models.window_gaussian``, groups ``"<joint>.dynamics"``, the foot contact groups and
-the mirror pairs' ``"<joint>.symmetry"``) score windows only: their clip score ``s_i`` is their worst
+the mirror pairs' ``"<joint>.symmetry"``; ``models.flight_gravity`` for ``"body.flight"``) score windows only: their clip score ``s_i`` is their worst
 window's log density, normalised like the rest.
 A ``"composite"`` method (``METHODS``) holds the members of other methods, each with its own statistics.
 
@@ -71,9 +71,10 @@ METHODS: dict[str, tuple[str, tuple[str, ...]]] = {
     "ens-hmm": ("hmm", GROUPS),
     "slds": ("slds", (fgroups.ALL,)),
     "ens-slds": ("slds", GROUPS),
-    # beyond the thesis: window statistics of each joint's dynamics, of each foot's contacts and of whether
-    # a limb copies its mirror image
-    "dynamics": ("window_gaussian", fgroups.DYNAMICS_GROUPS + fgroups.CONTACT_GROUPS + fgroups.SYMMETRY_GROUPS),
+    # beyond the thesis: window statistics of each joint's dynamics, of each foot's contacts, of whether a
+    # limb copies its mirror image, and whether flights fall with gravity (FlightGravity, not a Gaussian)
+    "dynamics": ("window_gaussian", fgroups.DYNAMICS_GROUPS + fgroups.CONTACT_GROUPS + fgroups.SYMMETRY_GROUPS
+                 + (fgroups.FLIGHT_GROUP,)),
     # the joints' dynamics at the capture rate (clips at 120 Hz only: raw mocap, pipelines)
     "dynamics120": ("window_gaussian", fgroups.FINE_GROUPS),
     # the members of other methods together ("composite": the groups name those methods)
@@ -194,11 +195,11 @@ class Member:
                     f"expected a clip at {fgroups.FINE_RATE:g} Hz (or a multiple) for the capture-rate member "
                     f"{self.group!r}, found one at {30 * features.factor:g} Hz (methods without '120' score any rate)")
             return features.fine[segment][:, fgroups.fine_joint(self.group)]
-        if fgroups.is_contact(self.group):
+        if fgroups.is_contact(self.group) or fgroups.is_flight(self.group):
             if len(features.contacts) != len(features.segments):
                 raise NaturalnessError(f"member {self.group!r} needs the clip's foot contact rows, found features "
                                        "without them (compute them with features.quaternion_features.clip_features)")
-            return features.contacts[segment][:, list(fgroups.CONTACT_COLUMNS[self.group])]
+            return features.contacts[segment][:, list(fgroups.row_columns(self.group))]
         return self.project(features.segments[segment])
 
     def spread(self, values, trim: float = TRIM) -> tuple[float, float]:
@@ -492,7 +493,8 @@ def method_from_arrays(arrays: dict, source: str = "<arrays>") -> Method:
         raise MethodFileError(f"{source}: expected a non-empty list of members in the header, found {entries!r}")
     for i, entry in enumerate(entries):
         group = entry.get("group")
-        if group not in fgroups.COLUMNS and not fgroups.is_contact(group) and not fgroups.is_fine(group):
+        if group not in fgroups.COLUMNS and not (fgroups.is_contact(group) or fgroups.is_fine(group)
+                                                 or fgroups.is_flight(group)):
             raise MethodFileError(f"{source}: expected member {i}'s group among the feature groups, found {group!r}")
         model_arrays = {k[len(f"m{i}.model."):]: v for k, v in arrays.items() if k.startswith(f"m{i}.model.")}
         pca_arrays = {k[len(f"m{i}.pca."):]: v for k, v in arrays.items() if k.startswith(f"m{i}.pca.")}

@@ -218,6 +218,10 @@ def make_estimator(kind: str, n_components: int, seed: int, group: str = "", win
     if kind == "window_gaussian":
         from .models.window_gaussian import WindowGaussian
 
+        if fgroups.is_flight(group):  # gravity is known: a check, not a Gaussian
+            from .models.flight_gravity import FlightGravity
+
+            return FlightGravity(window_length=window[0], window_step=window[1])
         statistic = ("contact" if fgroups.is_contact(group) else "joint_fine" if fgroups.is_fine(group)
                      else "symmetry" if fgroups.is_symmetry(group) else "joint")
         return WindowGaussian(statistic=statistic, window_length=window[0], window_step=window[1],
@@ -572,7 +576,9 @@ def model_card(models_dir) -> str:
         "Beyond the thesis: `dynamics` holds one full-covariance Gaussian per joint over six window statistics",
         "of its motion texture, one per foot over how fast the stillest tenth of its planted frames slide, and one",
         "per pair of mirror joints that fails only when one side moves at exactly the other's speed (a mirrored",
-        "or pasted copy: captured sides never match; a dead zone of 8 standard deviations) (`models.window_gaussian`);",
+        "or pasted copy: captured sides never match; a dead zone of 8 standard deviations) (`models.window_gaussian`),",
+        "and a check that flights fall with gravity (a clip played faster makes jumps fall faster than 1.4 g;",
+        "`models.flight_gravity`);",
         "`hybrid` holds the members of `ens-slds` and `dynamics` (each with its own normalisation), the default.",
         "`dynamics120` holds the same joint statistics at the capture rate (clips at 120 Hz only) and `hybrid120`",
         "the members of `hybrid` and `dynamics120`: for raw mocap and pipelines that keep the capture rate.",

@@ -14,7 +14,7 @@ from naturalness_addon.core.amc import format_amc, write_amc
 
 from .conftest import REPO, load_trial
 
-#: The default method's members: the 26 of ens-slds and the 26 of dynamics (18 joints, 2 feet, 6 mirror pairs).
+#: The default method's members: the 26 of ens-slds and the 27 of dynamics (18 joints, 2 feet, 6 mirror pairs, flights).
 HYBRID_GROUPS = ensemble.METHODS["ens-slds"][1] + ensemble.METHODS["dynamics"][1]
 
 NATURAL = "02_01"  # a walk of test subject 02
@@ -69,7 +69,7 @@ def test_natural_clip_exits_0_with_every_field(clips):
     assert result["clip"] == str(clips["natural"]) and result["method"] == "hybrid"  # the default
     assert result["natural"] is True and result["score"] >= result["threshold"]
     # the 26 ens-slds members, 18 joint dynamics and 2 foot contacts
-    assert len(result["models"]) == len(HYBRID_GROUPS) == 52 and min(result["models"].values()) == pytest.approx(result["score"])
+    assert len(result["models"]) == len(HYBRID_GROUPS) == 53 and min(result["models"].values()) == pytest.approx(result["score"])
     assert isinstance(result["flagged_bones"], list) and isinstance(result["windows"], list)
 
 

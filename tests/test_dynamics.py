@@ -250,7 +250,7 @@ def test_dynamics_groups_name_their_bones():
     assert fgroups.BONES["left_foot.contact"] == ("lfemur", "ltibia", "lfoot")
     assert fgroups.group_level("left_foot.contact") == 1 and fgroups.width("left_foot.contact") == 2
     kind, groups = ensemble.METHODS["dynamics"]
-    assert kind == "window_gaussian" and len(groups) == 26  # 18 joints, 2 feet, 6 mirror pairs
+    assert kind == "window_gaussian" and len(groups) == 27  # 18 joints, 2 feet, 6 mirror pairs, flights
     assert ensemble.METHODS["hybrid"] == ("composite", ("ens-slds", "dynamics"))
     assert training.default_combination("hybrid") == "val-z"
 
@@ -345,7 +345,7 @@ def test_capture_rate_members_refuse_clips_at_other_rates_clearly(held_out_walk)
     assert method.groups == scoring.load_method("hybrid").groups + list(fgroups.FINE_GROUPS)
     assert method.combination == "val-z"
     result = scoring.score_motion(method, skeleton, motion)
-    assert result.natural and len(result.models) == len(method.groups) == 26 + 26 + 18  # ens-slds, dynamics, 120 Hz
+    assert result.natural and len(result.models) == len(method.groups) == 26 + 27 + 18  # ens-slds, dynamics, 120 Hz
     low = motion.take(slice(None, None, 4), frame_rate=30.0)
     with pytest.raises(Exception, match=r"expected a clip at 120 Hz \(or a multiple\) .* found one at 30 Hz"):
         scoring.score_motion(method, skeleton, low)

@@ -16,11 +16,12 @@ from bpy.props import BoolProperty, EnumProperty, FloatProperty, IntProperty, Po
 
 METHOD_ITEMS = (
     ("hybrid", "Ensemble SLDS + Dynamics", "The thesis's 26 SLDS with our 18 joint-dynamics, 2 foot-contact and 6 "
-     "mirror-copy models: the most accurate (it also flags procedural or keyframed motion as too smooth)"),
+     "mirror-copy models and a gravity check of jumps: the most accurate (it also flags procedural or "
+     "keyframed motion as too smooth)"),
     ("hybrid120", "Hybrid at 120 Hz", "Hybrid plus 18 joint-dynamics models at the capture rate: for actions "
      "keyed at 120 fps (raw mocap); sharper on jitter, flips and slowed motion"),
-    ("dynamics", "Dynamics", "18 joint-dynamics, 2 foot-contact and 6 mirror-copy models: motion texture, "
-     "sliding feet, a limb copying its mirror image"),
+    ("dynamics", "Dynamics", "18 joint-dynamics, 2 foot-contact and 6 mirror-copy models and a gravity check: "
+     "motion texture, sliding feet, a limb copying its mirror image, jumps falling faster than g"),
     ("ens-hmm", "Ensemble HMM", "26 hidden Markov models, one per feature group (the thesis's best)"),
     ("ens-mog", "Ensemble MoG", "26 mixtures of Gaussians"),
     ("ens-slds", "Ensemble SLDS", "26 switching linear dynamic systems"),

@@ -13,7 +13,9 @@ groups ``"left_foot.contact"``/``"right_foot.contact"``, whose columns index the
 ``"<joint>.dynamics120"``, the same statistics at the capture rate, whose 16 columns are the joint's four
 120 Hz orientation quaternions behind each 30 Hz row (``ClipFeatures.fine``; clips at 120 Hz only); and
 ``"<joint>.symmetry"`` (``humerus.symmetry``: ``rhumerus`` and ``lhumerus``), the orientation quaternions of a
-joint and its mirror image, right then left, judged by whether one copies the other.
+joint and its mirror image, right then left, judged by whether one copies the other; and ``"body.flight"``,
+the heights of the centre of mass and of the lowest foot point in columns 4-5 of the contact rows, judged by
+whether flights fall with gravity (``features.ballistics``).
 """
 from __future__ import annotations
 
@@ -62,6 +64,9 @@ SYMMETRY_PAIRS: dict[str, tuple[str, str]] = {
 SYMMETRY_GROUPS: tuple[str, ...] = tuple(SYMMETRY_PAIRS)
 COLUMNS.update({g: joint_columns(r, velocity=False) + joint_columns(l, velocity=False)
                 for g, (r, l) in SYMMETRY_PAIRS.items()})
+#: The gravity check's group: columns of the contact rows (``features.ballistics.ground_rows`` after the toes').
+FLIGHT_GROUP = "body.flight"
+FLIGHT_COLUMNS = (4, 5)
 #: The leg whose bones a contact group describes.
 CONTACT_LIMBS = {"left_foot.contact": "left_leg", "right_foot.contact": "right_leg"}
 
@@ -79,6 +84,7 @@ def _bones() -> dict[str, tuple[str, ...]]:
     for group, limb in CONTACT_LIMBS.items():
         bones[group] = tuple(LIMBS[limb])
     bones.update(SYMMETRY_PAIRS)  # either side may be the copy: both are named
+    bones[FLIGHT_GROUP] = JOINTS + ("root",)  # a clip's timing: the whole body
     return bones
 
 
@@ -88,7 +94,7 @@ BONES: dict[str, tuple[str, ...]] = _bones()
 
 def group_level(group: str) -> int:
     """0 for a joint or the root (or a joint's dynamics, or a pair of mirror joints), 1 for a limb (or a foot's
-    contacts), 2 for the full body (or all 151 features)."""
+    contacts), 2 for the full body (or all 151 features, or the flights' gravity)."""
     if group in JOINTS or group == "root" or group in DYNAMICS_GROUPS or group in FINE_GROUPS:
         return 0
     if group in SYMMETRY_PAIRS:
@@ -114,6 +120,15 @@ def is_contact(group: str) -> bool:
     return group in CONTACT_COLUMNS
 
 
+def is_flight(group: str) -> bool:
+    return group == FLIGHT_GROUP
+
+
+def row_columns(group: str) -> tuple[int, ...]:
+    """The contact-row columns (``ClipFeatures.contacts``) a foot contact or the flight group reads."""
+    return FLIGHT_COLUMNS if group == FLIGHT_GROUP else CONTACT_COLUMNS[group]
+
+
 def is_symmetry(group: str) -> bool:
     return group in SYMMETRY_PAIRS
 
@@ -130,8 +145,8 @@ def fine_joint(group: str) -> int:
 
 def width(group: str) -> int:
     """How many input columns the group's members see."""
-    if group in CONTACT_COLUMNS:
-        return len(CONTACT_COLUMNS[group])
+    if group in CONTACT_COLUMNS or group == FLIGHT_GROUP:
+        return len(row_columns(group))
     return 16 if group in FINE_GROUPS else len(columns(group))
 
 

@@ -30,7 +30,7 @@ from ..core import kinematics, resample
 from ..core import rotations as rot
 from ..core.cmu import JOINTS
 from ..core.errors import SkeletonMismatchError
-from . import dynamics
+from . import ballistics, dynamics
 from .groups import FINE_RATE, N_FEATURES
 
 FEATURE_RATE = 30.0
@@ -49,8 +49,9 @@ class ClipFeatures:
     clip_frames: np.ndarray  # (n,) every frame number of the clip at its own rate
     split_frames: list[int] = field(default_factory=list)  # clip frame numbers where a new segment begins
     factor: float = 1  # clip frames per feature row (4 for a 120 Hz clip, 0.8 for 24 fps)
-    #: each (T_i, 4), aligned with ``segments``: the toes' heights above the clip's ground and horizontal
-    #: speeds (``features.dynamics.contact_rows``); empty when not computed (synthetic features)
+    #: each (T_i, 6), aligned with ``segments``: the toes' heights above the clip's ground and horizontal
+    #: speeds (``features.dynamics.contact_rows``), then the centre of mass's and the lowest foot point's
+    #: heights (``features.ballistics.ground_rows``); empty when not computed (synthetic features)
     contacts: list[np.ndarray] = field(default_factory=list)
     # per segment (rows, 18, 16): the joints' 120 Hz quaternions behind each row; empty unless the clip is at
     # 120 Hz or a multiple (``capture_rate_rows``; the "dynamics120" members need them)
@@ -157,7 +158,7 @@ def clip_features(skeleton, motion, reference, *, capture_rate: bool = True) -> 
     bounds = [0, *cuts.tolist(), len(rows)]
     segments = [rows[a:b] for a, b in zip(bounds[:-1], bounds[1:])]
     seg_spans = [spans[a:b] for a, b in zip(bounds[:-1], bounds[1:])]
-    contact = toe_contact_rows(skeleton, low)[1:-1]
+    contact = ground_contact_rows(skeleton, low)[1:-1]
     contacts = [contact[a:b] for a, b in zip(bounds[:-1], bounds[1:])]
     fine = capture_rate_rows(skeleton, motion, len(rows)) if capture_rate else None
     return ClipFeatures(segments=segments, spans=seg_spans, clip_frames=clip_frames,
@@ -180,10 +181,12 @@ def capture_rate_rows(skeleton, motion, n_rows: int) -> np.ndarray | None:
     return fine.reshape(n_rows, 4, q.shape[1], 4).transpose(0, 2, 1, 3).reshape(n_rows, q.shape[1], 16)
 
 
-def toe_contact_rows(skeleton, motion) -> np.ndarray:
-    """(frames, 4) toe heights and horizontal speeds of ``motion`` (``features.dynamics.contact_rows``)."""
+def ground_contact_rows(skeleton, motion) -> np.ndarray:
+    """(frames, 6) of ``motion``: toe heights and horizontal speeds (``features.dynamics.contact_rows``),
+    then the heights of the centre of mass and of the lowest foot point (``features.ballistics.ground_rows``),
+    from one forward kinematics."""
     fk = kinematics.forward_kinematics(skeleton, motion, units="m")
     # a skeleton without toe bones (a mapped foreign rig) is judged by the ends of its feet
     ends = dynamics.TOES if all(t in fk.names for t in dynamics.TOES) else ("lfoot", "rfoot")
     toes = fk.ends[:, [fk.index(t) for t in ends]]
-    return dynamics.contact_rows(toes, motion.frame_rate)
+    return np.concatenate([dynamics.contact_rows(toes, motion.frame_rate), ballistics.ground_rows(fk)], axis=1)

@@ -20,6 +20,7 @@ from typing import Mapping
 import numpy as np
 
 from .base import ModelInputError, NotFittedModelError, SequenceModel
+from .flight_gravity import FlightGravity
 from .forward import frame_log_likelihood_many, score_windows_many
 from .hmm import GaussianHMM
 from .mixture import MixtureOfGaussians
@@ -30,7 +31,7 @@ from .window_gaussian import WindowGaussian
 
 #: kind -> estimator class.
 MODEL_KINDS: dict[str, type[SequenceModel]] = {
-    cls.KIND: cls for cls in (NaiveBayes, MixtureOfGaussians, GaussianHMM, SLDS, WindowGaussian)
+    cls.KIND: cls for cls in (NaiveBayes, MixtureOfGaussians, GaussianHMM, SLDS, WindowGaussian, FlightGravity)
 }
 
 
@@ -42,6 +43,6 @@ def load_model(arrays: Mapping[str, np.ndarray]) -> SequenceModel:
     return MODEL_KINDS[kind].from_arrays(arrays)
 
 
-__all__ = ["MODEL_KINDS", "SCHEMA_VERSION", "GaussianHMM", "MixtureOfGaussians", "ModelFormatError",
+__all__ = ["MODEL_KINDS", "SCHEMA_VERSION", "FlightGravity", "GaussianHMM", "MixtureOfGaussians", "ModelFormatError",
            "ModelInputError", "NaiveBayes", "NotFittedModelError", "SLDS", "SequenceModel", "WindowGaussian", "frame_log_likelihood_many",
            "load_model", "score_windows_many"]
