@@ -36,3 +36,16 @@ def load_trial(trial: str):
     subject = trial.split("_")[0]
     skeleton = parse_asf(CMU / "subjects" / subject / f"{subject}.asf")
     return skeleton, parse_amc(CMU / "subjects" / subject / f"{trial}.amc.xz", skeleton)
+
+
+def saved_arrays(model) -> dict:
+    """``model.to_arrays()`` written to an in-memory .npz and read back as a model file is read."""
+    import io
+
+    import numpy as np
+
+    buffer = io.BytesIO()
+    np.savez(buffer, **model.to_arrays())
+    buffer.seek(0)
+    with np.load(buffer, allow_pickle=False) as data:
+        return {k: data[k] for k in data.files}

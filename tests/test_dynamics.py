@@ -16,7 +16,7 @@ from naturalness_addon.features import groups as fgroups
 from naturalness_addon.features import quaternion_features as qf
 from naturalness_addon.models import ModelFormatError, ModelInputError, WindowGaussian, load_model
 
-from .conftest import load_trial
+from .conftest import load_trial, saved_arrays
 
 RATE = 30.0
 
@@ -211,11 +211,7 @@ def test_contact_models_keep_the_percentile_they_were_fitted_on():
     train = [np.stack([np.zeros(120), np.exp(rng.normal(np.log(0.05), 0.5, size=120))], axis=1) for _ in range(8)]
     model = WindowGaussian(statistic="contact", window_length=30, window_step=15).fit(train)
     assert model.contact_percentile == dynamics.CONTACT_PERCENTILE
-    buffer = io.BytesIO()
-    np.savez(buffer, **model.to_arrays())
-    buffer.seek(0)
-    with np.load(buffer, allow_pickle=False) as data:
-        arrays = {k: data[k] for k in data.files}
+    arrays = saved_arrays(model)
     assert load_model(arrays).contact_percentile == model.contact_percentile
     older = {k: v for k, v in arrays.items() if k != "contact_percentile"}
     median = load_model(older)  # written before the percentile was recorded: fitted on the median

@@ -3,8 +3,6 @@ clip played faster makes its jumps fall faster than g. The flights, the check ov
 and the shipped models on a real jumping clip played 1.5 times faster."""
 from __future__ import annotations
 
-import io
-
 import numpy as np
 import pytest
 
@@ -15,7 +13,7 @@ from naturalness_addon.features import ballistics
 from naturalness_addon.features import groups as fgroups
 from naturalness_addon.models import FlightGravity, ModelFormatError, ModelInputError, load_model
 
-from .conftest import load_trial
+from .conftest import load_trial, saved_arrays
 
 RATE = 30.0
 
@@ -83,17 +81,9 @@ def test_the_check_passes_gravity_and_fails_a_faster_fall_by_the_documented_amou
     assert model.min_spread == 1.0
 
 
-def _arrays(model):
-    buffer = io.BytesIO()
-    np.savez(buffer, **model.to_arrays())
-    buffer.seek(0)
-    with np.load(buffer, allow_pickle=False) as data:
-        return {k: data[k] for k in data.files}
-
-
 def test_the_check_round_trips_and_refuses_junk():
     model = FlightGravity().fit([_jumps()])
-    arrays = _arrays(model)
+    arrays = saved_arrays(model)
     again = load_model(arrays)
     rows = _jumps(gravity_g=3.0, starts=(40, 150))
     np.testing.assert_array_equal(again.score_windows(rows, 60, 15), model.score_windows(rows, 60, 15))

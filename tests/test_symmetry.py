@@ -4,8 +4,6 @@ its file format, the ensemble's normalisation of a check natural motion never fa
 models on a real mirrored edit."""
 from __future__ import annotations
 
-import io
-
 import numpy as np
 import pytest
 
@@ -16,7 +14,7 @@ from naturalness_addon.features import dynamics
 from naturalness_addon.features import groups as fgroups
 from naturalness_addon.models import ModelFormatError, ModelInputError, WindowGaussian, load_model
 
-from .conftest import load_trial
+from .conftest import load_trial, saved_arrays
 
 MIRROR = np.array([-1.0, 1.0, 1.0])  # a rotation vector mirrored across the x = 0 plane (up to its axis flip)
 
@@ -80,17 +78,9 @@ def test_a_dead_zone_is_for_one_sided_statistics_only():
         WindowGaussian(statistic="symmetry", dead_zone=-1.0).fit([np.zeros((60, 8))])
 
 
-def _arrays(model):
-    buffer = io.BytesIO()
-    np.savez(buffer, **model.to_arrays())
-    buffer.seek(0)
-    with np.load(buffer, allow_pickle=False) as data:
-        return {k: data[k] for k in data.files}
-
-
 def test_the_dead_zone_round_trips_and_older_files_have_none(symmetry_model):
     model, rng = symmetry_model
-    arrays = _arrays(model)
+    arrays = saved_arrays(model)
     again = load_model(arrays)
     assert again.dead_zone == model.dead_zone and again.statistic == "symmetry"
     x = np.concatenate(_sides(rng), axis=1)
@@ -99,7 +89,7 @@ def test_the_dead_zone_round_trips_and_older_files_have_none(symmetry_model):
     assert load_model(older).dead_zone == 0.0
     with pytest.raises(ModelFormatError, match="dead_zone"):
         load_model(dict(arrays, dead_zone=np.array(-3.0)))
-    joint = _arrays(WindowGaussian(statistic="joint").fit(
+    joint = saved_arrays(WindowGaussian(statistic="joint").fit(
         [np.concatenate([rot.expmap_to_quat(np.cumsum(rng.normal(scale=0.03, size=(200, 3)), axis=0)),
                          np.zeros((200, 4))], axis=1) for _ in range(4)]))
     with pytest.raises(ModelFormatError, match="two-sided"):

@@ -156,6 +156,35 @@ class SequenceModel:
         return cls._from_checked_arrays(arrays)
 
 
+class WindowStatisticModel(SequenceModel):
+    """Models that judge windows of ``window_length`` rows every ``window_step`` by a statistic of each
+    (``window_log_density``, per row): their clip score is their worst window (``WINDOWS_ONLY``), and a
+    frame's term is the mean density of the windows covering it."""
+
+    WINDOWS_ONLY = True
+    window_length: int
+    window_step: int
+
+    def window_log_density(self, X: np.ndarray, starts, length: int) -> np.ndarray:
+        raise NotImplementedError
+
+    def _starts(self, n: int) -> tuple[np.ndarray, int]:
+        length = min(int(self.window_length), n)
+        return np.arange(0, n - length + 1, max(int(self.window_step), 1), dtype=np.intp), length
+
+    def _window_log_likelihood(self, X, starts, length):
+        return self.window_log_density(X, starts, length) * length
+
+    def _frame_log_likelihood(self, X):
+        starts, length = self._starts(len(X))
+        density = self.window_log_density(X, starts, length)
+        total, count = np.zeros(len(X)), np.zeros(len(X))
+        for s, v in zip(starts, density):
+            total[s: s + length] += v
+            count[s: s + length] += 1
+        return np.where(count > 0, total / np.maximum(count, 1), density.mean()) / length
+
+
 class FrameIndependentModel(SequenceModel):
     """Models whose per-frame term depends on that frame alone (naive Bayes, mixture of Gaussians)."""
 

@@ -17,16 +17,15 @@ import numpy as np
 
 from ..features import ballistics
 from . import serialization as ser
-from .base import ModelInputError, SequenceModel, check_sequences
+from .base import ModelInputError, WindowStatisticModel, check_sequences
 
 TOLERANCE_G = 1.4
 SCALE = float(np.log(1.1))
 
 
-class FlightGravity(SequenceModel):
+class FlightGravity(WindowStatisticModel):
     KIND = "flight_gravity"
     MIN_FRAMES = 6
-    WINDOWS_ONLY = True
     min_spread = 1.0
 
     def __init__(self, *, window_length: int = 60, window_step: int = 15, tolerance: float = TOLERANCE_G,
@@ -60,19 +59,6 @@ class FlightGravity(SequenceModel):
         stats = ballistics.flight_statistics(np.asarray(X)[:, :2], starts, length, self.rate)[:, 0]
         excess = np.maximum(np.nan_to_num(stats, nan=-np.inf) - np.log(self.tolerance), 0.0)
         return -0.5 * (excess / self.scale) ** 2
-
-    def _window_log_likelihood(self, X, starts, length):
-        return self.window_log_density(X, starts, length) * length
-
-    def _frame_log_likelihood(self, X):
-        length = min(int(self.window_length), len(X))
-        starts = np.arange(0, len(X) - length + 1, max(int(self.window_step), 1), dtype=np.intp)
-        density = self.window_log_density(X, starts, length)
-        total, count = np.zeros(len(X)), np.zeros(len(X))
-        for s, v in zip(starts, density):
-            total[s: s + length] += v
-            count[s: s + length] += 1
-        return np.where(count > 0, total / np.maximum(count, 1), density.mean()) / length
 
     # -------------------------------------------------------------------------------------------- files
     @property

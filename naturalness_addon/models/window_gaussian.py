@@ -29,7 +29,7 @@ import numpy as np
 
 from ..features import dynamics
 from . import serialization as ser
-from .base import ModelInputError, SequenceModel, check_sequences
+from .base import ModelInputError, WindowStatisticModel, check_sequences
 
 STATISTICS = ("joint", "joint_fine", "contact", "symmetry")
 #: Statistics whose deviations count on one side only: +1 above the mean, -1 below it.
@@ -52,10 +52,9 @@ def window_statistics(X: np.ndarray, starts, length: int, statistic: str,
     raise ModelInputError(f"expected a statistic among {', '.join(STATISTICS)}, found {statistic!r}")
 
 
-class WindowGaussian(SequenceModel):
+class WindowGaussian(WindowStatisticModel):
     KIND = "window_gaussian"
     MIN_FRAMES = dynamics.MIN_ROWS
-    WINDOWS_ONLY = True
 
     def __init__(self, *, statistic: str = "joint", window_length: int = 60, window_step: int = 15,
                  dead_zone: float = 0.0, contact_percentile: float = dynamics.CONTACT_PERCENTILE):
@@ -73,10 +72,6 @@ class WindowGaussian(SequenceModel):
     # ----------------------------------------------------------------------------------------- fitting
     def _min_width(self) -> int:
         return {"joint": 4, "joint_fine": 4 * FINE_PER_ROW, "symmetry": 8}.get(self.statistic, 2)
-
-    def _starts(self, n: int) -> tuple[np.ndarray, int]:
-        length = min(int(self.window_length), n)
-        return np.arange(0, n - length + 1, max(int(self.window_step), 1), dtype=np.intp), length
 
     def fit(self, sequences) -> "WindowGaussian":
         if self.statistic not in STATISTICS:
@@ -126,18 +121,6 @@ class WindowGaussian(SequenceModel):
     def window_log_density(self, X, starts, length: int) -> np.ndarray:
         """(W,) the log density of each window's statistics."""
         return self._log_density(window_statistics(X, starts, length, self.statistic, self.contact_percentile))
-
-    def _window_log_likelihood(self, X, starts, length):
-        return self.window_log_density(X, starts, length) * length
-
-    def _frame_log_likelihood(self, X):
-        starts, length = self._starts(len(X))
-        density = self.window_log_density(X, starts, length)
-        total, count = np.zeros(len(X)), np.zeros(len(X))
-        for s, v in zip(starts, density):
-            total[s: s + length] += v
-            count[s: s + length] += 1
-        return np.where(count > 0, total / np.maximum(count, 1), density.mean()) / length
 
     # -------------------------------------------------------------------------------------------- files
     @property
