@@ -31,8 +31,8 @@ methods with dynamics members) is the clip term alone. Windows, the per-frame cu
 threshold are the same under every rule.
 
 Dynamics members (``models.window_gaussian``, groups ``"<joint>.dynamics"``, the foot contact groups and
-the mirror pairs' ``"<joint>.symmetry"``; ``models.flight_gravity`` for ``"body.flight"``) score windows only: their clip score ``s_i`` is their worst
-window's log density, normalised like the rest.
+the mirror pairs' ``"<joint>.symmetry"``; ``models.flight_gravity`` for ``"body.flight"``) score windows
+only: their clip score ``s_i`` is their worst window's log density, normalised like the rest.
 A ``"composite"`` method (``METHODS``) holds the members of other methods, each with its own statistics.
 
 A method file is one ``.npz`` written atomically and read with ``allow_pickle=False``: a ``header`` array

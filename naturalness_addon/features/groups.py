@@ -95,9 +95,8 @@ BONES: dict[str, tuple[str, ...]] = _bones()
 def group_level(group: str) -> int:
     """0 for a joint or the root (or a joint's dynamics, or a pair of mirror joints), 1 for a limb (or a foot's
     contacts), 2 for the full body (or all 151 features, or the flights' gravity)."""
-    if group in JOINTS or group == "root" or group in DYNAMICS_GROUPS or group in FINE_GROUPS:
-        return 0
-    if group in SYMMETRY_PAIRS:
+    if group in JOINTS or group == "root" or group in DYNAMICS_GROUPS or group in FINE_GROUPS \
+            or group in SYMMETRY_PAIRS:
         return 0
     if group in LIMBS or group in CONTACT_COLUMNS:
         return 1

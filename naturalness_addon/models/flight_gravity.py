@@ -74,19 +74,10 @@ class FlightGravity(WindowStatisticModel):
 
     @classmethod
     def _from_checked_arrays(cls, arrays):
-        def number(key):
-            value = np.asarray(arrays.get(key, np.array(np.nan)))
-            if value.shape != () or value.dtype.kind != "f" or not np.isfinite(value) or value <= 0:
-                raise ser.ModelFormatError(f"expected '{key}' to be one finite number > 0, found {value!r}")
-            return float(value)
-
         model = cls(window_length=ser.integer(arrays, "window_length", minimum=cls.MIN_FRAMES),
-                    window_step=ser.integer(arrays, "window_step", minimum=1), tolerance=number("tolerance"),
-                    scale=number("scale"), rate=number("rate"))
+                    window_step=ser.integer(arrays, "window_step", minimum=1),
+                    **{key: ser.number(arrays, key, above=0.0) for key in ("tolerance", "scale", "rate")})
         model.n_features_ = ser.integer(arrays, "n_features", minimum=2)
         model.n_flights_ = ser.integer(arrays, "n_flights", minimum=0)
-        strongest = np.asarray(arrays.get("strongest", np.array(np.nan)))
-        if strongest.shape != () or strongest.dtype.kind != "f" or not np.isfinite(strongest):
-            raise ser.ModelFormatError(f"expected 'strongest' to be one finite number, found {strongest!r}")
-        model.strongest_ = float(strongest)
+        model.strongest_ = ser.number(arrays, "strongest")
         return model

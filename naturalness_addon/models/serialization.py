@@ -80,6 +80,27 @@ def integer(arrays: Mapping[str, np.ndarray], name: str, *, minimum: int | None 
     return int(value)
 
 
+def number(arrays: Mapping[str, np.ndarray], name: str, *, minimum: float | None = None,
+           above: float | None = None, maximum: float | None = None, default: float | None = None) -> float:
+    """A scalar float between ``minimum`` (inclusive) or ``above`` (exclusive) and ``maximum`` (inclusive);
+    ``default`` when the file has no such array (one written before it was recorded), if given."""
+    if name not in arrays:
+        if default is not None:
+            return float(default)
+        raise ModelFormatError(f"expected an array named {name!r}, found only {sorted(arrays.keys())}")
+    value = np.asarray(arrays[name])
+    bounds = [f">= {minimum:g}" if minimum is not None else "", f"> {above:g}" if above is not None else "",
+              f"<= {maximum:g}" if maximum is not None else ""]
+    ok = (value.shape == () and value.dtype.kind == "f" and bool(np.isfinite(value))
+          and (minimum is None or value >= minimum) and (above is None or value > above)
+          and (maximum is None or value <= maximum))
+    if not ok:
+        within = " and ".join(b for b in bounds if b)
+        raise ModelFormatError(f"expected {name!r} to be one finite number{' ' + within if within else ''}, "
+                               f"found {value!r}")
+    return float(value)
+
+
 def distribution(arrays: Mapping[str, np.ndarray], name: str, shape: tuple) -> np.ndarray:
     """Probabilities along the last axis: non-negative, summing to 1 (to 1e-6)."""
     value = array(arrays, name, shape, nonnegative=True)

@@ -146,7 +146,8 @@ class WindowGaussian(WindowStatisticModel):
             str(statistic), dynamics.JOINT_STATISTICS))
         model = cls(statistic=str(statistic), window_length=ser.integer(arrays, "window_length", minimum=cls.MIN_FRAMES),
                     window_step=ser.integer(arrays, "window_step", minimum=1),
-                    dead_zone=_dead_zone(arrays, str(statistic)), contact_percentile=_contact_percentile(arrays))
+                    dead_zone=_dead_zone(arrays, str(statistic)), contact_percentile=ser.number(
+                        arrays, "contact_percentile", minimum=0.0, maximum=100.0, default=50.0))
         model.mean_ = ser.array(arrays, "mean", (width,))
         precision = ser.array(arrays, "precision", (width, width))
         if not np.allclose(precision, precision.T, atol=1e-9 * max(1.0, float(np.abs(precision).max()))):
@@ -160,22 +161,8 @@ class WindowGaussian(WindowStatisticModel):
 
 def _dead_zone(arrays, statistic: str) -> float:
     """The file's dead zone; 0 in files written before there was one."""
-    if "dead_zone" not in arrays:
-        return 0.0
-    value = np.asarray(arrays["dead_zone"])
-    if value.shape != () or value.dtype.kind != "f" or not np.isfinite(value) or value < 0:
-        raise ser.ModelFormatError(f"expected 'dead_zone' to be one finite number >= 0, found {value!r}")
+    value = ser.number(arrays, "dead_zone", minimum=0.0, default=0.0)
     if value > 0 and statistic not in ONE_SIDED:
         raise ser.ModelFormatError(f"expected no dead zone for the two-sided statistic {statistic!r}, "
-                                   f"found {float(value)}")
-    return float(value)
-
-
-def _contact_percentile(arrays) -> float:
-    """The file's percentile of planted speeds; the median in files written before it was recorded."""
-    if "contact_percentile" not in arrays:
-        return 50.0
-    value = np.asarray(arrays["contact_percentile"])
-    if value.shape != () or value.dtype.kind != "f" or not 0 <= float(value) <= 100:
-        raise ser.ModelFormatError(f"expected 'contact_percentile' to be one number in 0..100, found {value!r}")
-    return float(value)
+                                   f"found {value}")
+    return value
