@@ -75,8 +75,9 @@ METHODS: dict[str, tuple[str, tuple[str, ...]]] = {
     # limb copies its mirror image, and whether flights fall with gravity (FlightGravity, not a Gaussian)
     "dynamics": ("window_gaussian", fgroups.DYNAMICS_GROUPS + fgroups.CONTACT_GROUPS + fgroups.SYMMETRY_GROUPS
                  + (fgroups.FLIGHT_GROUP,)),
-    # the joints' dynamics at the capture rate (clips at 120 Hz only: raw mocap, pipelines)
-    "dynamics120": ("window_gaussian", fgroups.FINE_GROUPS),
+    # the joints' dynamics at the capture rate, and the traces of a retiming there (clips at 120 Hz only:
+    # raw mocap, pipelines)
+    "dynamics120": ("window_gaussian", fgroups.FINE_GROUPS + (fgroups.RESAMPLING_GROUP,)),
     # the members of other methods together ("composite": the groups name those methods)
     "hybrid": ("composite", ("ens-slds", "dynamics")),
     "hybrid120": ("composite", ("ens-slds", "dynamics", "dynamics120")),
@@ -194,7 +195,10 @@ class Member:
                 raise NaturalnessError(
                     f"expected a clip at {fgroups.FINE_RATE:g} Hz (or a multiple) for the capture-rate member "
                     f"{self.group!r}, found one at {30 * features.factor:g} Hz (methods without '120' score any rate)")
-            return features.fine[segment][:, fgroups.fine_joint(self.group)]
+            fine = features.fine[segment]
+            if self.group == fgroups.RESAMPLING_GROUP:  # every joint's capture frames, side by side
+                return fine.reshape(len(fine), -1)
+            return fine[:, fgroups.fine_joint(self.group)]
         if fgroups.is_contact(self.group) or fgroups.is_flight(self.group):
             if len(features.contacts) != len(features.segments):
                 raise NaturalnessError(f"member {self.group!r} needs the clip's foot contact rows, found features "

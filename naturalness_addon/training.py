@@ -28,7 +28,7 @@ import numpy as np
 from . import ensemble
 from .core.cmu import LIMBS
 from .core.errors import NaturalnessError
-from .features import dynamics
+from .features import dynamics, resampling
 from .features import groups as fgroups
 from .features import quaternion_features as qf
 from .features.pca import FULL_BODY_VARIANCE, GROUP_VARIANCE, PCA
@@ -222,6 +222,9 @@ def make_estimator(kind: str, n_components: int, seed: int, group: str = "", win
             from .models.flight_gravity import FlightGravity
 
             return FlightGravity(window_length=window[0], window_step=window[1])
+        if group == fgroups.RESAMPLING_GROUP:  # the traces need longer spans than a window (features.resampling)
+            return WindowGaussian(statistic="resampling", window_length=window[0], window_step=window[1],
+                                  dead_zone=resampling.RESAMPLING_DEAD_ZONE, context=resampling.CONTEXT_ROWS)
         statistic = ("contact" if fgroups.is_contact(group) else "joint_fine" if fgroups.is_fine(group)
                      else "symmetry" if fgroups.is_symmetry(group) else "joint")
         return WindowGaussian(statistic=statistic, window_length=window[0], window_step=window[1],
@@ -580,7 +583,8 @@ def model_card(models_dir) -> str:
         "and a check that flights fall with gravity (a clip played faster makes jumps fall faster than 1.4 g;",
         "`models.flight_gravity`);",
         "`hybrid` holds the members of `ens-slds` and `dynamics` (each with its own normalisation), the default.",
-        "`dynamics120` holds the same joint statistics at the capture rate (clips at 120 Hz only) and `hybrid120`",
+        "`dynamics120` holds the same joint statistics at the capture rate (clips at 120 Hz only) and a check for",
+        "the periodic traces a retiming leaves there (`body.resampling120`), and `hybrid120`",
         "the members of `hybrid` and `dynamics120`: for raw mocap and pipelines that keep the capture rate.",
         "A left and a right dynamics member are one Gaussian fitted on both sides' windows (the statistics are",
         "mirror-invariant), and a joint resting exactly at its zero pose (a knee clamped straight) is at its stop,",

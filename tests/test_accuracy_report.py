@@ -108,6 +108,13 @@ def test_summary_matches_sklearn_and_its_own_threshold(scored):
             neg = [r["score"] for r in recs if r["id"] in {c["id"] for c in manifest["clips"] if c["kind"] == kind}]
             pos = [x for x, y in zip(scores, labels) if y]
             assert v["auc"] == pytest.approx(roc_auc_score([1] * len(pos) + [0] * len(neg), pos + neg))
+    severity = {c["id"]: c["severity"] for c in manifest["clips"]}
+    assert sorted(s_["by_severity"]) == ["1", "3"]  # the config's severities
+    for sv, v in s_["by_severity"].items():
+        neg = [r["score"] for r in recs if not natural[r["id"]] and severity[r["id"]] == int(sv)]
+        pos = [x for x, y in zip(scores, labels) if y]
+        assert v["n"] == len(neg) > 0
+        assert v["auc"] == pytest.approx(roc_auc_score([1] * len(pos) + [0] * len(neg), pos + neg))
 
 
 def test_errors_are_counted_not_scored(scored):
@@ -162,6 +169,8 @@ def test_report_files(scored):
     assert "| **Ensemble HMM** | ours |" in md
     assert f"{summary['ens-hmm']['auc']:.3f}" in md
     assert "1,234" in md  # parameters from the method's info
+    by_severity = summary["ens-hmm"]["by_severity"]["3"]
+    assert f"| 3 | {by_severity['n']} | {by_severity['auc']:.2f}" in md  # every kind at one severity
     assert "not scored" not in md.split("## Per defect kind")[0] or "hmm" in summary
     for kind in d.NEGATIVE_KINDS:
         if any(c["kind"] == kind for c in manifest["clips"]):

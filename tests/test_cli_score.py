@@ -109,7 +109,7 @@ def test_the_capture_rate_method_scores_120_hz_clips_and_refuses_others(clips):
     status, lines, proc = run_score("--json", "--method", "hybrid120", clips["natural"], clips["shaken"])
     assert status == 1, proc.stderr
     natural, shaken = lines
-    assert natural["natural"] is True and len(natural["models"]) == len(HYBRID_GROUPS) + 18  # and the 120 Hz members
+    assert natural["natural"] is True and len(natural["models"]) == len(HYBRID_GROUPS) + 19  # and the 120 Hz members
     assert shaken["natural"] is False and any(g.endswith(".dynamics120") for g in shaken["models"])
     status, lines, proc = run_score("--method", "hybrid120", "--frame-rate", "24", clips["natural_24"])
     assert status == 2 and not lines

@@ -338,10 +338,10 @@ def test_capture_rate_rows_are_the_four_120_hz_quaternions_behind_each_row(held_
 def test_capture_rate_members_refuse_clips_at_other_rates_clearly(held_out_walk):
     skeleton, motion = held_out_walk
     method = scoring.load_method("hybrid120")
-    assert method.groups == scoring.load_method("hybrid").groups + list(fgroups.FINE_GROUPS)
+    assert method.groups == scoring.load_method("hybrid").groups + list(fgroups.FINE_GROUPS) + [fgroups.RESAMPLING_GROUP]
     assert method.combination == "val-z"
     result = scoring.score_motion(method, skeleton, motion)
-    assert result.natural and len(result.models) == len(method.groups) == 26 + 27 + 18  # ens-slds, dynamics, 120 Hz
+    assert result.natural and len(result.models) == len(method.groups) == 26 + 27 + 19  # ens-slds, dynamics, 120 Hz
     low = motion.take(slice(None, None, 4), frame_rate=30.0)
     with pytest.raises(Exception, match=r"expected a clip at 120 Hz \(or a multiple\) .* found one at 30 Hz"):
         scoring.score_motion(method, skeleton, low)

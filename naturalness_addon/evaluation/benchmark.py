@@ -199,6 +199,12 @@ def summarise(manifest: dict, results: dict[str, list[dict]], *, infos: dict | N
                     item["by_severity"][str(s)] = {"n": int(ms.sum()), "auc": _auc(positives, scores[ms]),
                                                    "accuracy_at_eer": _share(correct[ms])}
             summary["by_kind"][kind] = item
+        # every kind of defect at one severity against all natural clips: how the AUC grows with the dose
+        defective = labels == 0
+        summary["by_severity"] = {
+            str(s): {"n": int((defective & (sev == s)).sum()), "auc": _auc(positives, scores[defective & (sev == s)]),
+                     "accuracy_at_eer": _share(correct[defective & (sev == s)])}
+            for s in dfx.SEVERITIES if (defective & (sev == s)).any()}
         subjects = np.array([entries[r["id"]]["subject"] for r in ok])
         summary["by_subject"] = {
             subj: {"n_natural": int(((subjects == subj) & (labels == 1)).sum()),

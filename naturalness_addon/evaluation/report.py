@@ -246,6 +246,16 @@ def render_markdown(manifest: dict, summary: dict, meta: dict, figures: dict) ->
                     sev = " / ".join(_num(k["by_severity"].get(str(s), {}).get("auc")) for s in dfx.SEVERITIES)
                     cells.append(f"{_num(k['auc'])} ({_pct(k['accuracy_at_eer'])}); {sev}")
             lines.append(f"| {kind} | {spec.category} | {n} | " + " | ".join(cells) + " |")
+        lines += ["", "Every kind of defect at one severity (subtle 1 to gross 3) against all natural clips: AUC "
+                  "(accuracy at the EER threshold in parentheses).", "",
+                  "| Severity | n | " + " | ".join(method_label(m) for m in names) + " |",
+                  "|" + "---|" * (len(names) + 2)]
+        for sv in dfx.SEVERITIES:
+            items = [scored[m].get("by_severity", {}).get(str(sv)) for m in names]
+            n = max((it["n"] for it in items if it), default=0)
+            if n:
+                lines.append(f"| {sv} | {n} | " + " | ".join(
+                    f"{_num(it['auc'])} ({_pct(it['accuracy_at_eer'])})" if it else "—" for it in items) + " |")
         lines += ["", "Defects (the generators of `naturalness_addon/evaluation/defects.py`):", ""]
         for kind, spec in dfx.DEFECTS.items():
             lines.append(f"- `{kind}` ({spec.category}): {spec.description}")

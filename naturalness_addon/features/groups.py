@@ -15,7 +15,9 @@ groups ``"left_foot.contact"``/``"right_foot.contact"``, whose columns index the
 ``"<joint>.symmetry"`` (``humerus.symmetry``: ``rhumerus`` and ``lhumerus``), the orientation quaternions of a
 joint and its mirror image, right then left, judged by whether one copies the other; and ``"body.flight"``,
 the heights of the centre of mass and of the lowest foot point in columns 4-5 of the contact rows, judged by
-whether flights fall with gravity (``features.ballistics``).
+whether flights fall with gravity (``features.ballistics``); and ``"body.resampling120"``, every joint's 16
+capture-rate columns at once, judged by whether the whole body's acceleration floor carries the periodic
+traces of a retiming (``features.resampling``; clips at 120 Hz only).
 """
 from __future__ import annotations
 
@@ -53,6 +55,8 @@ COLUMNS.update({joint + DYNAMICS_SUFFIX: joint_columns(joint) for joint in JOINT
 FINE_SUFFIX = ".dynamics120"
 FINE_RATE = 120.0  # Hz: the capture rate the fine groups see (4 capture frames per 30 Hz row)
 FINE_GROUPS: tuple[str, ...] = tuple(joint + FINE_SUFFIX for joint in JOINTS)
+#: The retiming check's group (``features.resampling``): the whole body at the capture rate.
+RESAMPLING_GROUP = "body.resampling120"
 #: Foot contact groups -> columns of the contact rows (see ``features.dynamics.contact_rows``).
 CONTACT_COLUMNS: dict[str, tuple[int, ...]] = {"left_foot.contact": (0, 1), "right_foot.contact": (2, 3)}
 CONTACT_GROUPS: tuple[str, ...] = tuple(CONTACT_COLUMNS)
@@ -85,6 +89,7 @@ def _bones() -> dict[str, tuple[str, ...]]:
         bones[group] = tuple(LIMBS[limb])
     bones.update(SYMMETRY_PAIRS)  # either side may be the copy: both are named
     bones[FLIGHT_GROUP] = JOINTS + ("root",)  # a clip's timing: the whole body
+    bones[RESAMPLING_GROUP] = JOINTS + ("root",)
     return bones
 
 
@@ -133,12 +138,12 @@ def is_symmetry(group: str) -> bool:
 
 
 def is_fine(group: str) -> bool:
-    """A capture-rate dynamics group (its inputs are ``ClipFeatures.fine``)."""
-    return group in FINE_GROUPS
+    """A capture-rate group (its inputs are ``ClipFeatures.fine``): a joint's dynamics, or the retiming check."""
+    return group in FINE_GROUPS or group == RESAMPLING_GROUP
 
 
 def fine_joint(group: str) -> int:
-    """The index into ``core.cmu.JOINTS`` of a capture-rate group's joint."""
+    """The index into ``core.cmu.JOINTS`` of a capture-rate group's joint (not for ``RESAMPLING_GROUP``)."""
     return JOINTS.index(group[: -len(FINE_SUFFIX)])
 
 
@@ -146,6 +151,8 @@ def width(group: str) -> int:
     """How many input columns the group's members see."""
     if group in CONTACT_COLUMNS or group == FLIGHT_GROUP:
         return len(row_columns(group))
+    if group == RESAMPLING_GROUP:
+        return 16 * len(JOINTS)
     return 16 if group in FINE_GROUPS else len(columns(group))
 
 

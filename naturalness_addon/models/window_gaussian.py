@@ -4,10 +4,12 @@ texture, fitted on natural motion only.
 Unlike the thesis's models, it scores windows, not frames: a window of ``length`` rows is reduced to a few
 statistics (``statistic="joint"``: six, from the joint's orientation quaternion, columns 0-3 of its group;
 ``"joint_fine"``: the same six at the capture rate, from the four 120 Hz quaternions in each row's 16
-columns; ``"contact"``: one, from a foot's height and horizontal speed; ``"symmetry"``: one, from the
+columns; ``"resampling"``: four, the traces of retiming in the whole body's acceleration floor at the
+capture rate (``features.resampling``), from every joint's 16 such columns; ``"contact"``: one, from a foot's height and horizontal speed; ``"symmetry"``: one, from the
 quaternions of a joint and its mirror image in columns 0-3 and 4-7) and scored by their log density under
 one full-covariance Gaussian (one-sided for contacts, where only a foot sliding faster than usual counts
-against a window, and for symmetry, where only two sides more alike than usual do). A one-sided model
+against a window, for symmetry, where only two sides more alike than usual do, and for resampling, where
+only a floor more periodic than usual does). A one-sided model
 may have a ``dead_zone``: deviations within that many standard deviations of the mean do not count, so
 that the model becomes a check natural motion never fails (symmetry: natural windows stay within 6 of
 them, exact copies lie 19 and more away); its natural scores are then all alike, and ``min_spread`` tells
@@ -27,24 +29,36 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..features import dynamics
+from ..core.cmu import JOINTS
+from ..features import dynamics, resampling
 from . import serialization as ser
 from .base import ModelInputError, WindowStatisticModel, check_sequences
 
-STATISTICS = ("joint", "joint_fine", "contact", "symmetry")
+STATISTICS = ("joint", "joint_fine", "resampling", "contact", "symmetry")
 #: Statistics whose deviations count on one side only: +1 above the mean, -1 below it.
-ONE_SIDED = {"contact": 1.0, "symmetry": -1.0}
-FINE_PER_ROW = 4  # capture frames per 30 Hz row for "joint_fine" (120 Hz)
+ONE_SIDED = {"contact": 1.0, "symmetry": -1.0, "resampling": 1.0}
+FINE_PER_ROW = 4  # capture frames per 30 Hz row for "joint_fine" and "resampling" (120 Hz)
+#: Input columns of each statistic's rows (the rest read the first columns of wider rows, see ``_min_width``).
+WIDTHS = {"joint": 4, "joint_fine": 4 * FINE_PER_ROW, "resampling": len(JOINTS) * 4 * FINE_PER_ROW, "symmetry": 8}
+#: Output statistics of each.
+N_STATISTICS = {"contact": len(dynamics.CONTACT_STATISTICS), "symmetry": len(dynamics.SYMMETRY_STATISTICS),
+                "resampling": len(resampling.RESAMPLING_STATISTICS)}
 
 
 def window_statistics(X: np.ndarray, starts, length: int, statistic: str,
-                      contact_percentile: float = dynamics.CONTACT_PERCENTILE) -> np.ndarray:
+                      contact_percentile: float = dynamics.CONTACT_PERCENTILE, context: int = 0) -> np.ndarray:
     if statistic == "joint":
         return dynamics.joint_statistics(X[:, :4], starts, length)
     if statistic == "joint_fine":  # rows of 4 quaternions: the 120 Hz series, windows of 4x the rows
         k = FINE_PER_ROW
         q = np.asarray(X)[:, : 4 * k].reshape(-1, 4)
         return dynamics.joint_statistics(q, np.asarray(starts) * k, length * k, rate=30.0 * k)
+    if statistic == "resampling":  # rows of every joint's 4 quaternions: the whole body at 120 Hz
+        starts, length = _with_context(len(X), starts, length, context)
+        k = FINE_PER_ROW
+        x = np.asarray(X)[:, : WIDTHS["resampling"]]
+        q = x.reshape(len(x), len(JOINTS), k, 4).transpose(0, 2, 1, 3).reshape(-1, len(JOINTS), 4)
+        return resampling.resampling_statistics(q, np.asarray(starts) * k, length * k, rate=30.0 * k)
     if statistic == "contact":
         return dynamics.contact_statistics(X[:, :2], starts, length, contact_percentile)
     if statistic == "symmetry":
@@ -52,17 +66,28 @@ def window_statistics(X: np.ndarray, starts, length: int, statistic: str,
     raise ModelInputError(f"expected a statistic among {', '.join(STATISTICS)}, found {statistic!r}")
 
 
+def _with_context(n: int, starts, length: int, context: int) -> tuple[np.ndarray, int]:
+    """Windows widened to ``context`` rows about their centres, shifted to stay inside the ``n`` rows: a
+    statistic that needs more rows than the method's windows still gives one value per window."""
+    starts = np.asarray(starts, dtype=np.intp).reshape(-1)
+    wide = min(max(int(context), int(length)), n)
+    if wide <= length:
+        return starts, length
+    return np.clip(starts + (length - wide) // 2, 0, n - wide), wide
+
+
 class WindowGaussian(WindowStatisticModel):
     KIND = "window_gaussian"
     MIN_FRAMES = dynamics.MIN_ROWS
 
     def __init__(self, *, statistic: str = "joint", window_length: int = 60, window_step: int = 15,
-                 dead_zone: float = 0.0, contact_percentile: float = dynamics.CONTACT_PERCENTILE):
+                 dead_zone: float = 0.0, contact_percentile: float = dynamics.CONTACT_PERCENTILE, context: int = 0):
         self.statistic = statistic
         self.window_length = window_length
         self.window_step = window_step
         self.dead_zone = dead_zone
         self.contact_percentile = contact_percentile
+        self.context = context
 
     @property
     def min_spread(self) -> float:
@@ -71,7 +96,7 @@ class WindowGaussian(WindowStatisticModel):
 
     # ----------------------------------------------------------------------------------------- fitting
     def _min_width(self) -> int:
-        return {"joint": 4, "joint_fine": 4 * FINE_PER_ROW, "symmetry": 8}.get(self.statistic, 2)
+        return WIDTHS.get(self.statistic, 2)
 
     def fit(self, sequences) -> "WindowGaussian":
         if self.statistic not in STATISTICS:
@@ -85,6 +110,9 @@ class WindowGaussian(WindowStatisticModel):
         if not 0 <= self.contact_percentile <= 100:
             raise ModelInputError(f"WindowGaussian: expected a contact percentile in 0..100, "
                                   f"found {self.contact_percentile!r}")
+        if int(self.context) < 0 or (int(self.context) > 0 and self.statistic != "resampling"):
+            raise ModelInputError(f"WindowGaussian: expected a context of 0 rows, or more for the statistic "
+                                  f"'resampling' only; found {self.context!r} for {self.statistic!r}")
         if int(self.window_length) < self.MIN_FRAMES or int(self.window_step) < 1:
             raise ModelInputError(f"WindowGaussian: expected window_length >= {self.MIN_FRAMES} and window_step >= 1, "
                                   f"found {self.window_length} and {self.window_step}")
@@ -92,8 +120,7 @@ class WindowGaussian(WindowStatisticModel):
         if sequences[0].shape[1] < self._min_width():
             raise ModelInputError(f"WindowGaussian({self.statistic!r}): expected at least {self._min_width()} "
                                   f"columns, found {sequences[0].shape[1]}")
-        stats = np.concatenate([window_statistics(x, *self._starts(len(x)), self.statistic, self.contact_percentile)
-                                for x in sequences])
+        stats = np.concatenate([self._statistics(x, *self._starts(len(x))) for x in sequences])
         stats = stats[np.all(np.isfinite(stats), axis=1)]
         if len(stats) < 2 * stats.shape[1] + 2:
             raise ModelInputError(f"WindowGaussian({self.statistic!r}): expected at least {2 * stats.shape[1] + 2} "
@@ -113,14 +140,24 @@ class WindowGaussian(WindowStatisticModel):
         d = stats - self.mean_
         side = ONE_SIDED.get(self.statistic)
         if side is not None:  # a stiller planted foot, two sides less alike than usual: no defect
-            sd = np.sqrt(np.diag(np.linalg.inv(self.precision_)))
-            d = np.maximum(d * side - self.dead_zone * sd, 0.0)
+            d = np.maximum(d * side - self.dead_zone * self._marginal_sd(), 0.0)
         sign, logdet = np.linalg.slogdet(self.precision_)
         return 0.5 * (logdet - d.shape[1] * np.log(2 * np.pi)) - 0.5 * np.einsum("wi,ij,wj->w", d, self.precision_, d)
 
+    def _marginal_sd(self) -> np.ndarray:
+        """Each statistic's standard deviation under the Gaussian (inverted once per model, not per call)."""
+        cached = getattr(self, "_sd_cache", None)
+        if cached is None or cached[0] is not self.precision_:
+            cached = (self.precision_, np.sqrt(np.diag(np.linalg.inv(self.precision_))))
+            self._sd_cache = cached
+        return cached[1]
+
     def window_log_density(self, X, starts, length: int) -> np.ndarray:
         """(W,) the log density of each window's statistics."""
-        return self._log_density(window_statistics(X, starts, length, self.statistic, self.contact_percentile))
+        return self._log_density(self._statistics(X, starts, length))
+
+    def _statistics(self, X, starts, length: int) -> np.ndarray:
+        return window_statistics(X, starts, length, self.statistic, self.contact_percentile, int(self.context))
 
     # -------------------------------------------------------------------------------------------- files
     @property
@@ -135,19 +172,20 @@ class WindowGaussian(WindowStatisticModel):
                 "window_step": np.array(self.window_step, dtype=np.int64),
                 "dead_zone": np.array(float(self.dead_zone)),
                 **({"contact_percentile": np.array(float(self.contact_percentile))}
-                   if self.statistic == "contact" else {})}
+                   if self.statistic == "contact" else {}),
+                **({"context": np.array(int(self.context), dtype=np.int64)} if self.statistic == "resampling" else {})}
 
     @classmethod
     def _from_checked_arrays(cls, arrays):
         statistic = np.asarray(arrays.get("statistic", np.array("")))
         if statistic.dtype.kind != "U" or statistic.shape != () or str(statistic) not in STATISTICS:
             raise ser.ModelFormatError(f"expected 'statistic' among {', '.join(STATISTICS)}, found {statistic!r}")
-        width = len({"contact": dynamics.CONTACT_STATISTICS, "symmetry": dynamics.SYMMETRY_STATISTICS}.get(
-            str(statistic), dynamics.JOINT_STATISTICS))
+        width = N_STATISTICS.get(str(statistic), len(dynamics.JOINT_STATISTICS))
         model = cls(statistic=str(statistic), window_length=ser.integer(arrays, "window_length", minimum=cls.MIN_FRAMES),
                     window_step=ser.integer(arrays, "window_step", minimum=1),
                     dead_zone=_dead_zone(arrays, str(statistic)), contact_percentile=ser.number(
-                        arrays, "contact_percentile", minimum=0.0, maximum=100.0, default=50.0))
+                        arrays, "contact_percentile", minimum=0.0, maximum=100.0, default=50.0),
+                    context=ser.integer(arrays, "context", minimum=0) if str(statistic) == "resampling" else 0)
         model.mean_ = ser.array(arrays, "mean", (width,))
         precision = ser.array(arrays, "precision", (width, width))
         if not np.allclose(precision, precision.T, atol=1e-9 * max(1.0, float(np.abs(precision).max()))):
