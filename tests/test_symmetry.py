@@ -13,6 +13,7 @@ from naturalness_addon.evaluation import defects as dfx
 from naturalness_addon.features import dynamics
 from naturalness_addon.features import groups as fgroups
 from naturalness_addon.models import ModelFormatError, ModelInputError, WindowGaussian, load_model
+from naturalness_addon.models.window_gaussian import window_statistics
 
 from .conftest import load_trial, saved_arrays
 
@@ -69,6 +70,27 @@ def test_the_dead_zone_passes_every_captured_window_alike_and_fails_a_copy(symme
     np.testing.assert_allclose(natural, best, rtol=1e-12)
     assert np.all(copied < best - 50)
     assert model.min_spread == 1.0 and WindowGaussian(statistic="contact").min_spread == 0.0
+
+
+def test_beyond_the_dead_zone_a_window_scores_its_density_relative_to_the_edge_and_older_files_shift(symmetry_model):
+    model, rng = symmetry_model
+    right, left = _sides(rng)
+    copy = rot.expmap_to_quat(MIRROR * rot.quat_to_expmap(right))
+    x = np.concatenate([right, copy], axis=1)
+    stats = window_statistics(x, [0, 15, 30], 60, "symmetry")
+    z = (model.mean_[0] - stats[:, 0]) * np.sqrt(model.precision_[0, 0])  # one-sided: below the mean counts
+    assert np.all(z > model.dead_zone)
+    best = 0.5 * (np.linalg.slogdet(model.precision_)[1] - np.log(2 * np.pi))
+    edge = model.score_windows(x, 60, 15)[:3]
+    np.testing.assert_allclose(edge, best - 0.5 * (z ** 2 - model.dead_zone ** 2), rtol=1e-10)
+    arrays = saved_arrays(model)
+    assert str(arrays["dead_zone_rule"]) == "edge" and load_model(arrays).dead_zone_rule == "edge"
+    older = load_model({k: v for k, v in arrays.items() if k != "dead_zone_rule"})  # written before the rule
+    assert older.dead_zone_rule == "shift"
+    np.testing.assert_allclose(older.score_windows(x, 60, 15)[:3], best - 0.5 * (z - model.dead_zone) ** 2, rtol=1e-10)
+    assert np.all(edge < older.score_windows(x, 60, 15)[:3])  # a failure counts with its full improbability
+    with pytest.raises(ModelFormatError, match="dead_zone_rule"):
+        load_model(dict(arrays, dead_zone_rule=np.array("widen")))
 
 
 def test_a_dead_zone_is_for_one_sided_statistics_only():

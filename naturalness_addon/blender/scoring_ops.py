@@ -18,8 +18,8 @@ METHOD_ITEMS = (
     ("hybrid", "Ensemble SLDS + Dynamics", "The thesis's 26 SLDS with our 18 joint-dynamics, 2 foot-contact and 6 "
      "mirror-copy models and a gravity check of jumps: the most accurate (it also flags procedural or "
      "keyframed motion as too smooth)"),
-    ("hybrid120", "Hybrid at 120 Hz", "Hybrid plus 18 joint-dynamics models at the capture rate: for actions "
-     "keyed at 120 fps (raw mocap); sharper on jitter, flips and slowed motion"),
+    ("hybrid120", "Hybrid at 120 Hz", "Hybrid plus 18 joint-dynamics models and a retiming check at the capture "
+     "rate: for actions keyed at 120 fps (raw mocap); sharper on jitter, flips and clips retimed by interpolation"),
     ("dynamics", "Dynamics", "18 joint-dynamics, 2 foot-contact and 6 mirror-copy models and a gravity check: "
      "motion texture, sliding feet, a limb copying its mirror image, jumps falling faster than g"),
     ("ens-hmm", "Ensemble HMM", "26 hidden Markov models, one per feature group (the thesis's best)"),

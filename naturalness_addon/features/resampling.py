@@ -2,11 +2,10 @@
 
 Every frame of captured motion is a measurement of its own: marker and solver noise give each frame a
 small acceleration of its own, so the floor of the angular accelerations is the same on every frame. A clip
-retimed by interpolation (played slower, or faster by a factor that is not a whole number: a scaled NLA
-strip, a time remap, the accuracy suite's ``slowed``) is made of a few captured frames and in-betweens
-computed from them; the in-betweens lie on the interpolating curve and carry no noise of their own. The
-floor then repeats with the period of the resampling: every second frame for a clip played twice as slowly,
-every third for 1.5 or 3 times. Image forensics finds resampled photographs by the same periodic
+slowed down by interpolation (a scaled NLA strip, a time remap, the accuracy suite's ``slowed``) is made of
+its captured frames and in-betweens computed from them; the in-betweens lie on the interpolating curve and
+carry no noise of their own. The floor then repeats with the period of the resampling: every second frame
+for a clip played twice as slowly, every third for 1.5 or 3 times. Image forensics finds resampled photographs by the same periodic
 correlations (Popescu and Farid, "Exposing digital forgeries by detecting traces of resampling", IEEE TSP
 2005).
 
@@ -19,8 +18,10 @@ Hilferty's for a chi-squared variable) makes the natural windows' spread close t
 one-sided Gaussian that judges it (``models.window_gaussian``) assumes; the log has a long lower tail. The traces live at the rate
 the clip was resampled at, so the statistic is computed at the capture rate (120 Hz rows): a clip slowed
 at 120 Hz and then decimated to 30 Hz keeps mostly captured frames at 30 Hz. Factors whose in-betweens
-repeat with a period beyond ``PERIODS`` (1.3: ten frames) are not seen, nor whole-number speed-ups
-(every second frame kept: no in-betweens at all).
+repeat with a period beyond ``PERIODS`` (1.3: ten frames) are not seen. Nor, in practice, are clips played
+faster: each of their samples is interpolated from several captured frames that no other sample shares,
+so each keeps most of its own noise (``bench unseen_kinds``: 1.25 and 1.5 times faster leave real walks
+within the natural range), and a whole-number speed-up keeps captured frames only.
 """
 from __future__ import annotations
 
@@ -37,11 +38,11 @@ MIN_PER_PHASE = 8
 #: Rows at 30 Hz (6 s) each window's statistic is computed over, centred on the window (``WindowGaussian``'s
 #: context): the F ratio's power grows with the frames it sees, and a retiming rarely lasts less.
 CONTEXT_ROWS = 180
-#: Standard deviations above the natural mean within which a window is not judged (``WindowGaussian``'s
-#: dead zone): the strongest natural window of the training and validation subjects' trials lies 3.9
-#: above it, clips played 1.5 times slower 4.8-7.4, twice or three times slower 10 and more
-#: (``docs/accuracy-notes.md``, session 6).
-RESAMPLING_DEAD_ZONE = 4.0
+#: The Mahalanobis distance above the natural mean within which a window is not judged (``WindowGaussian``'s
+#: dead zone): the strongest natural window of the training and validation subjects' trials of 800 frames or
+#: more lies at 4.2 (the test subjects' at 3.7), the accuracy suite's clips played 1.5 times slower at
+#: 6.1-7.6, twice or three times slower at 11.9 and more (``docs/accuracy-notes.md``, session 6).
+RESAMPLING_DEAD_ZONE = 4.5
 
 
 def frame_floor(orientations: np.ndarray, rate: float) -> np.ndarray:

@@ -10,10 +10,13 @@ quaternions of a joint and its mirror image in columns 0-3 and 4-7) and scored b
 one full-covariance Gaussian (one-sided for contacts, where only a foot sliding faster than usual counts
 against a window, for symmetry, where only two sides more alike than usual do, and for resampling, where
 only a floor more periodic than usual does). A one-sided model
-may have a ``dead_zone``: deviations within that many standard deviations of the mean do not count, so
-that the model becomes a check natural motion never fails (symmetry: natural windows stay within 6 of
-them, exact copies lie 19 and more away); its natural scores are then all alike, and ``min_spread`` tells
-the ensemble to measure its failures in log-density units. A contact model keeps the percentile of the
+may have a ``dead_zone``: a window whose one-sided deviation lies within that Mahalanobis distance of the
+mean is not judged, so that the model becomes a check natural motion never fails (symmetry: natural
+windows stay within 6 of the mean, exact copies lie 19 and more away). Beyond it a window scores the
+Gaussian's log density relative to the dead zone's edge, ``-0.5 (m^2 - dead_zone^2)``: a failure counts
+with the full weight of how improbable it is (files written before this rule was recorded, without
+``dead_zone_rule``, shift the deviation by the dead zone per statistic instead, and keep doing so). Natural
+scores are then all alike, and ``min_spread`` tells the ensemble to measure failures in log-density units. A contact model keeps the percentile of the
 planted speeds it was fitted on (``contact_percentile``; files from before it was recorded used the
 median). The covariance is Ledoit-Wolf shrunk (scikit-learn) so that six numbers estimated from a few
 thousand windows stay well conditioned. A statistic that is undefined in a window
@@ -37,6 +40,8 @@ from .base import ModelInputError, WindowStatisticModel, check_sequences
 STATISTICS = ("joint", "joint_fine", "resampling", "contact", "symmetry")
 #: Statistics whose deviations count on one side only: +1 above the mean, -1 below it.
 ONE_SIDED = {"contact": 1.0, "symmetry": -1.0, "resampling": 1.0}
+#: How a dead zone scores the windows beyond it (module docstring): "edge" since it was recorded, "shift" before.
+DEAD_ZONE_RULES = ("edge", "shift")
 FINE_PER_ROW = 4  # capture frames per 30 Hz row for "joint_fine" and "resampling" (120 Hz)
 #: Input columns of each statistic's rows (the rest read the first columns of wider rows, see ``_min_width``).
 WIDTHS = {"joint": 4, "joint_fine": 4 * FINE_PER_ROW, "resampling": len(JOINTS) * 4 * FINE_PER_ROW, "symmetry": 8}
@@ -88,6 +93,7 @@ class WindowGaussian(WindowStatisticModel):
         self.dead_zone = dead_zone
         self.contact_percentile = contact_percentile
         self.context = context
+        self.dead_zone_rule = "edge"
 
     @property
     def min_spread(self) -> float:
@@ -139,10 +145,15 @@ class WindowGaussian(WindowStatisticModel):
         stats = np.where(np.isfinite(stats), stats, self.mean_)
         d = stats - self.mean_
         side = ONE_SIDED.get(self.statistic)
+        edge = 0.0
         if side is not None:  # a stiller planted foot, two sides less alike than usual: no defect
-            d = np.maximum(d * side - self.dead_zone * self._marginal_sd(), 0.0)
+            if self.dead_zone_rule == "shift":
+                d = np.maximum(d * side - self.dead_zone * self._marginal_sd(), 0.0)
+            else:
+                d, edge = np.maximum(d * side, 0.0), self.dead_zone ** 2
         sign, logdet = np.linalg.slogdet(self.precision_)
-        return 0.5 * (logdet - d.shape[1] * np.log(2 * np.pi)) - 0.5 * np.einsum("wi,ij,wj->w", d, self.precision_, d)
+        squared = np.einsum("wi,ij,wj->w", d, self.precision_, d)
+        return 0.5 * (logdet - d.shape[1] * np.log(2 * np.pi)) - 0.5 * np.maximum(squared - edge, 0.0)
 
     def _marginal_sd(self) -> np.ndarray:
         """Each statistic's standard deviation under the Gaussian (inverted once per model, not per call)."""
@@ -170,7 +181,7 @@ class WindowGaussian(WindowStatisticModel):
                 "statistic": np.array(self.statistic), "n_features": np.array(self.n_features_, dtype=np.int64),
                 "window_length": np.array(self.window_length, dtype=np.int64),
                 "window_step": np.array(self.window_step, dtype=np.int64),
-                "dead_zone": np.array(float(self.dead_zone)),
+                "dead_zone": np.array(float(self.dead_zone)), "dead_zone_rule": np.array(self.dead_zone_rule),
                 **({"contact_percentile": np.array(float(self.contact_percentile))}
                    if self.statistic == "contact" else {}),
                 **({"context": np.array(int(self.context), dtype=np.int64)} if self.statistic == "resampling" else {})}
@@ -186,6 +197,10 @@ class WindowGaussian(WindowStatisticModel):
                     dead_zone=_dead_zone(arrays, str(statistic)), contact_percentile=ser.number(
                         arrays, "contact_percentile", minimum=0.0, maximum=100.0, default=50.0),
                     context=ser.integer(arrays, "context", minimum=0) if str(statistic) == "resampling" else 0)
+        rule = np.asarray(arrays.get("dead_zone_rule", np.array("shift")))
+        if rule.dtype.kind != "U" or rule.shape != () or str(rule) not in DEAD_ZONE_RULES:
+            raise ser.ModelFormatError(f"expected 'dead_zone_rule' among {', '.join(DEAD_ZONE_RULES)}, found {rule!r}")
+        model.dead_zone_rule = str(rule)
         model.mean_ = ser.array(arrays, "mean", (width,))
         precision = ser.array(arrays, "precision", (width, width))
         if not np.allclose(precision, precision.T, atol=1e-9 * max(1.0, float(np.abs(precision).max()))):
