@@ -1,27 +1,28 @@
 """Traces of resampling: a retimed clip's in-between frames are smoother than its captured ones.
 
-Every frame of captured motion is a measurement of its own: marker and solver noise give each frame a
-small acceleration of its own, so the floor of the angular accelerations is the same on every frame. A clip
-slowed down by interpolation (a scaled NLA strip, a time remap, the accuracy suite's ``slowed``) is made of
-its captured frames and in-betweens computed from them; the in-betweens lie on the interpolating curve and
-carry no noise of their own. The floor then repeats with the period of the resampling: every second frame
-for a clip played twice as slowly, every third for 1.5 or 3 times. Image forensics finds resampled photographs by the same periodic
-correlations (Popescu and Farid, "Exposing digital forgeries by detecting traces of resampling", IEEE TSP
-2005).
+Every frame of captured motion is a measurement of its own: marker and solver noise give each frame a small
+acceleration of its own, so the floor of the angular accelerations is the same on every frame. A clip slowed
+down by interpolation (a scaled NLA strip, a time remap, the accuracy suite's ``slowed``) is made of its
+captured frames and in-betweens computed from them; the in-betweens lie on the interpolating curve and carry
+no noise of their own. The floor then repeats with the period of the resampling: every second frame for a
+clip played twice as slowly, every third for 1.5 or 3 times. Image forensics finds resampled photographs by
+the same periodic correlations (Popescu and Farid, "Exposing digital forgeries by detecting traces of
+resampling", IEEE TSP 2005).
 
 Per frame, the floor is the median over the joints of each joint's log |angular acceleration| minus its
 running median over ``BASELINE_FRAMES`` frames (which takes out what the joint is doing, and leaves its
-frame-to-frame texture). Per window and per period ``p`` of ``PERIODS``, the statistic is the cube root
-of the one-way analysis of variance's F ratio of the floor over the ``p`` phases (frame index modulo ``p``):
+frame-to-frame texture). Per window and per period ``p`` of ``PERIODS``, the statistic is the cube root of
+the one-way analysis of variance's F ratio of the floor over the ``p`` phases (frame index modulo ``p``):
 about 1 for captured motion at any period, large at the period of a resampling. The cube root (Wilson and
 Hilferty's for a chi-squared variable) makes the natural windows' spread close to Gaussian, which the
-one-sided Gaussian that judges it (``models.window_gaussian``) assumes; the log has a long lower tail. The traces live at the rate
-the clip was resampled at, so the statistic is computed at the capture rate (120 Hz rows): a clip slowed
-at 120 Hz and then decimated to 30 Hz keeps mostly captured frames at 30 Hz. Factors whose in-betweens
-repeat with a period beyond ``PERIODS`` (1.3: ten frames) are not seen. Nor, in practice, are clips played
-faster: each of their samples is interpolated from several captured frames that no other sample shares,
-so each keeps most of its own noise (``bench unseen_kinds``: 1.25 and 1.5 times faster leave real walks
-within the natural range), and a whole-number speed-up keeps captured frames only.
+one-sided Gaussian that judges it (``models.window_gaussian``) assumes; the log has a long lower tail. The
+traces live at the rate the clip was resampled at, so the statistic is computed at the capture rate (120 Hz
+rows): decimated to 30 Hz, the rows of a clip slowed at 120 Hz lie 2.7 or more capture frames apart, and
+each keeps its share of capture noise (session 6 of ``docs/accuracy-notes.md``: no trace at 30 Hz). Factors
+whose in-betweens repeat with a period beyond ``PERIODS`` (1.3: ten frames) are not seen. Nor, in practice,
+are clips played faster: each of their samples is interpolated from several captured frames that no other
+sample shares, so each keeps most of its own noise (``bench unseen_kinds``: 1.25 and 1.5 times faster leave
+real walks within the natural range), and a whole-number speed-up keeps captured frames only.
 """
 from __future__ import annotations
 
@@ -78,13 +79,13 @@ def phase_f_ratios(floor: np.ndarray) -> np.ndarray:
 
 
 def resampling_statistics(orientations: np.ndarray, starts, length: int, rate: float = 120.0) -> np.ndarray:
-    """(W, len(PERIODS)) statistics of windows ``orientations[s:s+length]`` (frames at ``rate``) of the joints'
-    sign-continuous unit quaternions (T, J, 4); NaN where undefined (``phase_f_ratios``)."""
+    """(W, len(PERIODS)) statistics of windows ``orientations[s:s+length]`` (frames at ``rate``) of the
+    joints' sign-continuous unit quaternions (T, J, 4); NaN where undefined (``phase_f_ratios``)."""
     q = np.asarray(orientations, dtype=np.float64)
     starts = np.asarray(starts, dtype=np.intp).reshape(-1)
     if starts.size and (starts.min() < 0 or starts.max() + length > len(q)):
-        raise DynamicsError(f"expected windows inside the {len(q)} frames, found starts {starts.min()}..{starts.max()} "
-                            f"of length {length}")
+        raise DynamicsError(f"expected windows inside the {len(q)} frames, found starts "
+                            f"{starts.min()}..{starts.max()} of length {length}")
     out = np.full((len(starts), len(PERIODS)), np.nan)
     if len(q) < 3 or not starts.size:
         return out

@@ -4,23 +4,26 @@ texture, fitted on natural motion only.
 Unlike the thesis's models, it scores windows, not frames: a window of ``length`` rows is reduced to a few
 statistics (``statistic="joint"``: six, from the joint's orientation quaternion, columns 0-3 of its group;
 ``"joint_fine"``: the same six at the capture rate, from the four 120 Hz quaternions in each row's 16
-columns; ``"resampling"``: four, the traces of retiming in the whole body's acceleration floor at the
-capture rate (``features.resampling``), from every joint's 16 such columns; ``"contact"``: one, from a foot's height and horizontal speed; ``"symmetry"``: one, from the
-quaternions of a joint and its mirror image in columns 0-3 and 4-7) and scored by their log density under
-one full-covariance Gaussian (one-sided for contacts, where only a foot sliding faster than usual counts
-against a window, for symmetry, where only two sides more alike than usual do, and for resampling, where
-only a floor more periodic than usual does). A one-sided model
-may have a ``dead_zone``: a window whose one-sided deviation lies within that Mahalanobis distance of the
-mean is not judged, so that the model becomes a check natural motion never fails (symmetry: natural
-windows stay within 6 of the mean, exact copies lie 19 and more away). Beyond it a window scores the
-Gaussian's log density relative to the dead zone's edge, ``-0.5 (m^2 - dead_zone^2)``: a failure counts
-with the full weight of how improbable it is (files written before this rule was recorded, without
-``dead_zone_rule``, shift the deviation by the dead zone per statistic instead, and keep doing so). Natural
-scores are then all alike, and ``min_spread`` tells the ensemble to measure failures in log-density units. A contact model keeps the percentile of the
-planted speeds it was fitted on (``contact_percentile``; files from before it was recorded used the
-median). The covariance is Ledoit-Wolf shrunk (scikit-learn) so that six numbers estimated from a few
-thousand windows stay well conditioned. A statistic that is undefined in a window
-(a foot that never touches the ground) is replaced by its mean: the window is judged on the rest.
+columns; ``"resampling"``: four, the traces of a retiming in the whole body's acceleration floor at the
+capture rate (``features.resampling``), from every joint's 16 such columns, each window judged on the
+``context`` rows about its centre; ``"contact"``: one, from a foot's height and horizontal speed;
+``"symmetry"``: one, from the quaternions of a joint and its mirror image in columns 0-3 and 4-7) and
+scored by their log density under one full-covariance Gaussian (one-sided for contacts, where only a foot
+sliding faster than usual counts against a window, for symmetry, where only two sides more alike than
+usual do, and for resampling, where only a floor more periodic than usual does).
+
+A one-sided model may have a ``dead_zone``: a window whose one-sided deviation lies within that Mahalanobis
+distance of the mean is not judged, so that the model becomes a check natural motion never fails
+(symmetry: natural windows stay within 6 of the mean, exact copies lie 19 and more away). Beyond it a
+window scores the Gaussian's log density relative to the dead zone's edge, ``-0.5 (m^2 - dead_zone^2)``: a
+failure counts with the full weight of how improbable it is (files written before this rule was recorded,
+without ``dead_zone_rule``, shift the deviation by the dead zone per statistic instead, and keep doing so).
+Natural scores are then all alike, and ``min_spread`` tells the ensemble to measure failures in
+log-density units. A contact model keeps the percentile of the planted speeds it was fitted on
+(``contact_percentile``; files from before it was recorded used the median). The covariance is Ledoit-Wolf
+shrunk (scikit-learn) so that six numbers estimated from a few thousand windows stay well conditioned. A
+statistic that is undefined in a window (a foot that never touches the ground) is replaced by its mean:
+the window is judged on the rest.
 
 ``score_windows`` gives each window's log density (the base class divides the total by the length, so the
 total is that density times the length). ``frame_log_likelihood`` spreads the windows' densities over
@@ -147,21 +150,14 @@ class WindowGaussian(WindowStatisticModel):
         side = ONE_SIDED.get(self.statistic)
         edge = 0.0
         if side is not None:  # a stiller planted foot, two sides less alike than usual: no defect
-            if self.dead_zone_rule == "shift":
-                d = np.maximum(d * side - self.dead_zone * self._marginal_sd(), 0.0)
+            if self.dead_zone_rule == "shift":  # files from before the edge rule
+                sd = np.sqrt(np.diag(np.linalg.inv(self.precision_)))
+                d = np.maximum(d * side - self.dead_zone * sd, 0.0)
             else:
                 d, edge = np.maximum(d * side, 0.0), self.dead_zone ** 2
         sign, logdet = np.linalg.slogdet(self.precision_)
         squared = np.einsum("wi,ij,wj->w", d, self.precision_, d)
         return 0.5 * (logdet - d.shape[1] * np.log(2 * np.pi)) - 0.5 * np.maximum(squared - edge, 0.0)
-
-    def _marginal_sd(self) -> np.ndarray:
-        """Each statistic's standard deviation under the Gaussian (inverted once per model, not per call)."""
-        cached = getattr(self, "_sd_cache", None)
-        if cached is None or cached[0] is not self.precision_:
-            cached = (self.precision_, np.sqrt(np.diag(np.linalg.inv(self.precision_))))
-            self._sd_cache = cached
-        return cached[1]
 
     def window_log_density(self, X, starts, length: int) -> np.ndarray:
         """(W,) the log density of each window's statistics."""
@@ -199,7 +195,8 @@ class WindowGaussian(WindowStatisticModel):
                     context=ser.integer(arrays, "context", minimum=0) if str(statistic) == "resampling" else 0)
         rule = np.asarray(arrays.get("dead_zone_rule", np.array("shift")))
         if rule.dtype.kind != "U" or rule.shape != () or str(rule) not in DEAD_ZONE_RULES:
-            raise ser.ModelFormatError(f"expected 'dead_zone_rule' among {', '.join(DEAD_ZONE_RULES)}, found {rule!r}")
+            raise ser.ModelFormatError(f"expected 'dead_zone_rule' among {', '.join(DEAD_ZONE_RULES)}, "
+                                       f"found {rule!r}")
         model.dead_zone_rule = str(rule)
         model.mean_ = ser.array(arrays, "mean", (width,))
         precision = ser.array(arrays, "precision", (width, width))
