@@ -49,6 +49,21 @@ def test_captured_noise_leaves_no_period_and_a_retiming_leaves_its_own():
         assert stats[at] > 2.5 and stats[at] == stats.max(), (factor, stats)
 
 
+def test_the_phase_f_ratios_of_many_windows_are_scipys_one_way_anova():
+    from scipy.stats import f_oneway
+
+    rng = np.random.default_rng(1)
+    floor = rng.normal(size=3000) + 0.4 * (np.arange(3000) % 3 == 1)  # a trace at period 3
+    starts = np.arange(0, 3000 - 718, 37)
+    fast = resampling.windows_phase_f_ratios(floor, starts, 718)
+    for w, s in enumerate(starts):
+        for i, p in enumerate(resampling.PERIODS):
+            phases = floor[s: s + 718 // p * p].reshape(-1, p)
+            expected = np.cbrt(f_oneway(*phases.T).statistic)
+            assert fast[w, i] == pytest.approx(expected, rel=1e-9)
+    assert np.all(fast[:, 1] > fast[:, [0, 2, 3]].max(axis=1))
+
+
 def test_a_frozen_body_or_a_short_window_is_undefined_not_a_trace():
     still = np.tile(np.array([1.0, 0.0, 0.0, 0.0]), (400, 2, 1))
     assert np.all(np.isnan(resampling.resampling_statistics(still, [0, 100], 300)))

@@ -60,36 +60,43 @@ def frame_floor(orientations: np.ndarray, rate: float) -> np.ndarray:
     return np.median(texture, axis=0)
 
 
-def phase_f_ratios(floor: np.ndarray) -> np.ndarray:
-    """(len(PERIODS),) cube roots of the F ratios of one window's floor over the phases of each period; NaN
-    where the window is too short or its floor is constant (an exactly frozen body)."""
+def windows_phase_f_ratios(floor: np.ndarray, starts, length: int) -> np.ndarray:
+    """(W, len(PERIODS)) cube roots of the F ratios of the windows ``floor[s:s+length]`` over the phases of
+    each period (the first ``length // p * p`` frames, so that every phase has as many; as
+    ``scipy.stats.f_oneway``); NaN where a window is too short or its floor constant (an exactly frozen body).
+    The phases' sums come from running sums over each residue class of the frame index, so the cost does not
+    grow with the window (a clip's windows overlap twelvefold)."""
     x = np.asarray(floor, dtype=np.float64)
-    out = np.full(len(PERIODS), np.nan)
+    starts = np.asarray(starts, dtype=np.intp).reshape(-1)
+    out = np.full((len(starts), len(PERIODS)), np.nan)
+    index = np.arange(len(x))
+    squares = np.concatenate([[0.0], np.cumsum(x * x)])
     for i, p in enumerate(PERIODS):
-        n = len(x) // p * p
-        if n < MIN_PER_PHASE * max(PERIODS):
+        n = length // p * p
+        if n < MIN_PER_PHASE * max(PERIODS) or not starts.size:
             continue
-        phases = x[:n].reshape(-1, p)
-        means = phases.mean(axis=0)
-        between = phases.shape[0] * np.sum((means - means.mean()) ** 2) / (p - 1)
-        within = np.sum((phases - means) ** 2) / (n - p)
-        if within > 0:
-            out[i] = np.cbrt(between / within)
+        k = n // p  # frames per phase
+        by_residue = np.stack([np.concatenate([[0.0], np.cumsum(np.where(index % p == r, x, 0.0))])
+                               for r in range(p)])
+        residue = (starts[:, None] + np.arange(p)[None, :]) % p  # (W, p): each phase's residue class
+        sums = by_residue[residue, (starts + n)[:, None]] - by_residue[residue, starts[:, None]]
+        total = sums.sum(axis=1)
+        explained = np.sum(sums * sums, axis=1) / k
+        between = np.maximum(explained - total * total / n, 0.0) / (p - 1)
+        within = (squares[starts + n] - squares[starts] - explained) / (n - p)
+        ok = within > 1e-12 * (squares[starts + n] - squares[starts])
+        out[ok, i] = np.cbrt(between[ok] / within[ok])
     return out
 
 
 def resampling_statistics(orientations: np.ndarray, starts, length: int, rate: float = 120.0) -> np.ndarray:
     """(W, len(PERIODS)) statistics of windows ``orientations[s:s+length]`` (frames at ``rate``) of the
-    joints' sign-continuous unit quaternions (T, J, 4); NaN where undefined (``phase_f_ratios``)."""
+    joints' sign-continuous unit quaternions (T, J, 4); NaN where undefined (``windows_phase_f_ratios``)."""
     q = np.asarray(orientations, dtype=np.float64)
     starts = np.asarray(starts, dtype=np.intp).reshape(-1)
     if starts.size and (starts.min() < 0 or starts.max() + length > len(q)):
         raise DynamicsError(f"expected windows inside the {len(q)} frames, found starts "
                             f"{starts.min()}..{starts.max()} of length {length}")
-    out = np.full((len(starts), len(PERIODS)), np.nan)
     if len(q) < 3 or not starts.size:
-        return out
-    floor = frame_floor(q, rate)  # floor[i] belongs to frame i+1
-    for w, s in enumerate(starts):
-        out[w] = phase_f_ratios(floor[s: s + length - 2])
-    return out
+        return np.full((len(starts), len(PERIODS)), np.nan)
+    return windows_phase_f_ratios(frame_floor(q, rate), starts, length - 2)  # floor[i] belongs to frame i+1
