@@ -54,7 +54,7 @@ def frame_floor(orientations: np.ndarray, rate: float) -> np.ndarray:
     q = np.asarray(orientations, dtype=np.float64)
     if q.ndim != 3 or q.shape[2] != 4 or q.shape[0] < 3:
         raise DynamicsError(f"expected quaternions of shape (frames >= 3, joints, 4), found {q.shape}")
-    omega = np.stack([angular_velocity(q[:, j], rate) for j in range(q.shape[1])])  # (J, T-1, 3)
+    omega = np.moveaxis(angular_velocity(q, rate), 1, 0)  # (J, T-1, 3): every joint at once
     log_acc = np.log(np.linalg.norm(np.diff(omega, axis=1) * rate, axis=-1) + EPS)  # (J, T-2)
     texture = log_acc - median_filter(log_acc, size=(1, BASELINE_FRAMES), mode="nearest")
     return np.median(texture, axis=0)
