@@ -78,8 +78,10 @@ METHODS: dict[str, tuple[str, tuple[str, ...]]] = {
     # the joints' dynamics at the capture rate, and the traces of a retiming there (clips at 120 Hz only:
     # raw mocap, pipelines)
     "dynamics120": ("window_gaussian", fgroups.FINE_GROUPS + (fgroups.RESAMPLING_GROUP,)),
+    # the retiming check alone, at the capture rate: part of the default, judged where a clip has 120 Hz rows
+    "retiming120": ("window_gaussian", (fgroups.RESAMPLING_GROUP,)),
     # the members of other methods together ("composite": the groups name those methods)
-    "hybrid": ("composite", ("ens-slds", "dynamics")),
+    "hybrid": ("composite", ("ens-slds", "dynamics", "retiming120")),
     "hybrid120": ("composite", ("ens-slds", "dynamics", "dynamics120")),
 }
 #: Model kinds whose groups are reduced with PCA first (thesis §3.2).
@@ -222,6 +224,17 @@ class Member:
     def min_frames(self) -> int:
         return int(getattr(self.model, "MIN_FRAMES", 1))
 
+    @property
+    def optional(self) -> bool:
+        """A check natural motion never fails that reads the 120 Hz rows (the retiming check): judged where a
+        clip has them and left out elsewhere, scored as its natural value, which moves no natural clip's
+        score, normalisation or threshold at any rate."""
+        return self.group == fgroups.RESAMPLING_GROUP
+
+    def available(self, features: ClipFeatures) -> bool:
+        """Whether the clip's features hold what the member reads (only capture-rate members may lack it)."""
+        return not fgroups.is_fine(self.group) or (bool(features.fine) and len(features.fine) == len(features.segments))
+
 
 @dataclass
 class RawScores:
@@ -232,6 +245,7 @@ class RawScores:
     window_spans: np.ndarray  # (n_windows, 2) first and last clip frame number of each window
     n_rows: int
     short: bool = False  # a clip shorter than the window, scored as one window of its own length
+    left_out: tuple[str, ...] = ()  # optional members the clip could not be judged by (Member.optional)
 
 
 def window_layout(segment_lengths, length: int, step: int) -> list[tuple[int, int]]:
@@ -311,11 +325,13 @@ class Method:
                          dtype=np.int64).reshape(-1, 2)
         from .models.forward import frame_log_likelihood_many, score_windows_many
 
-        models = [m.model for m in self.members]
-        totals = np.zeros(len(self.members))
+        left_out = [i for i, m in enumerate(self.members) if m.optional and not m.available(features)]
+        active = [i for i in range(len(self.members)) if i not in left_out]
+        models = [self.members[i].model for i in active]
+        totals = np.zeros(len(active))
         columns = []
         for s in usable:
-            inputs = [m.inputs(features, s) for m in self.members]
+            inputs = [self.members[i].inputs(features, s) for i in active]
             # the members' recursions run as one batch per state count (models.forward)
             totals += [float(ll.sum()) for ll in frame_log_likelihood_many(models, inputs)]
             if windows and len(inputs[0]) >= length:
@@ -324,12 +340,18 @@ class Method:
                 if len(starts) > columns[-1].shape[1]:  # the extra window flush with the segment's end
                     tail = [x[starts[-1]: starts[-1] + length] for x in inputs]
                     columns.append(np.stack(score_windows_many(models, tail, length, length)))
-        clip = totals / n_rows
-        win = np.concatenate(columns, axis=1) if columns else np.zeros((len(self.members), 0))
-        only = [i for i, m in enumerate(self.members) if m.windows_only]
+        # a member left out scores its natural value: 0 once normalised, under every rule
+        clip = np.array([m.val_clip_mean if m.val_clip_mean is not None else m.clip_mean for m in self.members])
+        n_windows = sum(c.shape[1] for c in columns)
+        win = np.repeat(np.array([[m.window_mean] for m in self.members], dtype=np.float64), n_windows, axis=1)
+        clip[active] = totals / n_rows
+        if columns:
+            win[active] = np.concatenate(columns, axis=1)
+        only = [i for i in active if self.members[i].windows_only]
         if only and win.shape[1]:
             clip[only] = win[only].min(axis=1)
-        return RawScores(clip=clip, windows=win, window_spans=spans, n_rows=n_rows, short=short)
+        return RawScores(clip=clip, windows=win, window_spans=spans, n_rows=n_rows, short=short,
+                         left_out=tuple(self.members[i].group for i in left_out))
 
     def normalise(self, raw: RawScores) -> tuple[np.ndarray, np.ndarray]:
         """(z clip (n_members,), z windows (n_members, n_windows))."""

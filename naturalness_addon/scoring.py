@@ -103,6 +103,9 @@ def score_motion(method: ensemble.Method | str, skeleton, motion, *, clip: str |
         seconds = (raw.window_spans[0, 1] - raw.window_spans[0, 0] + 1) / motion.frame_rate
         notes.append(f"shorter than the method's {method.window_length / 30.0:g} s window: scored as one window "
                      f"of {seconds:.2f} s, a less reliable verdict")
+    if raw.left_out:
+        notes.append(f"not judged by {', '.join(raw.left_out)}: it reads the capture-rate rows, and the clip is at "
+                     f"{motion.frame_rate:g} fps, not 120 Hz or a multiple (scored as natural)")
     z_clip, z_windows = method.combine(raw)  # per member, under the method's score rule
     groups = method.groups
     score = float(np.min(z_clip))

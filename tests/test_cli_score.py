@@ -15,7 +15,7 @@ from naturalness_addon.core.amc import format_amc, write_amc
 from .conftest import REPO, load_trial
 
 #: The default method's members: the 26 of ens-slds and the 27 of dynamics (18 joints, 2 feet, 6 mirror pairs, flights).
-HYBRID_GROUPS = ensemble.METHODS["ens-slds"][1] + ensemble.METHODS["dynamics"][1]
+HYBRID_GROUPS = ensemble.METHODS["ens-slds"][1] + ensemble.METHODS["dynamics"][1] + ensemble.METHODS["retiming120"][1]
 
 NATURAL = "02_01"  # a walk of test subject 02
 FIELDS = {"clip", "method", "score", "threshold", "natural", "models", "flagged_bones", "windows"}
@@ -68,8 +68,8 @@ def test_natural_clip_exits_0_with_every_field(clips):
     assert FIELDS <= set(result)
     assert result["clip"] == str(clips["natural"]) and result["method"] == "hybrid"  # the default
     assert result["natural"] is True and result["score"] >= result["threshold"]
-    # the 26 ens-slds members, 18 joint dynamics and 2 foot contacts
-    assert len(result["models"]) == len(HYBRID_GROUPS) == 53 and min(result["models"].values()) == pytest.approx(result["score"])
+    # the 26 ens-slds members, 27 dynamics members (joints, feet, mirror pairs, flights), the retiming check
+    assert len(result["models"]) == len(HYBRID_GROUPS) == 54 and min(result["models"].values()) == pytest.approx(result["score"])
     assert isinstance(result["flagged_bones"], list) and isinstance(result["windows"], list)
 
 
@@ -109,7 +109,7 @@ def test_the_capture_rate_method_scores_120_hz_clips_and_refuses_others(clips):
     status, lines, proc = run_score("--json", "--method", "hybrid120", clips["natural"], clips["shaken"])
     assert status == 1, proc.stderr
     natural, shaken = lines
-    assert natural["natural"] is True and len(natural["models"]) == len(HYBRID_GROUPS) + 19  # and the 120 Hz members
+    assert natural["natural"] is True and len(natural["models"]) == len(HYBRID_GROUPS) + 18  # and the 120 Hz joints
     assert shaken["natural"] is False and any(g.endswith(".dynamics120") for g in shaken["models"])
     status, lines, proc = run_score("--method", "hybrid120", "--frame-rate", "24", clips["natural_24"])
     assert status == 2 and not lines

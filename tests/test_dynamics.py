@@ -247,7 +247,7 @@ def test_dynamics_groups_name_their_bones():
     assert fgroups.group_level("left_foot.contact") == 1 and fgroups.width("left_foot.contact") == 2
     kind, groups = ensemble.METHODS["dynamics"]
     assert kind == "window_gaussian" and len(groups) == 27  # 18 joints, 2 feet, 6 mirror pairs, flights
-    assert ensemble.METHODS["hybrid"] == ("composite", ("ens-slds", "dynamics"))
+    assert ensemble.METHODS["hybrid"] == ("composite", ("ens-slds", "dynamics", "retiming120"))
     assert training.default_combination("hybrid") == "val-z"
 
 
@@ -298,7 +298,7 @@ def test_shipped_dynamics_flag_real_defects_where_they_are(held_out_walk, kind, 
 def test_shipped_hybrid_holds_both_parts_and_passes_a_natural_held_out_clip(held_out_walk):
     method = scoring.load_method("hybrid")
     slds, dyn = scoring.load_method("ens-slds"), scoring.load_method("dynamics")
-    assert method.groups == slds.groups + dyn.groups and method.combination == "val-z"
+    assert method.groups == slds.groups + dyn.groups + [fgroups.RESAMPLING_GROUP] and method.combination == "val-z"
     assert scoring.DEFAULT_METHOD == "hybrid"
     result = scoring.score_motion(method, *held_out_walk)
     assert result.natural and np.isfinite(result.score)
@@ -338,7 +338,8 @@ def test_capture_rate_rows_are_the_four_120_hz_quaternions_behind_each_row(held_
 def test_capture_rate_members_refuse_clips_at_other_rates_clearly(held_out_walk):
     skeleton, motion = held_out_walk
     method = scoring.load_method("hybrid120")
-    assert method.groups == scoring.load_method("hybrid").groups + list(fgroups.FINE_GROUPS) + [fgroups.RESAMPLING_GROUP]
+    assert method.groups == (scoring.load_method("ens-slds").groups + scoring.load_method("dynamics").groups
+                             + list(fgroups.FINE_GROUPS) + [fgroups.RESAMPLING_GROUP])
     assert method.combination == "val-z"
     result = scoring.score_motion(method, skeleton, motion)
     assert result.natural and len(result.models) == len(method.groups) == 26 + 27 + 19  # ens-slds, dynamics, 120 Hz
@@ -364,8 +365,9 @@ def test_shipped_capture_rate_members_see_jitter_more_sharply_than_the_30_hz_one
 
 
 def test_only_methods_with_capture_rate_members_compute_the_120_hz_rows(held_out_walk, monkeypatch):
-    assert [n for n in ensemble.METHODS if ensemble.uses_capture_rate(n)] == ["dynamics120", "hybrid120"]
-    assert scoring.load_method("hybrid120").uses_capture_rate and not scoring.load_method("hybrid").uses_capture_rate
+    assert [n for n in ensemble.METHODS if ensemble.uses_capture_rate(n)] == [
+        "dynamics120", "retiming120", "hybrid", "hybrid120"]  # the default for its optional retiming check
+    assert scoring.load_method("hybrid").uses_capture_rate and not scoring.load_method("dynamics").uses_capture_rate
     skeleton, motion = held_out_walk
     reference = scoring.load_method("hybrid").reference
     with_rows, without = (qf.clip_features(skeleton, motion, reference, capture_rate=c) for c in (True, False))
@@ -375,10 +377,36 @@ def test_only_methods_with_capture_rate_members_compute_the_120_hz_rows(held_out
     calls = []
     real = qf.capture_rate_rows
     monkeypatch.setattr(qf, "capture_rate_rows", lambda *a: calls.append(1) or real(*a))
-    hybrid = scoring.score_motion("hybrid", skeleton, motion)
+    dyn = scoring.score_motion("dynamics", skeleton, motion)
     assert calls == []
     hybrid120 = scoring.score_motion("hybrid120", skeleton, motion)
-    assert calls == [1] and hybrid.natural and hybrid120.natural
+    assert calls == [1] and dyn.natural and hybrid120.natural
+
+
+def test_the_default_judges_the_retiming_check_where_a_clip_has_120_hz_rows_and_leaves_it_out_elsewhere(cmu_dir):
+    skeleton, motion = load_trial("02_05")  # 15 s of a test subject
+    method = scoring.load_method("hybrid")
+    member = method.members[method.groups.index(fgroups.RESAMPLING_GROUP)]
+    assert member.optional and not any(m.optional for m in method.members if m is not member)
+    slowed = dfx.make_defect("slowed", skeleton, motion, 2, np.random.default_rng(0)).motion
+    at_120 = scoring.score_motion(method, skeleton, slowed)
+    assert not at_120.natural and min(at_120.models, key=at_120.models.get) == fgroups.RESAMPLING_GROUP
+    assert not any("not judged" in n for n in at_120.notes)
+    natural = scoring.score_motion(method, skeleton, motion)
+    assert natural.natural and natural.models[fgroups.RESAMPLING_GROUP] == pytest.approx(0.0, abs=1e-9)
+    # at 30 Hz the check cannot look: it is left out, scored as natural, and the result says so; the other
+    # members score exactly as the method without it would
+    low = slowed.take(slice(None, None, 4), frame_rate=30.0)
+    at_30 = scoring.score_motion(method, skeleton, low)
+    assert at_30.models[fgroups.RESAMPLING_GROUP] == 0.0
+    assert any("not judged by body.resampling120" in n and "30 fps" in n for n in at_30.notes)
+    without = ensemble.Method(name="hybrid", members=[m for m in method.members if m is not member],
+                              reference=method.reference, threshold=method.threshold,
+                              window_threshold=method.window_threshold, combination=method.combination)
+    alone = scoring.score_motion(without, skeleton, low)
+    assert at_30.score == pytest.approx(alone.score, abs=1e-12)
+    for group, z in alone.models.items():
+        assert at_30.models[group] == pytest.approx(z, abs=1e-12)
 
 
 def test_left_and_right_dynamics_members_learn_from_both_sides():

@@ -16,8 +16,8 @@ from bpy.props import BoolProperty, EnumProperty, FloatProperty, IntProperty, Po
 
 METHOD_ITEMS = (
     ("hybrid", "Ensemble SLDS + Dynamics", "The thesis's 26 SLDS with our 18 joint-dynamics, 2 foot-contact and 6 "
-     "mirror-copy models and a gravity check of jumps: the most accurate (it also flags procedural or "
-     "keyframed motion as too smooth)"),
+     "mirror-copy models, a gravity check of jumps and, for 120 fps actions, a retiming check: the most "
+     "accurate (it also flags procedural or keyframed motion as too smooth)"),
     ("hybrid120", "Hybrid at 120 Hz", "Hybrid plus 18 joint-dynamics models and a retiming check at the capture "
      "rate: for actions keyed at 120 fps (raw mocap); sharper on jitter, flips and clips retimed by interpolation"),
     ("dynamics", "Dynamics", "18 joint-dynamics, 2 foot-contact and 6 mirror-copy models and a gravity check: "
