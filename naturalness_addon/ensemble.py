@@ -327,6 +327,10 @@ class Method:
 
         left_out = [i for i, m in enumerate(self.members) if m.optional and not m.available(features)]
         active = [i for i in range(len(self.members)) if i not in left_out]
+        if not active:  # a method of optional members only (retiming120) has nothing to judge this clip by
+            raise NaturalnessError(
+                f"expected a clip at {fgroups.FINE_RATE:g} Hz (or a multiple) for method {self.name!r}, whose members "
+                f"all read the capture-rate rows; found one at {30 * features.factor:g} Hz")
         models = [self.members[i].model for i in active]
         totals = np.zeros(len(active))
         columns = []

@@ -407,6 +407,10 @@ def test_the_default_judges_the_retiming_check_where_a_clip_has_120_hz_rows_and_
     assert at_30.score == pytest.approx(alone.score, abs=1e-12)
     for group, z in alone.models.items():
         assert at_30.models[group] == pytest.approx(z, abs=1e-12)
+    only = ensemble.Method(name="retiming120", members=[member], reference=method.reference,
+                           combination=method.combination)
+    with pytest.raises(Exception, match=r"expected a clip at 120 Hz .* 'retiming120', whose members all read"):
+        scoring.score_motion(only, skeleton, low)  # nothing left to judge by: an error, not a silent pass
 
 
 def test_left_and_right_dynamics_members_learn_from_both_sides():
