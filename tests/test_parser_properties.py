@@ -163,6 +163,19 @@ def test_skeletons_round_trip(skeleton):
     assert format_asf(again) == text  # and the text is stable
 
 
+def test_documentation_keeps_the_separators_the_parser_does_not_cut_lines_at():
+    """Found by the damaged-skeleton property: a vertical tab inside a documentation line (the parser cuts
+    files at \\n, \\r\\n and \\r only, as bytes.splitlines does; str.splitlines also cuts at \\v and \\f)."""
+    text = (":version 1.10\n:units\n  mass 1.0\n  length 1.0\n  angle deg\n:documentation\n  0\n  0\x0b0\x0c1\n"
+            ":root\n   order TX\n   axis XYZ\n   position 0 0 0\n   orientation 0 0 0\n:bonedata\n  begin\n"
+            "     id 1\n     name a\n     direction 0 0 1\n     length 1\n     axis 0 0 0 XYZ\n  end\n"
+            ":hierarchy\n  begin\n    root a\n  end\n")
+    parsed = parse_asf(text.encode(), path="tab.asf")
+    assert parsed.documentation == "0\n0\x0b0\x0c1"
+    again = parse_asf(format_asf(parsed).encode(), path="again.asf")
+    assert_same_skeleton(parsed, again)
+
+
 @settings(max_examples=200, **SETTINGS)
 @given(skeleton_and_motion())
 def test_motions_round_trip(pair):

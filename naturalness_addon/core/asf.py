@@ -12,6 +12,8 @@ from dataclasses import dataclass, field
 from .errors import InvalidDataError, ParseError, shorten
 from .fileio import atomic_write_text, line_of_offset, source_bytes
 
+_LINE_BREAK = re.compile(r"\r\n|\r|\n")
+
 #: One CMU length unit is 1/0.45 inch: metres = value * (1 / length) * 0.0254.
 INCH = 0.0254
 ROTATION_DOFS = ("rx", "ry", "rz")
@@ -488,6 +490,12 @@ def _split_keyword(line: str) -> tuple[str, str]:
 
 
 # --------------------------------------------------------------------------------------------- write
+def _text_lines(text: str) -> list[str]:
+    """``text`` cut where the parser cuts a file into lines (``bytes.splitlines``: at \\n, \\r\\n and \\r); the
+    ``str.splitlines`` of a round trip would also cut at \\v, \\f and other separators the parser keeps."""
+    return _LINE_BREAK.split(text)
+
+
 def _num(x: float) -> str:
     return repr(float(x)) if math.isfinite(x) else ("inf" if x > 0 else "-inf")
 
@@ -515,7 +523,7 @@ def _check_writable(s: Skeleton) -> None:
             any(d not in ROTATION_DOFS + TRANSLATION_DOFS for d in s.root.order):
         bad("a root order of distinct tx ty tz rx ry rz", s.root.order)
     finite("the root position and orientation", tuple(s.root.position) + tuple(s.root.orientation))
-    for line in s.documentation.splitlines():
+    for line in _text_lines(s.documentation):
         if line.strip().startswith(":"):
             bad("documentation lines that do not begin with ':' (they would read as a section)", repr(line))
     for text, what in ((s.name, "the skeleton name"), (s.version, "the version")):
@@ -564,7 +572,7 @@ def format_asf(skeleton: Skeleton) -> str:
     out += [":units", f"  mass {_num(s.units.mass)}", f"  length {_num(s.units.length)}", f"  angle {s.units.angle}"]
     if s.documentation:
         out.append(":documentation")
-        out += ["  " + line for line in s.documentation.splitlines()]
+        out += ["  " + line for line in _text_lines(s.documentation)]
     r = s.root
     out += [":root", "   order " + " ".join(d.upper() for d in r.order), f"   axis {r.axis_order}",
             "   position " + " ".join(map(_num, r.position)), "   orientation " + " ".join(map(_num, r.orientation)),
