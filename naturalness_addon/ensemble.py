@@ -34,6 +34,10 @@ Dynamics members (``models.window_gaussian``, groups ``"<joint>.dynamics"``, the
 the mirror pairs' ``"<joint>.symmetry"``; ``models.flight_gravity`` for ``"body.flight"``) score windows
 only: their clip score ``s_i`` is their worst window's log density, normalised like the rest.
 A ``"composite"`` method (``METHODS``) holds the members of other methods, each with its own statistics.
+An *optional* member (``Member.optional``: the retiming check ``"body.resampling120"``, which natural motion
+never fails) is judged only where a clip has what it reads (120 Hz rows) and otherwise scores its natural
+value, z = 0, and is named in ``RawScores.left_out``: so the default method carries it without moving any
+natural score, normalisation or threshold at other rates.
 
 A method file is one ``.npz`` written atomically and read with ``allow_pickle=False``: a ``header`` array
 holding UTF-8 JSON (schema name and version, method, members and their statistics, thresholds, windows,
