@@ -34,8 +34,8 @@ Dynamics members (``models.window_gaussian``, groups ``"<joint>.dynamics"``, the
 the mirror pairs' ``"<joint>.symmetry"``; ``models.flight_gravity`` for ``"body.flight"``) score windows
 only: their clip score ``s_i`` is their worst window's log density, normalised like the rest.
 A ``"composite"`` method (``METHODS``) holds the members of other methods, each with its own statistics.
-An *optional* member (``Member.optional``: the retiming check ``"body.resampling120"``, which natural motion
-never fails) is judged only where a clip has what it reads (120 Hz rows) and otherwise scores its natural
+An *optional* member (``Member.optional``: a capture-rate check natural motion never fails, the retiming
+check ``"body.resampling120"``) is judged only where a clip has what it reads (120 Hz rows) and otherwise scores its natural
 value, z = 0, and is named in ``RawScores.left_out``: so the default method carries it without moving any
 natural score, normalisation or threshold at other rates.
 
@@ -197,7 +197,7 @@ class Member:
     def inputs(self, features: ClipFeatures, segment: int) -> np.ndarray:
         """The member's input rows for one segment of a clip's features."""
         if fgroups.is_fine(self.group):
-            if len(features.fine) != len(features.segments):
+            if not self.available(features):
                 raise NaturalnessError(
                     f"expected a clip at {fgroups.FINE_RATE:g} Hz (or a multiple) for the capture-rate member "
                     f"{self.group!r}, found one at {30 * features.factor:g} Hz (methods without '120' score any rate)")
@@ -230,14 +230,15 @@ class Member:
 
     @property
     def optional(self) -> bool:
-        """A check natural motion never fails that reads the 120 Hz rows (the retiming check): judged where a
-        clip has them and left out elsewhere, scored as its natural value, which moves no natural clip's
-        score, normalisation or threshold at any rate."""
-        return self.group == fgroups.RESAMPLING_GROUP
+        """A check natural motion never fails (its model has a ``min_spread``: every natural clip scores it
+        alike) that reads the 120 Hz rows, as the retiming check does: judged where a clip has them and left
+        out elsewhere, scored as its natural value, which moves no natural clip's score, normalisation or
+        threshold at any rate."""
+        return fgroups.is_fine(self.group) and float(getattr(self.model, "min_spread", 0.0) or 0.0) > 0
 
     def available(self, features: ClipFeatures) -> bool:
         """Whether the clip's features hold what the member reads (only capture-rate members may lack it)."""
-        return not fgroups.is_fine(self.group) or (bool(features.fine) and len(features.fine) == len(features.segments))
+        return not fgroups.is_fine(self.group) or len(features.fine) == len(features.segments)
 
 
 @dataclass
