@@ -337,12 +337,17 @@ class Method:
                 f"expected a clip at {fgroups.FINE_RATE:g} Hz (or a multiple) for method {self.name!r}, whose members "
                 f"all read the capture-rate rows; found one at {30 * features.factor:g} Hz")
         models = [self.members[i].model for i in active]
+        # a windows-only member's clip score is its worst window, so it needs frame terms only where the clip
+        # has no full window (segments all shorter than the window: their frame terms stand in)
+        has_windows = windows and any(len(features.segments[s]) >= length for s in usable)
+        framed = [j for j, i in enumerate(active) if not (has_windows and self.members[i].windows_only)]
         totals = np.zeros(len(active))
         columns = []
         for s in usable:
             inputs = [self.members[i].inputs(features, s) for i in active]
             # the members' recursions run as one batch per state count (models.forward)
-            totals += [float(ll.sum()) for ll in frame_log_likelihood_many(models, inputs)]
+            lls = frame_log_likelihood_many([models[j] for j in framed], [inputs[j] for j in framed])
+            totals[framed] += [float(ll.sum()) for ll in lls]
             if windows and len(inputs[0]) >= length:
                 starts = [a for seg, a in layout if seg == s]
                 columns.append(np.stack(score_windows_many(models, inputs, length, step)))

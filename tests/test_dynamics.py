@@ -430,3 +430,30 @@ def test_left_and_right_dynamics_members_learn_from_both_sides():
                 np.testing.assert_allclose(model.precision_, members[other].precision_, rtol=1e-8)
         suffix = fgroups.FINE_SUFFIX if name == "dynamics120" else fgroups.DYNAMICS_SUFFIX
         assert not np.allclose(members["lowerback" + suffix].mean_, members["upperback" + suffix].mean_)
+
+
+def test_window_members_score_their_worst_window_or_their_frame_terms_without_a_full_window(held_out_walk):
+    skeleton, motion = held_out_walk
+    method = scoring.load_method("dynamics")
+    f = qf.clip_features(skeleton, motion, method.reference, capture_rate=False)
+    raw = method.raw_scores(f)
+    length, step = method.window_length, method.window_step
+    for i, member in enumerate(method.members):
+        assert member.windows_only
+        x = member.inputs(f, 0)
+        windows = member.model.score_windows(x, length, step)
+        assert raw.clip[i] == pytest.approx(min(windows.min(), raw.windows[i].min()), abs=1e-9)
+        assert raw.clip[i] == pytest.approx(raw.windows[i].min(), abs=1e-12)
+    # the same rows cut into segments shorter than a window: no window to judge, the frame terms stand in
+    cut = 40
+    pieces = [(a, min(a + cut, f.n_rows)) for a in range(0, f.n_rows, cut)]
+    split = qf.ClipFeatures(segments=[f.segments[0][a:b] for a, b in pieces],
+                            spans=[f.spans[0][a:b] for a, b in pieces], clip_frames=f.clip_frames,
+                            factor=f.factor, contacts=[f.contacts[0][a:b] for a, b in pieces])
+    assert len(f.segments) == 1 and all(len(s) < length for s in split.segments)
+    raw = method.raw_scores(split)
+    assert raw.windows.shape[1] == 0
+    usable = [k for k, s in enumerate(split.segments) if len(s) >= max(m.min_frames for m in method.members)]
+    for i, member in enumerate(method.members):
+        expected = sum(float(member.model.frame_log_likelihood(member.inputs(split, k)).sum()) for k in usable)
+        assert raw.clip[i] == pytest.approx(expected / raw.n_rows, rel=1e-9, abs=1e-12)
