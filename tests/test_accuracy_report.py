@@ -347,3 +347,14 @@ def test_clips_brought_to_another_rate_keep_their_source_frame_numbers():
     assert pal.frame_rate == 25.0 and abs(pal.n_frames - motion.n_frames * 25 / 120) <= 1
     assert set(pal.frame_numbers.tolist()) <= set(motion.frame_numbers.tolist())
     assert np.all(np.diff(pal.frame_numbers) > 0)
+
+
+def test_windows_left_out_for_lost_markers_are_reported(scored):
+    _, manifest, _, summary, _ = scored
+    lost = dict(manifest, left_out_sources=[{"trial": "14_10", "first": 1501, "last": 2220,
+                                              "reason": "lhumerus held exactly still for 4.5 s (lost markers)"}])
+    md = report.render_markdown(lost, summary, {"command": "x", "date": "d", "seconds": 1.0}, {})
+    assert "not cut as natural clips, being badly cleaned capture (1)" in md
+    assert "14_10 frames 1501-2220: lhumerus held exactly still for 4.5 s (lost markers)" in md
+    assert "not cut as natural clips" not in report.render_markdown(
+        dict(manifest, left_out_sources=[]), summary, {"command": "x", "date": "d", "seconds": 1.0}, {})

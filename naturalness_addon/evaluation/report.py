@@ -150,7 +150,8 @@ def write_report(out_dir, manifest: dict, results: dict, summary: dict, meta: di
                 paths[f"heatmap_{m}"] = out_dir / f"heatmap_{m}.png"
                 write_png(paths[f"heatmap_{m}"], image)
     report = {"schema": REPORT_SCHEMA, "schema_version": REPORT_SCHEMA_VERSION, "meta": meta,
-              "suite": {k: manifest[k] for k in ("config", "subjects", "subjects_from", "skipped") if k in manifest},
+              "suite": {k: manifest[k] for k in ("config", "subjects", "subjects_from", "skipped", "left_out_sources")
+                        if k in manifest},
               "thesis_table_3_1": THESIS_TABLE_3_1, "summary": summary, "clips": results,
               "figures": {k: p.name for k, p in paths.items()}}
     paths["json"] = out_dir / "report.json"
@@ -328,6 +329,11 @@ def render_markdown(manifest: dict, summary: dict, meta: dict, figures: dict) ->
         if s.get("n_errors"):
             first = s["errors"][0]["error"] if s["errors"] else ""
             notes.append(f"- {method_label(m)}: {s['n_errors']} clips could not be scored (first: {first}).")
+    left_out = manifest.get("left_out_sources", [])
+    if left_out:
+        where = "; ".join(f"{x['trial']} frames {x['first']}-{x['last']}: {x['reason']}" for x in left_out[:3])
+        notes.append(f"- Windows of the held-out trials not cut as natural clips, being badly cleaned capture "
+                     f"({len(left_out)}): {where}{' ...' if len(left_out) > 3 else ''}.")
     skipped = manifest.get("skipped", [])
     for item in (x for x in skipped if x.get("source") is None):
         notes.append(f"- {item['kind']} severity {item['severity']}: {item['reason']}.")
