@@ -17,6 +17,7 @@ import numpy as np
 from . import ensemble
 from .core.amc import CMU_FRAME_RATE
 from .core.errors import NaturalnessError
+from .features import holds
 from .features.quaternion_features import check_cmu_motion, clip_features
 
 #: The best method on the accuracy suite (docs/accuracy-notes.md): ens-slds members + dynamics members.
@@ -106,6 +107,12 @@ def score_motion(method: ensemble.Method | str, skeleton, motion, *, clip: str |
     if raw.left_out:
         notes.append(f"not judged by {', '.join(raw.left_out)}: it reads the capture-rate rows, and the clip is at "
                      f"{motion.frame_rate:g} fps, not 120 Hz or a multiple (scored as natural)")
+    runs = holds.held_runs(motion)
+    if runs:  # why a frozen joint is flagged, and where to look: an edit's hold or the capture's lost markers
+        frames = np.asarray(motion.frame_numbers)
+        where = ", ".join(f"{j} frames {frames[a]}-{frames[b]}" for j, a, b in runs[:4])
+        notes.append(f"held exactly still for {holds.HELD_SECONDS:g} s or more (a frozen channel, a constant "
+                     f"F-curve or lost markers): {where}{f' and {len(runs) - 4} more' if len(runs) > 4 else ''}")
     z_clip, z_windows = method.combine(raw)  # per member, under the method's score rule
     groups = method.groups
     score = float(np.min(z_clip))

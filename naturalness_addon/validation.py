@@ -4,7 +4,7 @@ The report (schema ``naturalness.validation`` version 1)::
 
     {"schema", "version", "method", "threshold", "inputs": [...],
      "items": [{"name", "source", "kind": "clip" | "action", "natural", "score", "threshold", "models",
-                "flagged_bones", "windows", "error"}],   # error: null, or the message (then no score)
+                "flagged_bones", "windows", "notes", "error"}],   # error: null, or the message (then no score)
      "summary": {"items", "natural", "unnatural", "errors"}}
 
 ``exit_status``: 0 when every item is natural, 1 when some item is not, 2 when any input could not be scored
@@ -104,7 +104,7 @@ def input_items(paths, *, asf=None, blend_items=None, frame_rate: float = CMU_FR
 def _error_entry(name, source, kind, exc) -> dict:
     message = str(exc) or type(exc).__name__
     return {"name": name, "source": source, "kind": kind, "natural": None, "score": None, "threshold": None,
-            "models": {}, "flagged_bones": [], "windows": [], "error": message}
+            "models": {}, "flagged_bones": [], "windows": [], "notes": [], "error": message}
 
 
 def score_items(method, items: Iterable[Item], *, progress=None, errors=(), inputs=()) -> dict:
@@ -122,7 +122,8 @@ def score_items(method, items: Iterable[Item], *, progress=None, errors=(), inpu
             entries.append({"name": item.name, "source": item.source, "kind": item.kind,
                             "natural": result["natural"], "score": result["score"],
                             "threshold": result["threshold"], "models": result["models"],
-                            "flagged_bones": result["flagged_bones"], "windows": result["windows"], "error": None})
+                            "flagged_bones": result["flagged_bones"], "windows": result["windows"],
+                            "notes": result["notes"], "error": None})
         except (NaturalnessError, OSError) as exc:
             entries.append(_error_entry(item.name, item.source, item.kind, exc))
     if progress:

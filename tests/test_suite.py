@@ -11,6 +11,7 @@ from naturalness_addon.core.amc import parse_amc
 from naturalness_addon.core.asf import parse_asf
 from naturalness_addon.evaluation import defects as d
 from naturalness_addon.evaluation import suite as s
+from naturalness_addon.features import holds
 
 SUBJECTS = ("02", "49")  # few trials each: quick to read
 
@@ -175,28 +176,6 @@ def test_a_failed_generation_leaves_nothing_and_other_folders_are_not_replaced(t
     assert sorted(p.name for p in tmp_path.iterdir()) == ["again", "mine"]
 
 
-def test_lost_markers_are_found_where_a_joint_repeats_its_values():
-    from tests.conftest import load_trial
-
-    _, motion = load_trial("14_10")  # the left arm's markers are lost, 8 s at the longest (the solver repeats)
-    held, joints = s.held_joint_frames(motion)
-    assert {"lhumerus", "lradius", "lwrist"} <= set(joints)
-    assert 12 < held.sum() / 120.0 < 13.5 and not held[:600].any()
-    _, walk = load_trial("02_01")  # clean capture; its fingers are never captured but are not modelled joints
-    held, joints = s.held_joint_frames(walk)
-    assert not held.any() and joints == ()
-    # a joint at exactly its zero pose rests at its stop (the solver clamps straight knees): not lost markers
-    still = walk.copy()
-    still.channels["rtibia"][100:400] = 0.0
-    assert not s.held_joint_frames(still)[0].any()
-    still.channels["rtibia"][100:400] = 12.5  # held off the stop for 2.5 s
-    held, joints = s.held_joint_frames(still)
-    assert joints == ("rtibia",) and held[100:400].all() and not held[:99].any() and not held[401:].any()
-    still.channels["rtibia"][100:200] = 12.5  # shorter than HELD_SECONDS: someone can stop for a moment
-    still.channels["rtibia"][200:400] = walk.channels["rtibia"][200:400]
-    assert not s.held_joint_frames(still)[0].any()
-
-
 def test_windows_with_lost_markers_are_not_cut_and_other_trials_keep_their_clips(cmu_dir):
     subjects = ("14",)
     config = _config(subjects=subjects, n_sources=30, clip_seconds=6.0)
@@ -204,10 +183,10 @@ def test_windows_with_lost_markers_are_not_cut_and_other_trials_keep_their_clips
     counts = {p: m.n_frames for p, m in trials.items()}
     plain = s.choose_sources(cmu_dir, subjects, config, counts)
     left_out = []
-    held = {p: s.held_joint_frames(m) for p, m in trials.items()}
+    held = {p: holds.held_runs(m) for p, m in trials.items()}
     checked = s.choose_sources(cmu_dir, subjects, config, counts, held=held, left_out=left_out)
     assert left_out and all(x["trial"] == "14_10" and "lost markers" in x["reason"] for x in left_out)
     for src in checked:
-        assert not held[src.amc][0][src.first:src.last + 1].any()
+        assert not any(a <= src.last and b >= src.first for _, a, b in held[src.amc])
     assert [x for x in plain if x.trial != "14_10"] == [x for x in checked if x.trial != "14_10"]
     assert any(x.trial == "14_10" for x in checked)  # the trial's clean windows are still used

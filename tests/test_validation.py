@@ -48,7 +48,7 @@ def test_folder_report_names_the_unnatural_clip_and_its_limb(clips, models):
     assert report["schema"] == validation.SCHEMA and report["summary"] == {
         "items": 2, "natural": 1, "unnatural": 1, "errors": 0}
     good, bad = report["items"]
-    assert good["natural"] is True and good["flagged_bones"] == [] and good["windows"] == []
+    assert good["natural"] is True and good["flagged_bones"] == [] and good["windows"] == [] and good["notes"] == []
     assert bad["natural"] is False and bad["error"] is None
     assert {b["bone"] for b in bad["flagged_bones"]} <= set(LEFT_ARM) and bad["flagged_bones"]
     assert any(w["start"] <= 900 and w["end"] >= 1140 for w in bad["windows"])

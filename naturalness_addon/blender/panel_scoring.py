@@ -69,6 +69,10 @@ class NATURALNESS_PT_scoring(NaturalnessSubPanel, bpy.types.Panel):
                       icon="CHECKMARK" if stored.natural else "ERROR")
         box.label(text=f"Score {stored.score:.2f}  (threshold {stored.threshold:.2f})")
         box.label(text=f"{stored.method}, frames {stored.first_frame}-{stored.last_frame}")
+        from . import results
+
+        for note in results.notes(stored):  # the panel cuts long notes; the operator's report has them whole
+            box.label(text=note, icon="INFO")
 
 
 class NATURALNESS_PT_bones(NaturalnessSubPanel, bpy.types.Panel):

@@ -54,6 +54,7 @@ class NaturalnessResult(bpy.types.PropertyGroup):
     first_frame: IntProperty(name="First Frame")
     last_frame: IntProperty(name="Last Frame")
     curve_property: StringProperty(name="Curve Property", description="Armature custom property keyed per frame")
+    notes: StringProperty(name="Notes", description="What to know about this verdict, one note per line")
     bones: CollectionProperty(type=NaturalnessBoneScore)
     bone_index: IntProperty(name="Bone", default=-1, update=_select_bone)
     ranges: CollectionProperty(type=NaturalnessRange)
@@ -86,6 +87,7 @@ def store(action, result, source, *, obj, models_dir: str, colours: dict, curve_
     stored.first_frame = int(frames[0]) if len(frames) else 0
     stored.last_frame = int(frames[-1]) if len(frames) else 0
     stored.curve_property = curve_property
+    stored.notes = "\n".join(list(source.notes) + list(result.notes))
     named = {b["bone"]: b["score"] for b in result.flagged_bones}
     for asf_bone in colours:  # the coloured bones: flagged ones, or else the worst window's
         if asf_bone not in named:
@@ -114,7 +116,13 @@ def clear(action) -> None:
     stored.natural = False
     stored.score = stored.threshold = stored.window_threshold = 0.0
     stored.group_scores = ""
+    stored.notes = ""
     stored.bone_index = stored.range_index = -1
+
+
+def notes(stored) -> list[str]:
+    """The stored verdict's notes (the source's mapping, then the scorer's)."""
+    return [n for n in (stored.notes or "").split("\n") if n]
 
 
 def group_scores(stored) -> dict[str, float]:

@@ -355,7 +355,8 @@ class NATURALNESS_OT_score(bpy.types.Operator):
         bones = ", ".join(b["bone"] for b in result.flagged_bones[:4]) or "none"
         self.report({"INFO"} if result.natural else {"WARNING"},
                     f"{action.name}: {verdict} (score {result.score:.2f}, threshold {result.threshold:.2f}); "
-                    f"bones: {bones}; {len(result.windows)} flagged range(s)")
+                    f"bones: {bones}; {len(result.windows)} flagged range(s)"
+                    + "".join(f"; note: {n}" for n in result.notes))
         return {"FINISHED"}
 
 

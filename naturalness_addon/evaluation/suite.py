@@ -16,7 +16,7 @@ source (trial and frame range), label, defect kind, category, severity and groun
 derived from CMU data: write them outside the repository.
 
 A natural clip must be natural: a stretch of a trial where a modelled joint has lost its markers (CMU's
-solver then repeats the last solved values, ``held_joint_frames``) is badly cleaned capture, which the
+solver then repeats the last solved values, ``features.holds``) is badly cleaned capture, which the
 thesis counts as unnatural, so no clip is cut across it; the manifest lists the windows left out
 (``left_out_sources``).
 
@@ -39,9 +39,9 @@ import numpy as np
 
 from ..core.amc import Motion, parse_amc, write_amc
 from ..core.asf import parse_asf
-from ..core.cmu import JOINTS
 from ..core.errors import NaturalnessError
 from ..core.fileio import atomic_write_text
+from ..features import holds
 from . import defects as dfx
 
 SCHEMA = "naturalness.accuracy_suite"
@@ -52,12 +52,6 @@ DEFAULT_SEED = 2006
 #: run, jump, punch, swordplay, washing), 14 (boxing, drinking, jumping jacks, cleaning windows, mopping),
 #: 18 (chicken dance), 49 (walk, jumps, run and leap, cartwheels, dance).
 FALLBACK_TEST_SUBJECTS = ("02", "14", "18", "49")
-#: A modelled joint whose rotation channels repeat the same values (to ``HELD_TOLERANCE_DEG``) away from its
-#: zero pose for ``HELD_SECONDS`` or more has lost its markers: no one holds a joint still to a millionth of
-#: a degree, but CMU's solver repeats its last values while markers are missing (14_10: the left arm, 13 s in all).
-#: A joint at exactly its zero pose is at its stop instead (the solver clamps straight knees and elbows).
-HELD_SECONDS = 1.0
-HELD_TOLERANCE_DEG = 1e-6
 
 
 class SuiteError(NaturalnessError, ValueError):
@@ -147,39 +141,14 @@ def _stable_seed(*parts) -> list[int]:
     return [zlib.crc32(str(p).encode()) for p in parts]
 
 
-def held_joint_frames(motion: Motion, rate: float = 120.0) -> tuple[np.ndarray, tuple[str, ...]]:
-    """(frames,) whether each frame lies in a stretch of ``HELD_SECONDS`` or more where some joint of
-    ``core.cmu.JOINTS`` repeats its rotation channel values away from its zero pose (lost markers), and
-    the joints that do."""
-    n = motion.n_frames
-    held = np.zeros(n, dtype=bool)
-    joints = []
-    shortest = int(round(HELD_SECONDS * rate))
-    for joint in (j for j in JOINTS if j in motion.channels):
-        values = motion.channels[joint][:, motion.rotation_columns(joint)]
-        if values.shape[1] == 0 or n < 2:
-            continue
-        same = np.all(np.abs(np.diff(values, axis=0)) <= HELD_TOLERANCE_DEG, axis=1)
-        same &= np.any(np.abs(values[1:]) > HELD_TOLERANCE_DEG, axis=1)  # not resting at the stop
-        edges = np.flatnonzero(np.diff(np.r_[0, same.astype(np.int8), 0]))
-        found = False
-        for a, b in zip(edges[::2], edges[1::2]):  # frames a .. b repeat frame a's values
-            if b - a + 1 >= shortest:
-                held[a:b + 1] = True
-                found = True
-        if found:
-            joints.append(joint)
-    return held, tuple(joints)
-
-
 def choose_sources(data_dir, subjects, config: SuiteConfig, frame_counts: dict[Path, int],
-                   held: dict[Path, tuple[np.ndarray, tuple[str, ...]]] | None = None,
+                   held: dict[Path, list[tuple[str, int, int]]] | None = None,
                    left_out: list | None = None) -> list[Source]:
     """Non-overlapping clips of the trials, ``config.n_sources`` of them, spread over subjects then trials.
 
-    ``held`` (per trial, ``held_joint_frames``): windows that touch a held frame are not used; each is
-    appended to ``left_out`` with the reason. They are dropped after the seeded shuffle, so the other
-    trials' choices do not move."""
+    ``held`` (per trial, ``features.holds.held_runs``: joints repeating their values, lost markers): a window
+    that overlaps a run is not used, and is appended to ``left_out`` with the reason. Windows are dropped
+    after the seeded shuffle, so the other trials' choices do not move."""
     rate = 120.0
     length = int(round(config.clip_seconds * rate))
     skip = int(round(config.skip_seconds * rate))
@@ -191,15 +160,21 @@ def choose_sources(data_dir, subjects, config: SuiteConfig, frame_counts: dict[P
             n = frame_counts[amc]
             starts = list(range(skip, n - length + 1, length))
             rng.shuffle(starts)
-            mask, joints = (held or {}).get(amc, (None, ()))
-            if mask is not None and mask.any():
-                bad = [s for s in starts if mask[s:s + length].any()]
-                starts = [s for s in starts if s not in bad]
-                if left_out is not None:
-                    left_out.extend({"trial": _trial_name(amc), "first": s + 1, "last": s + length,
-                                     "reason": f"{', '.join(joints)} held exactly still for "
-                                               f"{mask[s:s + length].sum() / rate:.1f} s (lost markers)"}
-                                    for s in sorted(bad))
+            runs = (held or {}).get(amc, [])
+            kept = []
+            for s in starts:
+                inside = [(j, max(a, s), min(b, s + length - 1)) for j, a, b in runs if a < s + length and b >= s]
+                if not inside:
+                    kept.append(s)
+                elif left_out is not None:
+                    still = np.zeros(length, dtype=bool)
+                    for _, a, b in inside:
+                        still[a - s:b - s + 1] = True
+                    joints = ", ".join(dict.fromkeys(j for j, _, _ in inside))
+                    left_out.append({"trial": _trial_name(amc), "first": s + 1, "last": s + length,
+                                     "reason": f"{joints} held exactly still for {still.sum() / rate:.1f} s "
+                                               "(lost markers)"})
+            starts = kept
             if starts:
                 queues.append([Source(subject, _trial_name(amc), amc, s, s + length - 1) for s in starts])
         rng.shuffle(queues)
@@ -281,7 +256,8 @@ def _generate(data_dir: Path, out_dir: Path, config: SuiteConfig, subjects, prov
             trials[amc] = parse_amc(amc, skeletons[s])
     left_out: list[dict] = []
     sources = choose_sources(data_dir, subjects, config, {p: m.n_frames for p, m in trials.items()},
-                             held={p: held_joint_frames(m) for p, m in trials.items()}, left_out=left_out)
+                             held={p: holds.held_runs(m) for p, m in trials.items()}, left_out=left_out)
+    left_out.sort(key=lambda x: (x["trial"], x["first"]))
     clips_dir = out_dir / "clips"
     for s in {src.subject for src in sources}:
         (clips_dir / s).mkdir(parents=True, exist_ok=True)

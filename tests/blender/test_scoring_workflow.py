@@ -506,3 +506,32 @@ _BVH_SPELLING = {"Hips": "root", "LHipJoint": "lhipjoint", "LeftUpLeg": "lfemur"
                  "LeftFingerBase": "lhand", "LeftHandIndex1": "lfingers", "LThumb": "lthumb",
                  "RightShoulder": "rclavicle", "RightArm": "rhumerus", "RightForeArm": "rradius",
                  "RightHand": "rwrist", "RightFingerBase": "rhand", "RightHandIndex1": "rfingers", "RThumb": "rthumb"}
+
+
+def test_a_held_joint_is_noted_in_the_result_the_panel_and_the_report(models):
+    """An animator's hold (constant keys on the left humerus for 2.5 s) is named with its frames."""
+    from naturalness_addon.blender import panel_scoring
+
+    context = fresh()
+    obj = import_clip(context, models)
+    assert bpy.ops.naturalness.score() == {"FINISHED"}
+    assert results.notes(results.get(obj.animation_data.action)) == []
+    for curve in channelbag(obj).fcurves:
+        if '"lhumerus"' in curve.data_path and "rotation" in curve.data_path:
+            keys = curve.keyframe_points
+            co = np.empty(2 * len(keys), dtype=np.float32)
+            keys.foreach_get("co", co)
+            co = co.reshape(-1, 2)
+            inside = (co[:, 0] >= 600) & (co[:, 0] <= 900)
+            co[inside, 1] = co[inside, 1][0]
+            keys.foreach_set("co", co.ravel())
+            curve.update()
+    assert bpy.ops.naturalness.score() == {"FINISHED"}
+    stored = results.get(obj.animation_data.action)
+    held = [n for n in results.notes(stored) if "held exactly still" in n]
+    assert held and "lhumerus frames 600-900" in held[0]
+    labels = [c[2].get("text", "") for c in _draw(panel_scoring.NATURALNESS_PT_scoring, context) if c[0] == "label"]
+    assert held[0] in labels
+    scoring_ops.clear_action(context, obj, obj.animation_data.action)
+    assert results.notes(stored) == []
+    fresh()
