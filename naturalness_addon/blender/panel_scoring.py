@@ -2,9 +2,13 @@
 clicking selects the bone), flagged frames, training on your own clips, and the joint-limit tools."""
 from __future__ import annotations
 
+import textwrap
+
 import bpy
 
 from .panel import NaturalnessSubPanel
+
+NOTE_CHARS = 48  # a note's line length where the panel's width is unknown (background mode)
 
 
 def _armature_action(context):
@@ -71,8 +75,11 @@ class NATURALNESS_PT_scoring(NaturalnessSubPanel, bpy.types.Panel):
         box.label(text=f"{stored.method}, frames {stored.first_frame}-{stored.last_frame}")
         from . import results
 
-        for note in results.notes(stored):  # the panel cuts long notes; the operator's report has them whole
-            box.label(text=note, icon="INFO")
+        region = getattr(context, "region", None)
+        chars = max(24, int(region.width / (7 * context.preferences.view.ui_scale))) if region else NOTE_CHARS
+        for note in results.notes(stored):  # wrapped: a label is cut at the panel's edge
+            for i, line in enumerate(textwrap.wrap(note, chars)):
+                box.label(text=line, icon="INFO" if i == 0 else "BLANK1")
 
 
 class NATURALNESS_PT_bones(NaturalnessSubPanel, bpy.types.Panel):

@@ -531,7 +531,9 @@ def test_a_held_joint_is_noted_in_the_result_the_panel_and_the_report(models):
     held = [n for n in results.notes(stored) if "held exactly still" in n]
     assert held and "lhumerus frames 600-900" in held[0]
     labels = [c[2].get("text", "") for c in _draw(panel_scoring.NATURALNESS_PT_scoring, context) if c[0] == "label"]
-    assert held[0] in labels
+    start = next(i for i, t in enumerate(labels) if t.startswith("held exactly still"))
+    lines = labels[start:start + len(labels)]
+    assert " ".join(lines).startswith(held[0]) and all(len(t) <= panel_scoring.NOTE_CHARS for t in lines)
     scoring_ops.clear_action(context, obj, obj.animation_data.action)
     assert results.notes(stored) == []
     fresh()
