@@ -564,7 +564,8 @@ def model_card(models_dir) -> str:
         thesis = PROFILES["thesis"].get(kind, (None, None))[0 if len(m.members) == 1 else 1]
         label = "thesis" if size == thesis else f"{m.info.get('profile')}; thesis {thesis}"
         if kind == "window_gaussian":
-            size, label = "one Gaussian", "ours"
+            flights = any(fgroups.is_flight(x.group) for x in m.members)  # FlightGravity: a check, not a Gaussian
+            size, label = "one Gaussian each" + (", gravity for flights" if flights else ""), "ours"
         elif kind == "composite":
             size, label = " + ".join(m.info.get("parts", [])), "their own"
         pca = "yes" if any(x.pca is not None for x in m.members) else "no"

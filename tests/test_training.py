@@ -116,3 +116,21 @@ def test_one_persons_folder_is_split_by_clip(cmu_dir, tmp_path):
     assert any("splitting by clip" in m for m in messages)
     split = ensemble.load(written["naive_bayes"]).info["split"]
     assert len(split["test"]) == 1 and len(split["validation"]) == 1 and len(split["train"]) == 3
+
+
+def test_the_shipped_model_card_is_the_one_the_shipped_files_give():
+    """MODEL_CARD.md is generated from the model files' headers: a retrained file without a regenerated
+    card (or a hand edit) shows here. The window members are named for what they are."""
+    from pathlib import Path
+
+    from naturalness_addon import training as t
+
+    models = Path(__file__).resolve().parents[1] / "models"
+    card = t.model_card(models)
+    assert (models / "MODEL_CARD.md").read_text(encoding="utf-8").rstrip("\n") == card.rstrip("\n")
+    rows = {}
+    for line in card.splitlines():  # the first table: one row per method file
+        if line.startswith("| "):
+            rows.setdefault(line.split(" | ")[0].lstrip("| "), line)
+    assert "one Gaussian each, gravity for flights (ours)" in rows["dynamics"]
+    assert "one Gaussian each (ours)" in rows["dynamics120"] and "gravity" not in rows["dynamics120"]
