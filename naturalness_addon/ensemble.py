@@ -78,7 +78,7 @@ METHODS: dict[str, tuple[str, tuple[str, ...]]] = {
     # beyond the thesis: window statistics of each joint's dynamics, of each foot's contacts, of whether a
     # limb copies its mirror image, and whether flights fall with gravity (FlightGravity, not a Gaussian)
     "dynamics": ("window_gaussian", fgroups.DYNAMICS_GROUPS + fgroups.CONTACT_GROUPS + fgroups.SYMMETRY_GROUPS
-                 + (fgroups.FLIGHT_GROUP,)),
+                 + (fgroups.FLIGHT_GROUP,) + fgroups.OSCILLATION_GROUPS),
     # the joints' dynamics at the capture rate, and the traces of a retiming there (clips at 120 Hz only:
     # raw mocap, pipelines)
     "dynamics120": ("window_gaussian", fgroups.FINE_GROUPS + (fgroups.RESAMPLING_GROUP,)),

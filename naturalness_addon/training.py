@@ -28,7 +28,7 @@ import numpy as np
 from . import ensemble
 from .core.cmu import LIMBS
 from .core.errors import NaturalnessError
-from .features import dynamics, resampling
+from .features import dynamics, oscillation, resampling
 from .features import groups as fgroups
 from .features import quaternion_features as qf
 from .features.pca import FULL_BODY_VARIANCE, GROUP_VARIANCE, PCA
@@ -222,6 +222,9 @@ def make_estimator(kind: str, n_components: int, seed: int, group: str = "", win
             from .models.flight_gravity import FlightGravity
 
             return FlightGravity(window_length=window[0], window_step=window[1])
+        if fgroups.is_oscillation(group):  # spectra need a few periods: 3 s about each window's centre
+            return WindowGaussian(statistic="oscillation", window_length=window[0], window_step=window[1],
+                                  dead_zone=oscillation.OSCILLATION_DEAD_ZONE, context=oscillation.OSCILLATION_ROWS)
         if group == fgroups.RESAMPLING_GROUP:  # the traces need longer spans than a window (features.resampling)
             return WindowGaussian(statistic="resampling", window_length=window[0], window_step=window[1],
                                   dead_zone=resampling.RESAMPLING_DEAD_ZONE, context=resampling.CONTEXT_ROWS)
@@ -581,8 +584,10 @@ def model_card(models_dir) -> str:
         "of its motion texture, one per foot over how fast the stillest tenth of its planted frames slide, and one",
         "per pair of mirror joints that fails only when one side moves at exactly the other's speed (a mirrored",
         "or pasted copy: captured sides never match; a dead zone of 8 standard deviations) (`models.window_gaussian`),",
-        "and a check that flights fall with gravity (a clip played faster makes jumps fall faster than 1.4 g;",
-        "`models.flight_gravity`);",
+        "a check that flights fall with gravity (a clip played faster makes jumps fall faster than 1.4 g;",
+        "`models.flight_gravity`), and one per limb that fails only when two of its channels swing at unrelated",
+        "frequencies, each far above its spectrum's trend, as procedural noise makes them (`features.oscillation`;",
+        "a dead zone of Mahalanobis distance 4.5);",
         "`hybrid` holds the members of `ens-slds` and `dynamics` (each with its own normalisation) and the retiming",
         "check of `retiming120` (below), judged only where a clip has 120 Hz rows: the default.",
         "`dynamics120` holds the same joint statistics at the capture rate (clips at 120 Hz only) and a check for",

@@ -246,7 +246,11 @@ def test_dynamics_groups_name_their_bones():
     assert fgroups.BONES["left_foot.contact"] == ("lfemur", "ltibia", "lfoot")
     assert fgroups.group_level("left_foot.contact") == 1 and fgroups.width("left_foot.contact") == 2
     kind, groups = ensemble.METHODS["dynamics"]
-    assert kind == "window_gaussian" and len(groups) == 27  # 18 joints, 2 feet, 6 mirror pairs, flights
+    assert kind == "window_gaussian" and len(groups) == 33  # 18 joints, 2 feet, 6 mirror pairs, flights, 6 limbs
+    assert fgroups.BONES["left_arm.oscillation"] == ("lhumerus", "lradius", "lwrist")
+    assert fgroups.group_level("left_arm.oscillation") == 1 and fgroups.width("left_arm.oscillation") == 12
+    assert fgroups.mirror_group("left_arm.oscillation") == "right_arm.oscillation"
+    assert fgroups.mirror_group("head_neck.oscillation") is None
     assert ensemble.METHODS["hybrid"] == ("composite", ("ens-slds", "dynamics", "retiming120"))
     assert training.default_combination("hybrid") == "val-z"
 
@@ -342,7 +346,7 @@ def test_capture_rate_members_refuse_clips_at_other_rates_clearly(held_out_walk)
                              + list(fgroups.FINE_GROUPS) + [fgroups.RESAMPLING_GROUP])
     assert method.combination == "val-z"
     result = scoring.score_motion(method, skeleton, motion)
-    assert result.natural and len(result.models) == len(method.groups) == 26 + 27 + 19  # ens-slds, dynamics, 120 Hz
+    assert result.natural and len(result.models) == len(method.groups) == 26 + 33 + 19  # ens-slds, dynamics, 120 Hz
     low = motion.take(slice(None, None, 4), frame_rate=30.0)
     with pytest.raises(Exception, match=r"expected a clip at 120 Hz \(or a multiple\) .* found one at 30 Hz"):
         scoring.score_motion(method, skeleton, low)

@@ -108,7 +108,7 @@ def test_the_check_is_one_sided_with_a_dead_zone_and_round_trips_its_context():
     arrays["context"] = np.array(2.5)
     with pytest.raises(ModelFormatError, match=r"'context' to be a scalar integer"):
         load_model(arrays)
-    with pytest.raises(ModelInputError, match=r"context of 0 rows, or more for the statistic 'resampling'"):
+    with pytest.raises(ModelInputError, match=r"context of 0 rows, or more for the statistics resampling, oscillation only"):
         WindowGaussian(statistic="joint", context=180).fit(sequences)
 
 

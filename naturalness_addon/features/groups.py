@@ -68,6 +68,11 @@ SYMMETRY_PAIRS: dict[str, tuple[str, str]] = {
 SYMMETRY_GROUPS: tuple[str, ...] = tuple(SYMMETRY_PAIRS)
 COLUMNS.update({g: joint_columns(r, velocity=False) + joint_columns(l, velocity=False)
                 for g, (r, l) in SYMMETRY_PAIRS.items()})
+#: Procedural-oscillation groups (``features.oscillation``): a limb's three joints' orientation quaternions.
+OSCILLATION_SUFFIX = ".oscillation"
+OSCILLATION_GROUPS: tuple[str, ...] = tuple(limb + OSCILLATION_SUFFIX for limb in LIMBS)
+COLUMNS.update({limb + OSCILLATION_SUFFIX: tuple(c for j in joints for c in joint_columns(j, velocity=False))
+                for limb, joints in LIMBS.items()})
 #: The gravity check's group: columns of the contact rows (``features.ballistics.ground_rows`` after the toes').
 FLIGHT_GROUP = "body.flight"
 FLIGHT_COLUMNS = (4, 5)
@@ -88,6 +93,8 @@ def _bones() -> dict[str, tuple[str, ...]]:
     for group, limb in CONTACT_LIMBS.items():
         bones[group] = tuple(LIMBS[limb])
     bones.update(SYMMETRY_PAIRS)  # either side may be the copy: both are named
+    for limb, joints in LIMBS.items():
+        bones[limb + OSCILLATION_SUFFIX] = tuple(joints)
     bones[FLIGHT_GROUP] = JOINTS + ("root",)  # a clip's timing: the whole body
     bones[RESAMPLING_GROUP] = JOINTS + ("root",)
     return bones
@@ -103,7 +110,7 @@ def group_level(group: str) -> int:
     if group in JOINTS or group == "root" or group in DYNAMICS_GROUPS or group in FINE_GROUPS \
             or group in SYMMETRY_PAIRS:
         return 0
-    if group in LIMBS or group in CONTACT_COLUMNS:
+    if group in LIMBS or group in CONTACT_COLUMNS or group in OSCILLATION_GROUPS:
         return 1
     return 2
 
@@ -118,6 +125,10 @@ def mirror_group(group: str) -> str | None:
             if other in COLUMNS or other in CONTACT_COLUMNS or other in FINE_GROUPS:
                 return other
     return None
+
+
+def is_oscillation(group: str) -> bool:
+    return group in OSCILLATION_GROUPS
 
 
 def is_contact(group: str) -> bool:

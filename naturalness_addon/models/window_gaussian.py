@@ -36,21 +36,25 @@ from __future__ import annotations
 import numpy as np
 
 from ..core.cmu import JOINTS
-from ..features import dynamics, resampling
+from ..features import dynamics, oscillation, resampling
 from . import serialization as ser
 from .base import ModelInputError, WindowStatisticModel, check_sequences
 
-STATISTICS = ("joint", "joint_fine", "resampling", "contact", "symmetry")
+STATISTICS = ("joint", "joint_fine", "resampling", "contact", "symmetry", "oscillation")
 #: Statistics whose deviations count on one side only: +1 above the mean, -1 below it.
-ONE_SIDED = {"contact": 1.0, "symmetry": -1.0, "resampling": 1.0}
+ONE_SIDED = {"contact": 1.0, "symmetry": -1.0, "resampling": 1.0, "oscillation": 1.0}
+#: Statistics that judge each window on ``context`` rows about its centre.
+CONTEXT_STATISTICS = ("resampling", "oscillation")
 #: How a dead zone scores the windows beyond it (module docstring): "edge" since it was recorded, "shift" before.
 DEAD_ZONE_RULES = ("edge", "shift")
 FINE_PER_ROW = 4  # capture frames per 30 Hz row for "joint_fine" and "resampling" (120 Hz)
 #: Input columns of each statistic's rows (the rest read the first columns of wider rows, see ``_min_width``).
-WIDTHS = {"joint": 4, "joint_fine": 4 * FINE_PER_ROW, "resampling": len(JOINTS) * 4 * FINE_PER_ROW, "symmetry": 8}
+WIDTHS = {"joint": 4, "joint_fine": 4 * FINE_PER_ROW, "resampling": len(JOINTS) * 4 * FINE_PER_ROW, "symmetry": 8,
+          "oscillation": 12}
 #: Output statistics of each.
 N_STATISTICS = {"contact": len(dynamics.CONTACT_STATISTICS), "symmetry": len(dynamics.SYMMETRY_STATISTICS),
-                "resampling": len(resampling.RESAMPLING_STATISTICS)}
+                "resampling": len(resampling.RESAMPLING_STATISTICS),
+                "oscillation": len(oscillation.OSCILLATION_STATISTICS)}
 
 
 def window_statistics(X: np.ndarray, starts, length: int, statistic: str,
@@ -71,6 +75,9 @@ def window_statistics(X: np.ndarray, starts, length: int, statistic: str,
         return dynamics.contact_statistics(X[:, :2], starts, length, contact_percentile)
     if statistic == "symmetry":
         return dynamics.symmetry_statistics(X[:, :4], X[:, 4:8], starts, length)
+    if statistic == "oscillation":  # a limb's three joints, each window judged on the context about its centre
+        starts, length = _with_context(len(X), starts, length, context)
+        return oscillation.oscillation_statistics(np.asarray(X)[:, : WIDTHS["oscillation"]], starts, length)
     raise ModelInputError(f"expected a statistic among {', '.join(STATISTICS)}, found {statistic!r}")
 
 
@@ -119,9 +126,9 @@ class WindowGaussian(WindowStatisticModel):
         if not 0 <= self.contact_percentile <= 100:
             raise ModelInputError(f"WindowGaussian: expected a contact percentile in 0..100, "
                                   f"found {self.contact_percentile!r}")
-        if int(self.context) < 0 or (int(self.context) > 0 and self.statistic != "resampling"):
-            raise ModelInputError(f"WindowGaussian: expected a context of 0 rows, or more for the statistic "
-                                  f"'resampling' only; found {self.context!r} for {self.statistic!r}")
+        if int(self.context) < 0 or (int(self.context) > 0 and self.statistic not in CONTEXT_STATISTICS):
+            raise ModelInputError(f"WindowGaussian: expected a context of 0 rows, or more for the statistics "
+                                  f"{', '.join(CONTEXT_STATISTICS)} only; found {self.context!r} for {self.statistic!r}")
         if int(self.window_length) < self.MIN_FRAMES or int(self.window_step) < 1:
             raise ModelInputError(f"WindowGaussian: expected window_length >= {self.MIN_FRAMES} and window_step >= 1, "
                                   f"found {self.window_length} and {self.window_step}")
@@ -137,6 +144,12 @@ class WindowGaussian(WindowStatisticModel):
         from sklearn.covariance import LedoitWolf
 
         lw = LedoitWolf().fit(stats)
+        spread = np.sqrt(np.clip(np.diag(lw.covariance_), 0.0, None))
+        if np.any(spread <= 1e-9 * np.maximum(1.0, np.abs(lw.location_))):
+            flat = [int(k) for k in np.flatnonzero(spread <= 1e-9 * np.maximum(1.0, np.abs(lw.location_)))]
+            raise ModelInputError(f"WindowGaussian({self.statistic!r}): expected every statistic to vary over the "
+                                  f"{len(stats)} training windows, found statistic(s) {flat} constant at "
+                                  f"{lw.location_[flat]} (train on more varied natural clips)")
         self.mean_ = np.asarray(lw.location_, dtype=np.float64)
         self.precision_ = np.asarray(lw.precision_, dtype=np.float64)
         self.n_features_ = sequences[0].shape[1]
@@ -180,7 +193,8 @@ class WindowGaussian(WindowStatisticModel):
                 "dead_zone": np.array(float(self.dead_zone)), "dead_zone_rule": np.array(self.dead_zone_rule),
                 **({"contact_percentile": np.array(float(self.contact_percentile))}
                    if self.statistic == "contact" else {}),
-                **({"context": np.array(int(self.context), dtype=np.int64)} if self.statistic == "resampling" else {})}
+                **({"context": np.array(int(self.context), dtype=np.int64)}
+                   if self.statistic in CONTEXT_STATISTICS else {})}
 
     @classmethod
     def _from_checked_arrays(cls, arrays):
@@ -192,7 +206,7 @@ class WindowGaussian(WindowStatisticModel):
                     window_step=ser.integer(arrays, "window_step", minimum=1),
                     dead_zone=_dead_zone(arrays, str(statistic)), contact_percentile=ser.number(
                         arrays, "contact_percentile", minimum=0.0, maximum=100.0, default=50.0),
-                    context=ser.integer(arrays, "context", minimum=0) if str(statistic) == "resampling" else 0)
+                    context=ser.integer(arrays, "context", minimum=0) if str(statistic) in CONTEXT_STATISTICS else 0)
         rule = np.asarray(arrays.get("dead_zone_rule", np.array("shift")))
         if rule.dtype.kind != "U" or rule.shape != () or str(rule) not in DEAD_ZONE_RULES:
             raise ser.ModelFormatError(f"expected 'dead_zone_rule' among {', '.join(DEAD_ZONE_RULES)}, "
