@@ -22,6 +22,8 @@ limb, of the validation subjects at 2.5-4.1.
 """
 from __future__ import annotations
 
+from functools import lru_cache
+
 import numpy as np
 
 from ..core import rotations as rot
@@ -41,8 +43,10 @@ class OscillationError(NaturalnessError, ValueError):
     """Input the oscillation check cannot read."""
 
 
+@lru_cache(maxsize=8)
 def _design(n: int, rate: float):
-    """The projections the windows share: quadratic detrending, the taper, and the log-log trend fit."""
+    """The projections the windows share (read-only): quadratic detrending, the taper, and the log-log
+    trend fit."""
     t = np.arange(n, dtype=np.float64)
     vander = np.stack([np.ones(n), t, t * t], axis=1)
     detrend = np.eye(n) - vander @ np.linalg.pinv(vander)
@@ -60,7 +64,7 @@ def channel_peaks(channels: np.ndarray, rate: float = 30.0) -> np.ndarray:
     ``MIN_AMPLITUDE_DEG``), and its frequency in Hz."""
     x = np.asarray(channels, dtype=np.float64)
     n = x.shape[-2]
-    detrend, taper, freq, fit, trend, trend_pinv, band = _design(n, rate)
+    detrend, taper, freq, fit, trend, trend_pinv, band = _design(int(n), float(rate))
     residual = np.einsum("ij,...jk->...ik", detrend, x) * taper[:, None]
     power = np.abs(np.fft.rfft(residual, axis=-2)) ** 2  # (..., n_freq, K)
     logp = np.log(power[..., fit, :] + 1e-12)

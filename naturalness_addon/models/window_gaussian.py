@@ -7,10 +7,14 @@ statistics (``statistic="joint"``: six, from the joint's orientation quaternion,
 columns; ``"resampling"``: four, the traces of a retiming in the whole body's acceleration floor at the
 capture rate (``features.resampling``), from every joint's 16 such columns, each window judged on the
 ``context`` rows about its centre; ``"contact"``: one, from a foot's height and horizontal speed;
-``"symmetry"``: one, from the quaternions of a joint and its mirror image in columns 0-3 and 4-7) and
+``"symmetry"``: one, from the quaternions of a joint and its mirror image in columns 0-3 and 4-7;
+``"oscillation"``: one, whether two of a limb's channels swing at unrelated frequencies
+(``features.oscillation``), from its three joints' quaternions in columns 0-11, each window judged on the
+``context`` rows about its centre) and
 scored by their log density under one full-covariance Gaussian (one-sided for contacts, where only a foot
 sliding faster than usual counts against a window, for symmetry, where only two sides more alike than
-usual do, and for resampling, where only a floor more periodic than usual does).
+usual do, for resampling, where only a floor more periodic than usual does, and for oscillation). A
+statistic that never varies over the training windows is refused (its Gaussian would be singular).
 
 A one-sided model may have a ``dead_zone``: a window whose one-sided deviation lies within that Mahalanobis
 distance of the mean is not judged, so that the model becomes a check natural motion never fails
