@@ -13,13 +13,15 @@ def test_lost_markers_in_real_capture_are_found_and_clean_capture_has_none():
     runs = holds.held_runs(motion)
     assert {j for j, _, _ in runs} >= {"lhumerus", "lradius", "lwrist"}
     assert max(b - a + 1 for _, a, b in runs) == 969  # the longest: 969 frames that repeat one value
-    mask, joints = holds.held_frames(motion)
-    assert 12 < mask.sum() / 120.0 < 13.5 and not mask[:600].any() and "lhumerus" in joints
+    mask = np.zeros(motion.n_frames, dtype=bool)  # the frames some joint holds
+    for _, a, b in runs:
+        mask[a:b + 1] = True
+    assert 12 < mask.sum() / 120.0 < 13.5 and not mask[:600].any()
     for joint, a, b in runs:
         values = motion.channels[joint][a:b + 1, motion.rotation_columns(joint)]
         assert np.ptp(values, axis=0).max() <= holds.HELD_TOLERANCE_DEG
     _, walk = load_trial("02_01")  # clean capture: its fingers never move, but they are not modelled joints
-    assert holds.held_runs(walk) == [] and not holds.held_frames(walk)[0].any()
+    assert holds.held_runs(walk) == []
 
 
 def test_a_hold_off_the_stop_counts_a_rest_at_the_stop_or_a_short_pause_does_not():

@@ -6,7 +6,7 @@ is either an edit (a frozen channel, a constant F-curve) or capture whose marker
 repeats its last values while they are missing: 14_10's left arm, 13 s in all). A joint at exactly its zero
 pose is at its stop instead (the solver clamps straight knees and elbows there) and does not count.
 
-``held_runs`` lists the stretches per joint of ``core.cmu.JOINTS``; ``held_frames`` is their union.
+``held_runs`` lists the stretches per joint of ``core.cmu.JOINTS``.
 """
 from __future__ import annotations
 
@@ -38,13 +38,3 @@ def held_runs(motion, seconds: float = HELD_SECONDS) -> list[tuple[str, int, int
                 out.append((joint, int(a), int(b)))
     return out
 
-
-def held_frames(motion, seconds: float = HELD_SECONDS) -> tuple[np.ndarray, tuple[str, ...]]:
-    """(frames,) whether each frame lies in a run of ``held_runs``, and the joints that have one."""
-    mask = np.zeros(motion.n_frames, dtype=bool)
-    joints = []
-    for joint, a, b in held_runs(motion, seconds):
-        mask[a:b + 1] = True
-        if joint not in joints:
-            joints.append(joint)
-    return mask, tuple(joints)

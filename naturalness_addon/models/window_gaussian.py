@@ -149,8 +149,8 @@ class WindowGaussian(WindowStatisticModel):
 
         lw = LedoitWolf().fit(stats)
         spread = np.sqrt(np.clip(np.diag(lw.covariance_), 0.0, None))
-        if np.any(spread <= 1e-9 * np.maximum(1.0, np.abs(lw.location_))):
-            flat = [int(k) for k in np.flatnonzero(spread <= 1e-9 * np.maximum(1.0, np.abs(lw.location_)))]
+        flat = [int(k) for k in np.flatnonzero(spread <= 1e-9 * np.maximum(1.0, np.abs(lw.location_)))]
+        if flat:
             raise ModelInputError(f"WindowGaussian({self.statistic!r}): expected every statistic to vary over the "
                                   f"{len(stats)} training windows, found statistic(s) {flat} constant at "
                                   f"{lw.location_[flat]} (train on more varied natural clips)")
