@@ -17,7 +17,8 @@ import numpy as np
 from . import ensemble
 from .core.amc import CMU_FRAME_RATE
 from .core.errors import NaturalnessError
-from .features import holds
+from .features import dynamics, holds
+from .features import groups as fgroups
 from .features.quaternion_features import check_cmu_motion, clip_features
 
 #: The best method on the accuracy suite (docs/accuracy-notes.md): ens-slds members + dynamics members.
@@ -107,6 +108,10 @@ def score_motion(method: ensemble.Method | str, skeleton, motion, *, clip: str |
     if raw.left_out:
         notes.append(f"not judged by {', '.join(raw.left_out)}: it reads the capture-rate rows, and the clip is at "
                      f"{motion.frame_rate:g} fps, not 120 Hz or a multiple (scored as natural)")
+    if not features.on_floor and any(fgroups.is_contact(g) for g in method.groups):
+        notes.append(f"foot contacts not judged: no toe comes within {dynamics.GROUND_TOLERANCE_M * 100:g} cm of the "
+                     f"floor (height 0) often enough to stand on it (hanging, climbing, a platform, or a rig whose "
+                     f"floor is not at 0)")
     runs = holds.held_runs(motion)
     if runs:  # why a frozen joint is flagged, and where to look: an edit's hold or the capture's lost markers
         frames = np.asarray(motion.frame_numbers)

@@ -112,8 +112,8 @@ def test_windows_are_scored_where_they_are():
 def test_contact_rows_measure_height_above_the_clips_ground_and_sliding():
     n = 90
     t = np.arange(n) / RATE
-    left = np.stack([0.5 * t, np.full(n, 0.12), np.zeros(n)], axis=1)  # slides at 0.5 m/s on a floor at 0.12 m
-    right = np.stack([np.zeros(n), 0.12 + 0.3 * (t > 1.0), np.ones(n)], axis=1)  # still, then lifted 30 cm
+    left = np.stack([0.5 * t, np.full(n, 0.07), np.zeros(n)], axis=1)  # slides at 0.5 m/s on a floor at 7 cm
+    right = np.stack([np.zeros(n), 0.07 + 0.3 * (t > 1.0), np.ones(n)], axis=1)  # still, then lifted 30 cm
     rows = dynamics.contact_rows(np.stack([left, right], axis=1), RATE)
     np.testing.assert_allclose(rows[:, 0], 0.0, atol=1e-12)
     np.testing.assert_allclose(rows[:, 1], 0.5, atol=1e-9)
@@ -124,6 +124,27 @@ def test_contact_rows_measure_height_above_the_clips_ground_and_sliding():
     assert np.isnan(dynamics.contact_statistics(rows[:, 2:], [60], 30)[0, 0])
     with pytest.raises(dynamics.DynamicsError, match=r"\(T, 2, 3\)"):
         dynamics.contact_rows(np.zeros((10, 3)), RATE)
+
+
+def test_a_clip_that_never_comes_near_the_floor_has_no_planted_foot():
+    # hanging from ropes: the feet swing, their lowest point 15 cm above the floor, fast at the bottom of the arc
+    n = 180
+    t = np.arange(n) / RATE
+    swing = np.sin(2 * np.pi * 0.8 * t)
+    left = np.stack([0.3 * swing, 0.15 + 0.1 * (1 - np.cos(2 * np.pi * 0.8 * t)), np.zeros(n)], axis=1)
+    right = left + [0.0, 0.1, 0.2]
+    toes = np.stack([left, right], axis=1)
+    ground, on_floor = dynamics.clip_ground(toes[..., 1].min(axis=1))
+    assert (ground, on_floor) == (0.0, False)
+    rows = dynamics.contact_rows(toes, RATE)
+    np.testing.assert_allclose(rows[:, 0], left[:, 1], atol=1e-12)  # heights from the floor itself
+    assert np.isnan(dynamics.contact_statistics(rows[:, :2], [0, 60, 120], 60)).all()
+    # the same swing 10 cm lower brushes its own ground: judged, and it slides
+    low = toes - [0.0, 0.1, 0.0]
+    assert dynamics.clip_ground(low[..., 1].min(axis=1))[1]
+    assert np.isfinite(dynamics.contact_statistics(dynamics.contact_rows(low, RATE)[:, :2], [0], 180)).all()
+    # a floor below the coordinate floor (a capture calibrated lower) is the clip's own ground
+    assert dynamics.clip_ground(np.full(50, -0.3)) == (pytest.approx(-0.3), True)
 
 
 def test_contact_statistic_is_the_stance_still_core_not_its_median():
@@ -461,3 +482,24 @@ def test_window_members_score_their_worst_window_or_their_frame_terms_without_a_
     for i, member in enumerate(method.members):
         expected = sum(float(member.model.frame_log_likelihood(member.inputs(split, k)).sum()) for k in usable)
         assert raw.clip[i] == pytest.approx(expected / raw.n_rows, rel=1e-9, abs=1e-12)
+
+
+def test_a_clip_off_the_floor_is_not_judged_by_its_feet_and_the_verdict_says_so(cmu_dir):
+    skeleton, motion = load_trial("49_21")  # a test subject: 6 s hanging on ropes, the toes 12 cm or more up
+    hanging = motion.take(np.arange(780, 1500))
+    reference = scoring.load_method("dynamics").reference
+    assert not qf.clip_features(skeleton, hanging, reference, capture_rate=False).on_floor
+    result = scoring.score_motion("dynamics", skeleton, hanging)
+    # the bottom of a dangling foot's swing was taken for a planted foot sliding at 1 m/s (z about -20)
+    assert min(result.models["left_foot.contact"], result.models["right_foot.contact"]) > -1.0
+    assert any("foot contacts not judged" in n and "10 cm of the floor" in n for n in result.notes)
+    skeleton, walk = load_trial("02_05")
+    on_floor = scoring.score_motion("dynamics", skeleton, walk)
+    assert qf.clip_features(skeleton, walk, reference, capture_rate=False).on_floor
+    assert not any("foot contacts" in n for n in on_floor.notes)
+    lifted = walk.copy()  # the same walk 30 cm up: off the floor; nothing but the contacts depends on height
+    lifted.channels["root"][:, walk.dofs["root"].index("ty")] += 0.3 / skeleton.units.to_metres
+    raised = scoring.score_motion("dynamics", skeleton, lifted)
+    assert any("foot contacts not judged" in n for n in raised.notes)
+    assert raised.models["ltibia.dynamics"] == pytest.approx(on_floor.models["ltibia.dynamics"])
+    assert not any("foot contacts" in n for n in scoring.score_motion("ens-slds", skeleton, lifted).notes)

@@ -31,6 +31,13 @@ clip's ground (the 2nd percentile of the lower toe's height over the clip), NaN 
 percentile, not the median: a natural stance has a still core even when the foot rolls, pivots or lands
 (boxing, dance), while a skating foot slides through all of its stance.
 
+A clip's lowest toe is its ground only near the floor: a clip whose ground lies more than
+``GROUND_TOLERANCE_M`` above the coordinate floor (height 0: the floor of CMU's capture volume and of a
+Blender scene; capture sessions put it within 8 cm) never stands on it. It hangs from ropes or bars, climbs,
+sits with its legs dangling, stands on a ladder or a platform; the bottom of a dangling foot's swing is no
+planted foot sliding. Its heights are then measured from the floor itself (``clip_ground``), so no frame is
+planted and the contact members have nothing to judge.
+
 ``symmetry_statistics`` (a joint and its mirror image on the other side): the log of the
 ``SYMMETRY_PERCENTILE``th percentile, over the window's frames where both move, of the absolute log ratio
 of their angular speeds. Captured motion never repeats itself exactly: even a symmetric movement (jumping
@@ -48,6 +55,8 @@ from ..core.errors import NaturalnessError
 
 EPS = 1e-6
 CONTACT_HEIGHT_M = 0.05
+GROUND_TOLERANCE_M = 0.10  # the highest a clip's ground may lie above the coordinate floor (module docstring)
+GROUND_PERCENTILE = 2.0  # of the lower toe's height over the clip: its ground
 MIN_CONTACT_ROWS = 3
 CONTACT_PERCENTILE = 10.0  # of a window's planted speeds (module docstring); model files keep their own
 SPEED_FLOOR = 1e-3  # m/s: the log of a perfectly still planted toe stays finite
@@ -195,19 +204,29 @@ def symmetry_statistics(right: np.ndarray, left: np.ndarray, starts, length: int
     return out
 
 
+def clip_ground(lower_toe_height: np.ndarray) -> tuple[float, bool]:
+    """The height contacts are measured from, for a clip whose lower toe is at ``lower_toe_height`` (T,)
+    metres, and whether the clip stands on the floor: the ``GROUND_PERCENTILE``th percentile of the height
+    where that lies at most ``GROUND_TOLERANCE_M`` above the coordinate floor (or below it: a floor that
+    sits lower), else the floor itself, 0 (module docstring)."""
+    ground = float(np.percentile(lower_toe_height, GROUND_PERCENTILE))
+    on_floor = ground <= GROUND_TOLERANCE_M
+    return (ground if on_floor else 0.0), on_floor
+
+
 def contact_rows(toe_positions: np.ndarray, rate: float, up_axis: int = 1) -> np.ndarray:
     """(T, 4) per frame: left toe height above the ground, its horizontal speed, the same for the right.
 
     ``toe_positions`` (T, 2, 3) world positions in metres of the left and right toe ends; the ground is
-    the 2nd percentile of the lower toe's height over the whole clip, so a clip need not stand at y = 0.
-    Speeds are central differences (one-sided at the ends)."""
+    the clip's own (``clip_ground``: its lowest toe, near the floor), so a clip need not stand at exactly
+    y = 0. Speeds are central differences (one-sided at the ends)."""
     p = np.asarray(toe_positions, dtype=np.float64)
     if p.ndim != 3 or p.shape[1:] != (2, 3):
         raise DynamicsError(f"expected toe positions of shape (T, 2, 3), found {p.shape}")
     if len(p) < 2:
         raise DynamicsError(f"expected at least 2 frames of toe positions, found {len(p)}")
     height = p[..., up_axis]
-    ground = np.percentile(height.min(axis=1), 2.0)
+    ground, _ = clip_ground(height.min(axis=1))
     flat = [a for a in range(3) if a != up_axis]
     velocity = np.gradient(p[..., flat], axis=0) * rate
     speed = np.linalg.norm(velocity, axis=-1)

@@ -53,6 +53,8 @@ class ClipFeatures:
     #: speeds (``features.dynamics.contact_rows``), then the centre of mass's and the lowest foot point's
     #: heights (``features.ballistics.ground_rows``); empty when not computed (synthetic features)
     contacts: list[np.ndarray] = field(default_factory=list)
+    #: whether the clip stands on the floor (``features.dynamics.clip_ground``); off it, no foot is planted
+    on_floor: bool = True
     # per segment (rows, 18, 16): the joints' 120 Hz quaternions behind each row; empty unless the clip is at
     # 120 Hz or a multiple (``capture_rate_rows``; the "dynamics120" members need them)
     fine: list[np.ndarray] = field(default_factory=list)
@@ -158,11 +160,12 @@ def clip_features(skeleton, motion, reference, *, capture_rate: bool = True) -> 
     bounds = [0, *cuts.tolist(), len(rows)]
     segments = [rows[a:b] for a, b in zip(bounds[:-1], bounds[1:])]
     seg_spans = [spans[a:b] for a, b in zip(bounds[:-1], bounds[1:])]
-    contact = ground_contact_rows(skeleton, low)[1:-1]
+    contact, on_floor = ground_contact_rows(skeleton, low)
+    contact = contact[1:-1]
     contacts = [contact[a:b] for a, b in zip(bounds[:-1], bounds[1:])]
     fine = capture_rate_rows(skeleton, motion, len(rows)) if capture_rate else None
     return ClipFeatures(segments=segments, spans=seg_spans, clip_frames=clip_frames,
-                        split_frames=[int(spans[c, 0]) for c in cuts], factor=factor, contacts=contacts,
+                        split_frames=[int(spans[c, 0]) for c in cuts], factor=factor, contacts=contacts, on_floor=on_floor,
                         fine=[] if fine is None else [fine[a:b] for a, b in zip(bounds[:-1], bounds[1:])])
 
 
@@ -181,12 +184,14 @@ def capture_rate_rows(skeleton, motion, n_rows: int) -> np.ndarray | None:
     return fine.reshape(n_rows, 4, q.shape[1], 4).transpose(0, 2, 1, 3).reshape(n_rows, q.shape[1], 16)
 
 
-def ground_contact_rows(skeleton, motion) -> np.ndarray:
+def ground_contact_rows(skeleton, motion) -> tuple[np.ndarray, bool]:
     """(frames, 6) of ``motion``: toe heights and horizontal speeds (``features.dynamics.contact_rows``),
     then the heights of the centre of mass and of the lowest foot point (``features.ballistics.ground_rows``),
-    from one forward kinematics."""
+    from one forward kinematics; and whether the clip stands on the floor (``dynamics.clip_ground``)."""
     fk = kinematics.forward_kinematics(skeleton, motion, units="m")
     # a skeleton without toe bones (a mapped foreign rig) is judged by the ends of its feet
     ends = dynamics.TOES if all(t in fk.names for t in dynamics.TOES) else ("lfoot", "rfoot")
     toes = fk.ends[:, [fk.index(t) for t in ends]]
-    return np.concatenate([dynamics.contact_rows(toes, motion.frame_rate), ballistics.ground_rows(fk)], axis=1)
+    _, on_floor = dynamics.clip_ground(toes[..., 1].min(axis=1))
+    rows = np.concatenate([dynamics.contact_rows(toes, motion.frame_rate), ballistics.ground_rows(fk)], axis=1)
+    return rows, on_floor
