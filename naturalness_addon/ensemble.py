@@ -339,8 +339,8 @@ class Method:
         models = [self.members[i].model for i in active]
         # a windows-only member's clip score is its worst window, so it needs frame terms only where the clip
         # has no full window (segments all shorter than the window: their frame terms stand in)
-        has_windows = windows and any(len(features.segments[s]) >= length for s in usable)
-        framed = [j for j, i in enumerate(active) if not (has_windows and self.members[i].windows_only)]
+        windowed = {s for s in usable if windows and len(features.segments[s]) >= length}  # segments with a full window
+        framed = [j for j, i in enumerate(active) if not (windowed and self.members[i].windows_only)]
         totals = np.zeros(len(active))
         columns = []
         for s in usable:
@@ -348,7 +348,7 @@ class Method:
             # the members' recursions run as one batch per state count (models.forward)
             lls = frame_log_likelihood_many([models[j] for j in framed], [inputs[j] for j in framed])
             totals[framed] += [float(ll.sum()) for ll in lls]
-            if windows and len(inputs[0]) >= length:
+            if s in windowed:
                 starts = [a for seg, a in layout if seg == s]
                 columns.append(np.stack(score_windows_many(models, inputs, length, step)))
                 if len(starts) > columns[-1].shape[1]:  # the extra window flush with the segment's end

@@ -110,3 +110,10 @@ def test_shipped_dynamics_pass_a_natural_walk_and_flag_sinusoidal_noise_on_its_l
     bad = scoring.score_motion(method, skeleton, defect.motion)
     assert bad.models[limb + fgroups.OSCILLATION_SUFFIX] < method.threshold
     assert min(bad.models[g] for g in groups) == bad.models[limb + fgroups.OSCILLATION_SUFFIX]
+
+
+def test_the_oscillation_checks_errors_are_window_statistic_errors():
+    from naturalness_addon.features.dynamics import DynamicsError
+
+    with pytest.raises(DynamicsError, match="4 J"):
+        osc.oscillation_statistics(np.zeros((90, 5)), [0], 90)

@@ -33,10 +33,10 @@ percentile, not the median: a natural stance has a still core even when the foot
 
 A clip's lowest toe is its ground only near the floor: a clip whose ground lies more than
 ``GROUND_TOLERANCE_M`` above the coordinate floor (height 0: the floor of CMU's capture volume and of a
-Blender scene; capture sessions put it within 8 cm) never stands on it. It hangs from ropes or bars, climbs,
-sits with its legs dangling, stands on a ladder or a platform; the bottom of a dangling foot's swing is no
-planted foot sliding. Its heights are then measured from the floor itself (``clip_ground``), so no frame is
-planted and the contact members have nothing to judge.
+Blender scene; capture sessions put it a few centimetres either side) never stands on it. It hangs from
+ropes or bars, climbs, sits with its legs dangling, stands on a ladder or a platform; the bottom of a
+dangling foot's swing is no planted foot sliding. Its heights are then measured from the floor itself
+(``clip_ground``), so no frame is planted and the contact members have nothing to judge.
 
 ``symmetry_statistics`` (a joint and its mirror image on the other side): the log of the
 ``SYMMETRY_PERCENTILE``th percentile, over the window's frames where both move, of the absolute log ratio

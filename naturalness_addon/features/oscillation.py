@@ -27,7 +27,7 @@ from functools import lru_cache
 import numpy as np
 
 from ..core import rotations as rot
-from ..core.errors import NaturalnessError
+from .dynamics import DynamicsError
 
 OSCILLATION_ROWS = 90  # 3 s at 30 Hz
 BAND_HZ = (0.9, 3.2)
@@ -39,8 +39,8 @@ OSCILLATION_STATISTICS = ("log_second_peak",)
 OSCILLATION_DEAD_ZONE = 4.5
 
 
-class OscillationError(NaturalnessError, ValueError):
-    """Input the oscillation check cannot read."""
+class OscillationError(DynamicsError):
+    """Input the oscillation check cannot read (a window statistic's error, like the other checks')."""
 
 
 @lru_cache(maxsize=8)
