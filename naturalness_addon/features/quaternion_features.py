@@ -165,7 +165,8 @@ def clip_features(skeleton, motion, reference, *, capture_rate: bool = True) -> 
     contacts = [contact[a:b] for a, b in zip(bounds[:-1], bounds[1:])]
     fine = capture_rate_rows(skeleton, motion, len(rows)) if capture_rate else None
     return ClipFeatures(segments=segments, spans=seg_spans, clip_frames=clip_frames,
-                        split_frames=[int(spans[c, 0]) for c in cuts], factor=factor, contacts=contacts, on_floor=on_floor,
+                        split_frames=[int(spans[c, 0]) for c in cuts], factor=factor, contacts=contacts,
+                        on_floor=on_floor,
                         fine=[] if fine is None else [fine[a:b] for a, b in zip(bounds[:-1], bounds[1:])])
 
 
