@@ -493,6 +493,12 @@ def test_a_cmu_bvh_through_blenders_own_bvh_importer_scores_like_the_asf(models,
     q_bvh = joint_quaternions(source.skeleton, source.motion, JOINTS)
     angle = np.degrees(2 * np.arccos(np.clip(np.abs(np.sum(q_ours * q_bvh, axis=-1)), 0.0, 1.0)))
     assert angle.max() < 1.0  # every joint's dof rotation within a degree, every frame
+    # and it stands on the same floor: the foot-contact checks (and their off-the-floor rule) read heights
+    from naturalness_addon.features.quaternion_features import ground_contact_rows
+
+    (rows_ours, floor_ours), (rows_bvh, floor_bvh) = (ground_contact_rows(s.skeleton, s.motion) for s in (ours, source))
+    assert floor_ours and floor_bvh
+    assert np.abs(rows_ours[:, [0, 2]] - rows_bvh[:, [0, 2]]).max() < 0.02  # toe heights within 2 cm
     assert bpy.ops.naturalness.score() == {"FINISHED"}
     assert results.get(foreign.animation_data.action).score == pytest.approx(want, abs=0.05)
     fresh()
@@ -506,6 +512,26 @@ _BVH_SPELLING = {"Hips": "root", "LHipJoint": "lhipjoint", "LeftUpLeg": "lfemur"
                  "LeftFingerBase": "lhand", "LeftHandIndex1": "lfingers", "LThumb": "lthumb",
                  "RightShoulder": "rclavicle", "RightArm": "rhumerus", "RightForeArm": "rradius",
                  "RightHand": "rwrist", "RightFingerBase": "rhand", "RightHandIndex1": "rfingers", "RThumb": "rthumb"}
+
+
+def test_a_clip_off_the_floor_says_its_feet_were_not_judged(tmp_path):
+    """6 s of hanging on ropes (49_21, a test subject; cut into tmp only), scored with the shipped dynamics."""
+    from naturalness_addon.core.amc import write_amc
+    from tests.conftest import CMU, load_trial
+
+    _, motion = load_trial("49_21")
+    hanging = tmp_path / "49_21_hanging.amc"
+    write_amc(hanging, motion.take(np.arange(780, 1500)))
+    context = fresh()
+    obj = import_asf_amc.load(context, asf_path=CMU / "subjects" / "49" / "49.asf", amc_paths=[hanging],
+                              frame_rate_mode="SET_SCENE_FPS").armature
+    s = context.scene.naturalness_scoring
+    s.model_source, s.method = "SHIPPED", "dynamics"
+    assert bpy.ops.naturalness.score() == {"FINISHED"}
+    stored = results.get(obj.animation_data.action)
+    assert any(n.startswith("foot contacts not judged") for n in results.notes(stored))
+    assert stored.natural
+    fresh()
 
 
 def test_a_held_joint_is_noted_in_the_result_the_panel_and_the_report(models):
