@@ -214,19 +214,21 @@ def clip_ground(lower_toe_height: np.ndarray) -> tuple[float, bool]:
     return (ground if on_floor else 0.0), on_floor
 
 
-def contact_rows(toe_positions: np.ndarray, rate: float, up_axis: int = 1) -> np.ndarray:
+def contact_rows(toe_positions: np.ndarray, rate: float, up_axis: int = 1, ground: float | None = None) -> np.ndarray:
     """(T, 4) per frame: left toe height above the ground, its horizontal speed, the same for the right.
 
     ``toe_positions`` (T, 2, 3) world positions in metres of the left and right toe ends; the ground is
-    the clip's own (``clip_ground``: its lowest toe, near the floor), so a clip need not stand at exactly
-    y = 0. Speeds are central differences (one-sided at the ends)."""
+    the clip's own (``clip_ground``: its lowest toe, near the floor; or ``ground`` where the caller has it
+    already), so a clip need not stand at exactly y = 0. Speeds are central differences (one-sided at the
+    ends)."""
     p = np.asarray(toe_positions, dtype=np.float64)
     if p.ndim != 3 or p.shape[1:] != (2, 3):
         raise DynamicsError(f"expected toe positions of shape (T, 2, 3), found {p.shape}")
     if len(p) < 2:
         raise DynamicsError(f"expected at least 2 frames of toe positions, found {len(p)}")
     height = p[..., up_axis]
-    ground, _ = clip_ground(height.min(axis=1))
+    if ground is None:
+        ground, _ = clip_ground(height.min(axis=1))
     flat = [a for a in range(3) if a != up_axis]
     velocity = np.gradient(p[..., flat], axis=0) * rate
     speed = np.linalg.norm(velocity, axis=-1)

@@ -193,6 +193,7 @@ def ground_contact_rows(skeleton, motion) -> tuple[np.ndarray, bool]:
     # a skeleton without toe bones (a mapped foreign rig) is judged by the ends of its feet
     ends = dynamics.TOES if all(t in fk.names for t in dynamics.TOES) else ("lfoot", "rfoot")
     toes = fk.ends[:, [fk.index(t) for t in ends]]
-    _, on_floor = dynamics.clip_ground(toes[..., 1].min(axis=1))
-    rows = np.concatenate([dynamics.contact_rows(toes, motion.frame_rate), ballistics.ground_rows(fk)], axis=1)
+    ground, on_floor = dynamics.clip_ground(toes[..., 1].min(axis=1))
+    rows = np.concatenate([dynamics.contact_rows(toes, motion.frame_rate, ground=ground), ballistics.ground_rows(fk)],
+                          axis=1)
     return rows, on_floor
