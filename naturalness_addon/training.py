@@ -652,7 +652,12 @@ def model_card(models_dir) -> str:
               "  and the flagged bones and frame ranges as the useful part; the accuracy benchmark (issue 4)",
               "  measures the methods on a real defect suite and test subjects.",
               "- Motions unlike anything in the training subjects (acrobatics, falls) score as unnatural (thesis §3.4).",
-              "- Clips shorter than one window (2 s) are refused rather than scored.", ""]
+              "- Clips shorter than one window (2 s) are scored as one shorter window, down to 0.5 s (a less",
+              "  reliable verdict, which says so); shorter ones are refused.",
+              "- The foot-contact members judge clips that stand on the floor (height 0, within "
+              f"{dynamics.GROUND_TOLERANCE_M * 100:g} cm): a clip",
+              "  hanging, climbing or on a platform, or a rig whose floor lies elsewhere, is not judged by its feet",
+              "  (the verdict notes it).", ""]
     return "\n".join(lines)
 
 
