@@ -164,6 +164,35 @@ def test_contact_statistic_is_the_stance_still_core_not_its_median():
     assert both == pytest.approx(low)
 
 
+def test_a_window_judges_a_stance_only_with_half_a_second_of_it():
+    # a stance that ends 3 rows into the window: the toe lifts off at 0.9 m/s, its still core lies before
+    n = 90
+    height = np.where(np.arange(n) < 33, 0.0, 0.2)
+    speed = np.where(np.arange(n) < 30, 0.005, 0.9)
+    contact = np.stack([height, speed], axis=1)
+    assert dynamics.MIN_CONTACT_ROWS == 15
+    assert np.isnan(dynamics.contact_statistics(contact, [30], 60)[0, 0])  # 3 planted rows: the lift-off only
+    assert dynamics.contact_statistics(contact, [30], 60, min_rows=3)[0, 0] == pytest.approx(np.log(0.9 + 1e-3))
+    # the window holding the stance's still core judges it
+    assert dynamics.contact_statistics(contact, [0], 60)[0, 0] == pytest.approx(np.log(0.005 + 1e-3))
+
+
+def test_contact_models_keep_how_many_planted_rows_a_window_needs_older_files_needed_three():
+    rng = np.random.default_rng(4)
+    train = [np.stack([np.zeros(120), np.exp(rng.normal(np.log(0.05), 0.5, size=120))], axis=1) for _ in range(8)]
+    model = WindowGaussian(statistic="contact", window_length=30, window_step=15).fit(train)
+    arrays = saved_arrays(model)
+    assert load_model(arrays).contact_min_rows == model.contact_min_rows == dynamics.MIN_CONTACT_ROWS
+    older = load_model({k: v for k, v in arrays.items() if k != "contact_min_rows"})
+    assert older.contact_min_rows == 3
+    touch = np.stack([np.where(np.arange(30) < 5, 0.0, 0.3), np.full(30, 0.9)], axis=1)  # 5 planted rows
+    assert np.isnan(model._statistics(touch, [0], 30)).all() and np.isfinite(older._statistics(touch, [0], 30)).all()
+    with pytest.raises(ModelFormatError, match="contact_min_rows"):
+        load_model(dict(arrays, contact_min_rows=np.array(0)))
+    with pytest.raises(ModelInputError, match="at least 1 planted row"):
+        WindowGaussian(statistic="contact", contact_min_rows=0).fit(train)
+
+
 # ------------------------------------------------------------------------------------------------ model
 @pytest.fixture(scope="module")
 def joint_model():
@@ -250,6 +279,7 @@ def test_shipped_contact_members_judge_the_stillest_tenth_of_a_stance():
     method = scoring.load_method("dynamics")
     contacts = [m for m in method.members if fgroups.is_contact(m.group)]
     assert len(contacts) == 2 and all(m.model.contact_percentile == dynamics.CONTACT_PERCENTILE for m in contacts)
+    assert all(m.model.contact_min_rows == dynamics.MIN_CONTACT_ROWS for m in contacts)
 
 
 def test_fit_refuses_what_it_cannot_use():

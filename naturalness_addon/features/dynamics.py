@@ -29,7 +29,9 @@ of the toe's horizontal speed over the window's frames where it is within ``CONT
 clip's ground (the 2nd percentile of the lower toe's height over the clip), NaN when fewer than
 ``MIN_CONTACT_ROWS`` frames are in contact (nothing to judge; the model treats it as typical). A low
 percentile, not the median: a natural stance has a still core even when the foot rolls, pivots or lands
-(boxing, dance), while a skating foot slides through all of its stance.
+(boxing, dance), while a skating foot slides through all of its stance. Half a second of planted frames at
+least: a window that holds only the few frames of a touch-down or a lift-off (a stance cut by the window's
+edge, its still core outside) would judge the foot by the moments it moves.
 
 A clip's lowest toe is its ground only near the floor: a clip whose ground lies more than
 ``GROUND_TOLERANCE_M`` above the coordinate floor (height 0: the floor of CMU's capture volume and of a
@@ -57,7 +59,7 @@ EPS = 1e-6
 CONTACT_HEIGHT_M = 0.05
 GROUND_TOLERANCE_M = 0.10  # the highest a clip's ground may lie above the coordinate floor (module docstring)
 GROUND_PERCENTILE = 2.0  # of the lower toe's height over the clip: its ground
-MIN_CONTACT_ROWS = 3
+MIN_CONTACT_ROWS = 15  # planted rows a window needs to be judged (module docstring); model files keep their own
 CONTACT_PERCENTILE = 10.0  # of a window's planted speeds (module docstring); model files keep their own
 SPEED_FLOOR = 1e-3  # m/s: the log of a perfectly still planted toe stays finite
 TAIL_PERCENTILE = 99.5
@@ -165,17 +167,18 @@ def row_percentiles(values: np.ndarray, percentiles) -> list[np.ndarray]:
     return out
 
 
-def contact_statistics(contact: np.ndarray, starts, length: int, percentile: float = CONTACT_PERCENTILE) -> np.ndarray:
+def contact_statistics(contact: np.ndarray, starts, length: int, percentile: float = CONTACT_PERCENTILE,
+                       min_rows: int = MIN_CONTACT_ROWS) -> np.ndarray:
     """(W, 1) statistics of windows of one foot's ``contact`` rows (T, 2): height above the clip's ground
-    (m) and horizontal speed (m/s); NaN where the foot is not in contact long enough. The ``percentile``
-    of the planted frames' speeds is NumPy's linear interpolation."""
+    (m) and horizontal speed (m/s); NaN where fewer than ``min_rows`` of the window's frames are planted.
+    The ``percentile`` of the planted frames' speeds is NumPy's linear interpolation."""
     c = np.asarray(contact, dtype=np.float64)
     starts = _check_starts(len(c), starts, length)
     height, speed = _windows(c[:, 0], starts, length), _windows(c[:, 1], starts, length)
     planted = height < CONTACT_HEIGHT_M
     masked = np.where(planted, speed, np.nan)
     out = np.full((len(starts), 1), np.nan)
-    enough = planted.sum(axis=1) >= MIN_CONTACT_ROWS
+    enough = planted.sum(axis=1) >= max(int(min_rows), 1)
     if enough.any():
         low = row_percentiles(masked[enough], [percentile])[0]
         out[enough, 0] = np.log(low + SPEED_FLOOR)

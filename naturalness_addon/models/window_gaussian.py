@@ -24,7 +24,8 @@ failure counts with the full weight of how improbable it is (files written befor
 without ``dead_zone_rule``, shift the deviation by the dead zone per statistic instead, and keep doing so).
 Natural scores are then all alike, and ``min_spread`` tells the ensemble to measure failures in
 log-density units. A contact model keeps the percentile of the planted speeds it was fitted on
-(``contact_percentile``; files from before it was recorded used the median). The covariance is Ledoit-Wolf
+(``contact_percentile``; files from before it was recorded used the median) and how many planted rows a
+window needs (``contact_min_rows``; older files needed 3). The covariance is Ledoit-Wolf
 shrunk (scikit-learn) so that six numbers estimated from a few thousand windows stay well conditioned. A
 statistic that is undefined in a window (a foot that never touches the ground) is replaced by its mean:
 the window is judged on the rest.
@@ -62,7 +63,8 @@ N_STATISTICS = {"contact": len(dynamics.CONTACT_STATISTICS), "symmetry": len(dyn
 
 
 def window_statistics(X: np.ndarray, starts, length: int, statistic: str,
-                      contact_percentile: float = dynamics.CONTACT_PERCENTILE, context: int = 0) -> np.ndarray:
+                      contact_percentile: float = dynamics.CONTACT_PERCENTILE, context: int = 0,
+                      contact_min_rows: int = dynamics.MIN_CONTACT_ROWS) -> np.ndarray:
     if statistic == "joint":
         return dynamics.joint_statistics(X[:, :4], starts, length)
     if statistic == "joint_fine":  # rows of 4 quaternions: the 120 Hz series, windows of 4x the rows
@@ -76,7 +78,7 @@ def window_statistics(X: np.ndarray, starts, length: int, statistic: str,
         q = x.reshape(len(x), len(JOINTS), k, 4).transpose(0, 2, 1, 3).reshape(-1, len(JOINTS), 4)
         return resampling.resampling_statistics(q, np.asarray(starts) * k, length * k, rate=30.0 * k)
     if statistic == "contact":
-        return dynamics.contact_statistics(X[:, :2], starts, length, contact_percentile)
+        return dynamics.contact_statistics(X[:, :2], starts, length, contact_percentile, contact_min_rows)
     if statistic == "symmetry":
         return dynamics.symmetry_statistics(X[:, :4], X[:, 4:8], starts, length)
     if statistic == "oscillation":  # a limb's three joints, each window judged on the context about its centre
@@ -100,13 +102,15 @@ class WindowGaussian(WindowStatisticModel):
     MIN_FRAMES = dynamics.MIN_ROWS
 
     def __init__(self, *, statistic: str = "joint", window_length: int = 60, window_step: int = 15,
-                 dead_zone: float = 0.0, contact_percentile: float = dynamics.CONTACT_PERCENTILE, context: int = 0):
+                 dead_zone: float = 0.0, contact_percentile: float = dynamics.CONTACT_PERCENTILE, context: int = 0,
+                 contact_min_rows: int = dynamics.MIN_CONTACT_ROWS):
         self.statistic = statistic
         self.window_length = window_length
         self.window_step = window_step
         self.dead_zone = dead_zone
         self.contact_percentile = contact_percentile
         self.context = context
+        self.contact_min_rows = contact_min_rows
         self.dead_zone_rule = "edge"
 
     @property
@@ -130,6 +134,9 @@ class WindowGaussian(WindowStatisticModel):
         if not 0 <= self.contact_percentile <= 100:
             raise ModelInputError(f"WindowGaussian: expected a contact percentile in 0..100, "
                                   f"found {self.contact_percentile!r}")
+        if int(self.contact_min_rows) < 1:
+            raise ModelInputError(f"WindowGaussian: expected a contact window to need at least 1 planted row, "
+                                  f"found {self.contact_min_rows!r}")
         if int(self.context) < 0 or (int(self.context) > 0 and self.statistic not in CONTEXT_STATISTICS):
             raise ModelInputError(f"WindowGaussian: expected a context of 0 rows, or more for the statistics "
                                   f"{', '.join(CONTEXT_STATISTICS)} only; found {self.context!r} for {self.statistic!r}")
@@ -181,7 +188,8 @@ class WindowGaussian(WindowStatisticModel):
         return self._log_density(self._statistics(X, starts, length))
 
     def _statistics(self, X, starts, length: int) -> np.ndarray:
-        return window_statistics(X, starts, length, self.statistic, self.contact_percentile, int(self.context))
+        return window_statistics(X, starts, length, self.statistic, self.contact_percentile, int(self.context),
+                                 int(self.contact_min_rows))
 
     # -------------------------------------------------------------------------------------------- files
     @property
@@ -195,7 +203,8 @@ class WindowGaussian(WindowStatisticModel):
                 "window_length": np.array(self.window_length, dtype=np.int64),
                 "window_step": np.array(self.window_step, dtype=np.int64),
                 "dead_zone": np.array(float(self.dead_zone)), "dead_zone_rule": np.array(self.dead_zone_rule),
-                **({"contact_percentile": np.array(float(self.contact_percentile))}
+                **({"contact_percentile": np.array(float(self.contact_percentile)),
+                    "contact_min_rows": np.array(int(self.contact_min_rows), dtype=np.int64)}
                    if self.statistic == "contact" else {}),
                 **({"context": np.array(int(self.context), dtype=np.int64)}
                    if self.statistic in CONTEXT_STATISTICS else {})}
@@ -210,6 +219,8 @@ class WindowGaussian(WindowStatisticModel):
                     window_step=ser.integer(arrays, "window_step", minimum=1),
                     dead_zone=_dead_zone(arrays, str(statistic)), contact_percentile=ser.number(
                         arrays, "contact_percentile", minimum=0.0, maximum=100.0, default=50.0),
+                    contact_min_rows=ser.integer(arrays, "contact_min_rows", minimum=1)
+                    if "contact_min_rows" in arrays else 3,
                     context=ser.integer(arrays, "context", minimum=0) if str(statistic) in CONTEXT_STATISTICS else 0)
         rule = np.asarray(arrays.get("dead_zone_rule", np.array("shift")))
         if rule.dtype.kind != "U" or rule.shape != () or str(rule) not in DEAD_ZONE_RULES:
