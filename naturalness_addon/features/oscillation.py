@@ -27,7 +27,7 @@ from functools import lru_cache
 import numpy as np
 
 from ..core import rotations as rot
-from .dynamics import DynamicsError
+from .dynamics import DynamicsError, _windows
 
 OSCILLATION_ROWS = 90  # 3 s at 30 Hz
 BAND_HZ = (0.9, 3.2)
@@ -106,7 +106,7 @@ def oscillation_statistics(quaternions: np.ndarray, starts, length: int, rate: f
     if not starts.size:
         return out
     joints = q.reshape(len(q), -1, 4)  # (T, J, 4)
-    windows = joints[starts[:, None] + np.arange(length)[None]]  # (W, n, J, 4)
+    windows = _windows(joints, starts, length)  # (W, n, J, 4)
     middle = rot.quat_conj(windows[:, length // 2])  # (W, J, 4)
     relative = rot.quat_mul(middle[:, None], windows)  # (W, n, J, 4)
     vectors = np.degrees(rot.quat_to_expmap(relative)).reshape(len(starts), length, -1)  # (W, n, 3 J)
