@@ -10,6 +10,12 @@ suite's natural clips, scored in the same run. The kinds: played faster (cubic s
 times), low-pass filtered capture (2nd-order Butterworth on every rotation channel at 6 / 3 / 1.5 Hz), dropped
 frames shown twice (every 6th / 3rd / 2nd 30 Hz frame repeats the one before), an occlusion gap filled
 linearly on one limb (0.25 / 0.5 / 1 s), and channels quantised to 0.5 / 1 / 2 degrees.
+
+One kind is no longer unseen: a knee or elbow bent backwards (``bent_backwards``: for 1 s, ramped over
+0.2 s, the hinge turned back so that its straightest frame there lies 5 / 15 / 30 degrees beyond straight,
+as a careless IK solve or a flipped pole vector leaves it). This probe found the default blind to it (AUC
+0.50 at 30 degrees), and the range-of-motion check (``models.range_of_motion``) was built for it: its
+figures measure that check, not generalisation.
 """
 from __future__ import annotations
 
@@ -79,9 +85,25 @@ def quantised(motion, degrees: float, rng):
     return out
 
 
+def bent_backwards(motion, degrees: float, rng):
+    bone = ("rtibia", "ltibia", "rradius", "lradius")[int(rng.integers(4))]
+    rate, n = motion.frame_rate, motion.n_frames
+    length, ramp = int(round(rate)), max(1, int(round(0.2 * rate)))
+    start = int(rng.integers(0, n - length + 1))
+    k = np.arange(length)
+    envelope = np.zeros(n)
+    envelope[start:start + length] = np.clip(np.minimum(k + 1, length - k) / ramp, 0.0, 1.0)
+    out = motion.copy()
+    col = motion.dofs[bone].index("rx")  # CMU knees and elbows: flexion is a positive rx
+    angle = out.channels[bone][:, col]
+    straightest = angle[envelope >= 1].min()
+    out.channels[bone][:, col] = angle - envelope * (straightest + degrees)
+    return out
+
+
 KINDS = {"played_faster": (played_faster, (1.25, 1.5, 2.0)), "low_pass": (low_pass, (6.0, 3.0, 1.5)),
          "frames_shown_twice": (frames_shown_twice, (6, 3, 2)), "gap_filled": (gap_filled, (0.25, 0.5, 1.0)),
-         "quantised": (quantised, (0.5, 1.0, 2.0))}
+         "quantised": (quantised, (0.5, 1.0, 2.0)), "bent_backwards": (bent_backwards, (5.0, 15.0, 30.0))}
 
 
 def main(argv) -> int:

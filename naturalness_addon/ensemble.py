@@ -76,9 +76,10 @@ METHODS: dict[str, tuple[str, tuple[str, ...]]] = {
     "slds": ("slds", (fgroups.ALL,)),
     "ens-slds": ("slds", GROUPS),
     # beyond the thesis: window statistics of each joint's dynamics, of each foot's contacts, of whether a
-    # limb copies its mirror image, and whether flights fall with gravity (FlightGravity, not a Gaussian)
+    # limb copies its mirror image, whether flights fall with gravity (FlightGravity, not a Gaussian) and
+    # whether knees and elbows stay within their natural range (RangeOfMotion)
     "dynamics": ("window_gaussian", fgroups.DYNAMICS_GROUPS + fgroups.CONTACT_GROUPS + fgroups.SYMMETRY_GROUPS
-                 + (fgroups.FLIGHT_GROUP,) + fgroups.OSCILLATION_GROUPS),
+                 + (fgroups.FLIGHT_GROUP,) + fgroups.OSCILLATION_GROUPS + fgroups.RANGE_GROUPS),
     # the joints' dynamics at the capture rate, and the traces of a retiming there (clips at 120 Hz only:
     # raw mocap, pipelines)
     "dynamics120": ("window_gaussian", fgroups.FINE_GROUPS + (fgroups.RESAMPLING_GROUP,)),

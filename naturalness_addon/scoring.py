@@ -93,6 +93,28 @@ def _finite(x: float) -> float:
     return x if np.isfinite(x) else (-1e300 if x < 0 else 1e300)
 
 
+def range_notes(method: ensemble.Method, features) -> list[str]:
+    """Why a range-of-motion member fails, in the animator's terms: which hinge goes how far beyond its natural
+    range, and where (clip frame numbers; only excesses beyond the member's tolerance, which are what it scores)."""
+    notes = []
+    for member in method.members:
+        if not fgroups.is_range(member.group):
+            continue
+        model, worst, first, last = member.model, 0.0, None, None
+        for k, span in enumerate(features.spans):
+            excess = model.excess(member.inputs(features, k))
+            beyond = np.flatnonzero(excess > model.tolerance)
+            if beyond.size:
+                worst = max(worst, float(excess.max()))
+                a, b = int(span[beyond[0], 0]), int(span[beyond[-1], 1])
+                first, last = (a, b) if first is None else (min(first, a), max(last, b))
+        if first is not None:
+            notes.append(f"{member.group.split('.')[0]} goes up to {worst:.0f} degrees beyond its natural range "
+                         f"({model.low_:.0f} to {model.high_:.0f} degrees of flexion; a knee or elbow bent backwards "
+                         f"or folded too far), frames {first}-{last}")
+    return notes
+
+
 def score_motion(method: ensemble.Method | str, skeleton, motion, *, clip: str | None = None) -> ScoreResult:
     """Score ``motion`` (a ``core.amc.Motion`` on ``skeleton``) with ``method`` (a Method or its name)."""
     if isinstance(method, str):
@@ -112,6 +134,7 @@ def score_motion(method: ensemble.Method | str, skeleton, motion, *, clip: str |
         notes.append(f"foot contacts not judged: no toe comes within {dynamics.GROUND_TOLERANCE_M * 100:g} cm of the "
                      f"floor (height 0) often enough to stand on it (hanging, climbing, a platform, or a rig whose "
                      f"floor is not at 0)")
+    notes += range_notes(method, features)
     runs = holds.held_runs(motion)
     if runs:  # why a frozen joint is flagged, and where to look: an edit's hold or the capture's lost markers
         frames = np.asarray(motion.frame_numbers)

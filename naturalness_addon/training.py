@@ -222,6 +222,10 @@ def make_estimator(kind: str, n_components: int, seed: int, group: str = "", win
             from .models.flight_gravity import FlightGravity
 
             return FlightGravity(window_length=window[0], window_step=window[1])
+        if fgroups.is_range(group):  # a hinge's range is learned from the data, not its shape
+            from .models.range_of_motion import RangeOfMotion
+
+            return RangeOfMotion(window_length=window[0], window_step=window[1])
         if fgroups.is_oscillation(group):  # spectra need a few periods: 3 s about each window's centre
             return WindowGaussian(statistic="oscillation", window_length=window[0], window_step=window[1],
                                   dead_zone=oscillation.OSCILLATION_DEAD_ZONE, context=oscillation.OSCILLATION_ROWS)
@@ -532,6 +536,16 @@ def rethreshold(models_dir, data_dir, methods, *, seed: int | None = None, log=N
 
 
 # ---------------------------------------------------------------------------------------- model card
+def _range_lines(methods) -> list[str]:
+    """The hinge ranges the range-of-motion members learned (from the first method that holds them)."""
+    for m in methods:
+        found = [(x.group, x.model) for x in m.members if fgroups.is_range(x.group)]
+        if found:
+            ranges = ", ".join(f"{g.split('.')[0]} {model.low_:.1f} to {model.high_:.1f}" for g, model in found)
+            return [f"Learned hinge ranges (degrees of flexion, 0 straight; `{m.name}`): {ranges}."]
+    return []
+
+
 def model_card(models_dir) -> str:
     """MODEL_CARD.md text for the method files in ``models_dir``, from their headers alone."""
     models_dir = Path(models_dir)
@@ -568,7 +582,9 @@ def model_card(models_dir) -> str:
         label = "thesis" if size == thesis else f"{m.info.get('profile')}; thesis {thesis}"
         if kind == "window_gaussian":
             flights = any(fgroups.is_flight(x.group) for x in m.members)  # FlightGravity: a check, not a Gaussian
-            size, label = "one Gaussian each" + (", gravity for flights" if flights else ""), "ours"
+            ranges = any(fgroups.is_range(x.group) for x in m.members)  # RangeOfMotion: a learned range
+            size, label = ("one Gaussian each" + (", gravity for flights" if flights else "")
+                           + (", a range for knees and elbows" if ranges else "")), "ours"
         elif kind == "composite":
             size, label = " + ".join(m.info.get("parts", [])), "their own"
         pca = "yes" if any(x.pca is not None for x in m.members) else "no"
@@ -587,13 +603,16 @@ def model_card(models_dir) -> str:
         "a check that flights fall with gravity (a clip played faster makes jumps fall faster than 1.4 g;",
         "`models.flight_gravity`), and one per limb that fails only when two of its channels swing at unrelated",
         "frequencies, each far above its spectrum's trend, as procedural noise makes them (`features.oscillation`;",
-        "a dead zone of Mahalanobis distance 4.5);",
+        "a dead zone of Mahalanobis distance 4.5), and one per knee and elbow that fails when its hinge angle goes",
+        "more than 5 degrees beyond the range at least two training clips reach (a knee bent backwards;",
+        "`models.range_of_motion`);",
         "`hybrid` holds the members of `ens-slds` and `dynamics` (each with its own normalisation) and the retiming",
         "check of `retiming120` (below), judged only where a clip has 120 Hz rows: the default.",
         "`dynamics120` holds the same joint statistics at the capture rate (clips at 120 Hz only) and a check for",
         "the periodic trace a clip slowed by interpolation leaves there (`body.resampling120`, `features.resampling`:",
         "in-betweens carry no capture noise; a dead zone of Mahalanobis distance 4.5), and `hybrid120`",
         "the members of `hybrid` and `dynamics120`: for raw mocap and pipelines that keep the capture rate.",
+        *_range_lines(methods),
         "Beyond a dead zone a window scores the Gaussian's log density relative to the zone's edge.",
         "A left and a right dynamics member are one Gaussian fitted on both sides' windows (the statistics are",
         "mirror-invariant), and a joint resting exactly at its zero pose (a knee clamped straight) is at its stop,",

@@ -40,3 +40,14 @@ def test_the_probes_defects_change_what_they_claim_and_nothing_else(cmu_dir):
     second = np.diff(filled.channels[bone][rows[0]:rows[-1] + 1], n=2, axis=0)
     np.testing.assert_allclose(second, 0.0, atol=1e-6)  # a straight line through the gap
     assert qf.clip_features(skeleton, filled, np.tile([1.0, 0, 0, 0], (18, 1))).n_rows > 0
+
+
+def test_bent_backwards_turns_one_hinge_past_straight_by_the_severity(cmu_dir):
+    _, motion = load_trial("02_01")
+    bent = uk.bent_backwards(motion, 15.0, np.random.default_rng(3))
+    changed = [b for b in motion.channels if not np.array_equal(bent.channels[b], motion.channels[b])]
+    assert len(changed) == 1 and changed[0] in ("rtibia", "ltibia", "rradius", "lradius")
+    angle = bent.channel(changed[0], "rx")
+    assert abs(angle.min() + 15.0) < 1e-9  # the straightest frame, 15 degrees past straight
+    rows = np.flatnonzero(angle != motion.channel(changed[0], "rx"))
+    assert rows[-1] - rows[0] + 1 <= motion.frame_rate  # one second

@@ -43,7 +43,8 @@ def test_round_trip_is_exact(fitted):
 
 
 def test_kinds_are_registered():
-    assert sorted(MODEL_KINDS) == ["flight_gravity", "hmm", "mog", "naive_bayes", "slds", "window_gaussian"]
+    assert sorted(MODEL_KINDS) == ["flight_gravity", "hmm", "mog", "naive_bayes", "range_of_motion", "slds",
+                                 "window_gaussian"]
 
 
 def _broken(arrays, name, value):

@@ -15,7 +15,9 @@ groups ``"left_foot.contact"``/``"right_foot.contact"``, whose columns index the
 ``"<joint>.symmetry"`` (``humerus.symmetry``: ``rhumerus`` and ``lhumerus``), the orientation quaternions of a
 joint and its mirror image, right then left, judged by whether one copies the other; and ``"body.flight"``,
 the heights of the centre of mass and of the lowest foot point in columns 4-5 of the contact rows, judged by
-whether flights fall with gravity (``features.ballistics``); and ``"body.resampling120"``, every joint's 16
+whether flights fall with gravity (``features.ballistics``); and ``"<joint>.range"`` (knees and elbows), the
+joint's orientation quaternion, judged by whether its hinge angle stays within the natural range
+(``models.range_of_motion``); and ``"body.resampling120"``, every joint's 16
 capture-rate columns at once, judged by whether the whole body's acceleration floor carries the periodic
 traces of a retiming (``features.resampling``; clips at 120 Hz only).
 """
@@ -73,6 +75,12 @@ OSCILLATION_SUFFIX = ".oscillation"
 OSCILLATION_GROUPS: tuple[str, ...] = tuple(limb + OSCILLATION_SUFFIX for limb in LIMBS)
 COLUMNS.update({limb + OSCILLATION_SUFFIX: tuple(c for j in joints for c in joint_columns(j, velocity=False))
                 for limb, joints in LIMBS.items()})
+#: Range-of-motion groups (``models.range_of_motion``): a hinge joint's orientation quaternion, judged by
+#: whether its angle stays within the range natural motion reaches (knees and elbows).
+RANGE_SUFFIX = ".range"
+RANGE_JOINTS = ("rradius", "lradius", "rtibia", "ltibia")
+RANGE_GROUPS: tuple[str, ...] = tuple(joint + RANGE_SUFFIX for joint in RANGE_JOINTS)
+COLUMNS.update({joint + RANGE_SUFFIX: joint_columns(joint, velocity=False) for joint in RANGE_JOINTS})
 #: The gravity check's group: columns of the contact rows (``features.ballistics.ground_rows`` after the toes').
 FLIGHT_GROUP = "body.flight"
 FLIGHT_COLUMNS = (4, 5)
@@ -90,6 +98,8 @@ def _bones() -> dict[str, tuple[str, ...]]:
     for joint in JOINTS:
         bones[joint + DYNAMICS_SUFFIX] = (joint,)
         bones[joint + FINE_SUFFIX] = (joint,)
+    for joint in RANGE_JOINTS:
+        bones[joint + RANGE_SUFFIX] = (joint,)
     for group, limb in CONTACT_LIMBS.items():
         bones[group] = tuple(LIMBS[limb])
     bones.update(SYMMETRY_PAIRS)  # either side may be the copy: both are named
@@ -108,7 +118,7 @@ def group_level(group: str) -> int:
     """0 for a joint or the root (or a joint's dynamics, or a pair of mirror joints), 1 for a limb (or a foot's
     contacts), 2 for the full body (or all 151 features, or the flights' gravity)."""
     if group in JOINTS or group == "root" or group in DYNAMICS_GROUPS or group in FINE_GROUPS \
-            or group in SYMMETRY_PAIRS:
+            or group in SYMMETRY_PAIRS or group in RANGE_GROUPS:
         return 0
     if group in LIMBS or group in CONTACT_COLUMNS or group in OSCILLATION_GROUPS:
         return 1
@@ -142,6 +152,10 @@ def is_flight(group: str) -> bool:
 def row_columns(group: str) -> tuple[int, ...]:
     """The contact-row columns (``ClipFeatures.contacts``) a foot contact or the flight group reads."""
     return FLIGHT_COLUMNS if group == FLIGHT_GROUP else CONTACT_COLUMNS[group]
+
+
+def is_range(group: str) -> bool:
+    return group in RANGE_GROUPS
 
 
 def is_symmetry(group: str) -> bool:

@@ -25,13 +25,15 @@ from .forward import frame_log_likelihood_many, score_windows_many
 from .hmm import GaussianHMM
 from .mixture import MixtureOfGaussians
 from .naive_bayes import NaiveBayes
+from .range_of_motion import RangeOfMotion
 from .serialization import SCHEMA_VERSION, ModelFormatError, read_kind
 from .slds import SLDS
 from .window_gaussian import WindowGaussian
 
 #: kind -> estimator class.
 MODEL_KINDS: dict[str, type[SequenceModel]] = {
-    cls.KIND: cls for cls in (NaiveBayes, MixtureOfGaussians, GaussianHMM, SLDS, WindowGaussian, FlightGravity)
+    cls.KIND: cls for cls in (NaiveBayes, MixtureOfGaussians, GaussianHMM, SLDS, WindowGaussian, FlightGravity,
+                RangeOfMotion)
 }
 
 
@@ -44,5 +46,5 @@ def load_model(arrays: Mapping[str, np.ndarray]) -> SequenceModel:
 
 
 __all__ = ["MODEL_KINDS", "SCHEMA_VERSION", "FlightGravity", "GaussianHMM", "MixtureOfGaussians", "ModelFormatError",
-           "ModelInputError", "NaiveBayes", "NotFittedModelError", "SLDS", "SequenceModel", "WindowGaussian", "frame_log_likelihood_many",
+           "ModelInputError", "NaiveBayes", "NotFittedModelError", "RangeOfMotion", "SLDS", "SequenceModel", "WindowGaussian", "frame_log_likelihood_many",
            "load_model", "score_windows_many"]

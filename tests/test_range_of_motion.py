@@ -1,0 +1,140 @@
+"""The range-of-motion check of knees and elbows (``models.range_of_motion``): the range two training
+sequences reach, a window's excess beyond it, the file format, and the shipped models on a real walk with a
+knee bent backwards."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from bench.unseen_kinds import bent_backwards
+from naturalness_addon import ensemble, scoring, training
+from naturalness_addon.features import groups as fgroups
+from naturalness_addon.models import ModelFormatError, ModelInputError, RangeOfMotion, load_model
+from naturalness_addon.models.range_of_motion import hinge_angles
+
+from .conftest import load_trial, saved_arrays
+
+
+def _hinge(degrees, axis=(1.0, 0.0, 0.0)):
+    """Quaternions (T, 4) of rotations by ``degrees`` about ``axis``."""
+    half = np.radians(np.asarray(degrees, dtype=np.float64)) / 2
+    return np.column_stack([np.cos(half), np.sin(half)[:, None] * np.asarray(axis)[None]])
+
+
+def _bends(n=5, rows=300):
+    """Sequences of a knee swinging between 0 and 110 degrees (clamped at straight, as CMU's knees are)."""
+    t = np.linspace(0.0, 20.0, rows)
+    return [_hinge(np.clip(45.0 + 65.0 * np.sin(t + k), 0.0, None)) for k in range(n)]
+
+
+def test_the_range_is_what_two_sequences_reach_and_one_glitch_does_not_widen_it():
+    sequences = _bends()
+    glitchy = _hinge(np.r_[np.full(100, 30.0), np.full(40, -25.0), np.full(100, 30.0)])  # one clip, long
+    model = RangeOfMotion().fit(sequences + [glitchy])
+    np.testing.assert_allclose(model.axis_, [1.0, 0.0, 0.0], atol=1e-9)
+    assert model.low_ == pytest.approx(0.0, abs=1e-6) and model.high_ == pytest.approx(110.0, abs=0.1)
+    twice = RangeOfMotion().fit(sequences + [glitchy, glitchy])  # two sequences reach -25: natural
+    assert twice.low_ == pytest.approx(-25.0, abs=1e-6)
+    np.testing.assert_array_equal(model.score_windows(sequences[0], 60, 15), 0.0)
+
+
+def test_a_window_scores_its_worst_excess_beyond_the_tolerance_and_a_one_row_pop_is_not_a_reach():
+    model = RangeOfMotion().fit(_bends())
+    angles = np.full(180, 40.0)
+    angles[60:90] = -20.0  # bent 20 degrees backwards for a second
+    scores = model.score_windows(_hinge(angles), 60, 60)
+    expected = -0.5 * ((20.0 - model.tolerance) / model.scale) ** 2
+    assert scores[0] == 0.0 and scores[1] == pytest.approx(expected) and scores[2] == 0.0
+    assert expected < -15
+    slight = angles.copy()
+    slight[60:90] = -model.tolerance + 0.5  # within the tolerance of straight
+    np.testing.assert_array_equal(model.score_windows(_hinge(slight), 60, 60), 0.0)
+    pop = np.full(180, 40.0)
+    pop[100] = -60.0  # one row: the median filter removes it
+    np.testing.assert_array_equal(model.score_windows(_hinge(pop), 60, 60), 0.0)
+    assert model.min_spread == 1.0
+
+
+def test_the_hinge_axis_is_found_and_signed_so_that_flexion_is_positive():
+    axis = np.array([0.0, -0.6, 0.8])
+    model = RangeOfMotion().fit([_hinge(np.linspace(0.0, 90.0, 200), axis) for _ in range(3)])
+    np.testing.assert_allclose(model.axis_, axis, atol=1e-9)
+    reversed_axis = RangeOfMotion().fit([_hinge(np.linspace(0.0, 90.0, 200), -axis) for _ in range(3)])
+    np.testing.assert_allclose(reversed_axis.axis_, -axis, atol=1e-9)
+    np.testing.assert_allclose(hinge_angles(_hinge([30.0, -10.0], axis), axis), [30.0, -10.0], atol=1e-9)
+    # a rotation off the axis is not judged: the angle about the axis is what counts
+    off = _hinge([40.0], (0.0, 1.0, 0.0))
+    assert hinge_angles(off, np.array([1.0, 0.0, 0.0]))[0] == pytest.approx(0.0, abs=1e-9)
+
+
+def test_the_check_round_trips_and_refuses_junk():
+    model = RangeOfMotion().fit(_bends())
+    arrays = saved_arrays(model)
+    again = load_model(arrays)
+    bent = _hinge(np.r_[np.full(60, 20.0), np.full(60, -30.0)])
+    np.testing.assert_array_equal(again.score_windows(bent, 60, 15), model.score_windows(bent, 60, 15))
+    assert (again.low_, again.high_, again.n_sequences_) == (model.low_, model.high_, 5)
+    with pytest.raises(ModelFormatError, match="unit vector"):
+        load_model(dict(arrays, axis=np.array([2.0, 0.0, 0.0])))
+    with pytest.raises(ModelFormatError, match="'low' <= 'high'"):
+        load_model(dict(arrays, low=np.array(120.0)))
+    with pytest.raises(ModelFormatError, match="support"):
+        load_model({k: v for k, v in arrays.items() if k != "support"})
+    with pytest.raises(ModelInputError, match="4 columns"):
+        RangeOfMotion().fit([np.zeros((60, 3))] * 2)
+    with pytest.raises(ModelInputError, match="at least 2 training sequences"):
+        RangeOfMotion().fit(_bends(n=1))
+    with pytest.raises(ModelInputError, match="tolerance >= 0 and a scale > 0"):
+        RangeOfMotion(scale=0.0).fit(_bends())
+    with pytest.raises(ModelInputError, match="windows of 60 rows inside 30 rows"):
+        model.window_log_density(_bends(rows=30)[0], [0], 60)
+
+
+def test_the_range_groups_read_a_hinges_quaternion_and_name_it():
+    assert fgroups.RANGE_GROUPS == ("rradius.range", "lradius.range", "rtibia.range", "ltibia.range")
+    assert fgroups.width("rtibia.range") == 4 and fgroups.BONES["rtibia.range"] == ("rtibia",)
+    assert fgroups.group_level("ltibia.range") == 0 and fgroups.mirror_group("ltibia.range") == "rtibia.range"
+    assert set(fgroups.RANGE_GROUPS) <= set(ensemble.METHODS["dynamics"][1])
+    assert isinstance(training.make_estimator("window_gaussian", 1, 0, "rtibia.range"), RangeOfMotion)
+
+
+def test_shipped_dynamics_pass_a_real_walk_and_flag_its_knee_bent_backwards(cmu_dir):
+    skeleton, motion = load_trial("02_01")  # a walk of a test subject
+    method = scoring.load_method("dynamics")
+    groups = [m.group for m in method.members]
+    assert set(fgroups.RANGE_GROUPS) <= set(groups)
+    natural = scoring.score_motion(method, skeleton, motion)
+    assert all(natural.models[g] == pytest.approx(0.0, abs=1e-9) for g in fgroups.RANGE_GROUPS), natural.models
+    rng = np.random.default_rng(0)
+    while True:  # a knee, not an elbow
+        bent = bent_backwards(motion, 25.0, rng)
+        changed = [b for b in ("rtibia", "ltibia") if not np.array_equal(bent.channels[b], motion.channels[b])]
+        if changed:
+            break
+    result = scoring.score_motion(method, skeleton, bent)
+    group = changed[0] + ".range"
+    assert result.models[group] < method.threshold and not result.natural
+    assert min(result.models, key=result.models.get) == group
+    assert result.flagged_bones[0]["bone"] == changed[0]
+    rows = np.flatnonzero(bent.channels[changed[0]][:, 0] != motion.channels[changed[0]][:, 0])
+    first, last = motion.frame_numbers[rows[0]], motion.frame_numbers[rows[-1]]
+    assert any(w["start"] <= last and w["end"] >= first and changed[0] in w["bones"] for w in result.windows)
+
+
+def test_the_verdict_says_which_hinge_went_how_far_and_where(cmu_dir):
+    skeleton, motion = load_trial("02_01")
+    method = scoring.load_method("hybrid")
+    assert not [n for n in scoring.score_motion(method, skeleton, motion).notes if "natural range" in n]
+    bent = motion.copy()
+    col = motion.dofs["ltibia"].index("rx")
+    rows = np.arange(120, 240)
+    bent.channels["ltibia"][rows, col] = -30.0  # a second bent 30 degrees backwards
+    result = scoring.score_motion(method, skeleton, bent)
+    note, = [n for n in result.notes if "natural range" in n]
+    assert note.startswith("ltibia goes up to ") and "degrees beyond its natural range" in note
+    worst = float(note.split("up to ")[1].split(" ")[0])
+    assert abs(worst - (30.0 + method.members[[m.group for m in method.members].index("ltibia.range")].model.low_)) <= 1
+    first, last = map(int, note.rsplit("frames ", 1)[1].split("-"))
+    frames = motion.frame_numbers[rows]
+    assert frames[0] - 4 <= first <= frames[0] + 8 and frames[-1] - 8 <= last <= frames[-1] + 4
+    assert not result.natural
