@@ -9,7 +9,9 @@ test subjects' clips, generated into ``--suite`` first if missing); the AUC of e
 suite's natural clips, scored in the same run. The kinds: played faster (cubic splines, 1.25 / 1.5 / 2
 times), low-pass filtered capture (2nd-order Butterworth on every rotation channel at 6 / 3 / 1.5 Hz), dropped
 frames shown twice (every 6th / 3rd / 2nd 30 Hz frame repeats the one before), an occlusion gap filled
-linearly on one limb (0.25 / 0.5 / 1 s), and channels quantised to 0.5 / 1 / 2 degrees.
+linearly on one limb (0.25 / 0.5 / 1 s), channels quantised to 0.5 / 1 / 2 degrees, and the whole body
+lowered through the floor (``sunk``) or raised off it (``floating``) by 5 / 10 / 20 cm for a second, ramped
+over 0.2 s (a body offset edited by hand, a bad retarget).
 
 One kind is no longer unseen: a knee or elbow bent backwards (``bent_backwards``: for 1 s, ramped over
 0.2 s, the hinge turned back so that its straightest frame there lies 5 / 15 / 30 degrees beyond straight,
@@ -29,6 +31,7 @@ import numpy as np
 REPO = Path(__file__).resolve().parents[1]
 DEFAULT_SUITE = Path("/tmp/acc_suite")
 DEFAULT_METHODS = ("ens-hmm", "hybrid", "hybrid120")
+CMU_UNITS_PER_METRE = 0.45 / 0.0254  # the CMU ASF's "length 0.45": a unit is 1/0.45 inch
 
 
 def played_faster(motion, factor: float, rng):
@@ -85,14 +88,20 @@ def quantised(motion, degrees: float, rng):
     return out
 
 
-def bent_backwards(motion, degrees: float, rng):
-    bone = ("rtibia", "ltibia", "rradius", "lradius")[int(rng.integers(4))]
+def _one_second(motion, rng) -> np.ndarray:
+    """(n,) a weight of 1 over a random second of the clip, ramped over 0.2 s at both ends, 0 elsewhere."""
     rate, n = motion.frame_rate, motion.n_frames
     length, ramp = int(round(rate)), max(1, int(round(0.2 * rate)))
     start = int(rng.integers(0, n - length + 1))
     k = np.arange(length)
     envelope = np.zeros(n)
     envelope[start:start + length] = np.clip(np.minimum(k + 1, length - k) / ramp, 0.0, 1.0)
+    return envelope
+
+
+def bent_backwards(motion, degrees: float, rng):
+    bone = ("rtibia", "ltibia", "rradius", "lradius")[int(rng.integers(4))]
+    envelope = _one_second(motion, rng)
     out = motion.copy()
     col = motion.dofs[bone].index("rx")  # CMU knees and elbows: flexion is a positive rx
     angle = out.channels[bone][:, col]
@@ -101,9 +110,25 @@ def bent_backwards(motion, degrees: float, rng):
     return out
 
 
+def _root_raised(motion, metres: float, rng):
+    out = motion.copy()
+    col = motion.dofs["root"].index("ty")  # CMU: y is up, in the ASF's length units (1/0.45 inch)
+    out.channels["root"][:, col] += _one_second(motion, rng) * metres * CMU_UNITS_PER_METRE
+    return out
+
+
+def sunk(motion, cm: float, rng):
+    return _root_raised(motion, -cm / 100.0, rng)
+
+
+def floating(motion, cm: float, rng):
+    return _root_raised(motion, cm / 100.0, rng)
+
+
 KINDS = {"played_faster": (played_faster, (1.25, 1.5, 2.0)), "low_pass": (low_pass, (6.0, 3.0, 1.5)),
          "frames_shown_twice": (frames_shown_twice, (6, 3, 2)), "gap_filled": (gap_filled, (0.25, 0.5, 1.0)),
-         "quantised": (quantised, (0.5, 1.0, 2.0)), "bent_backwards": (bent_backwards, (5.0, 15.0, 30.0))}
+         "quantised": (quantised, (0.5, 1.0, 2.0)), "bent_backwards": (bent_backwards, (5.0, 15.0, 30.0)),
+         "sunk": (sunk, (5.0, 10.0, 20.0)), "floating": (floating, (5.0, 10.0, 20.0))}
 
 
 def main(argv) -> int:

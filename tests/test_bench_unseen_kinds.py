@@ -51,3 +51,17 @@ def test_bent_backwards_turns_one_hinge_past_straight_by_the_severity(cmu_dir):
     assert abs(angle.min() + 15.0) < 1e-9  # the straightest frame, 15 degrees past straight
     rows = np.flatnonzero(angle != motion.channel(changed[0], "rx"))
     assert rows[-1] - rows[0] + 1 <= motion.frame_rate  # one second
+
+
+def test_sunk_and_floating_move_only_the_roots_height_for_a_second(cmu_dir):
+    skeleton, motion = load_trial("02_01")
+    for make, sign in ((uk.sunk, -1.0), (uk.floating, 1.0)):
+        moved = make(motion, 10.0, np.random.default_rng(2))
+        changed = [b for b in motion.channels if not np.array_equal(moved.channels[b], motion.channels[b])]
+        assert changed == ["root"]
+        delta = (moved.channels["root"] - motion.channels["root"]) * skeleton.units.to_metres
+        col = motion.dofs["root"].index("ty")
+        assert np.allclose(np.delete(delta, col, axis=1), 0.0)
+        extreme = delta[:, col].max() if sign > 0 else delta[:, col].min()
+        assert abs(extreme - sign * 0.10) < 1e-9  # 10 cm, in the ASF's units
+        assert np.count_nonzero(delta[:, col]) <= motion.frame_rate

@@ -38,7 +38,7 @@ def hinge_angles(quaternions: np.ndarray, axis: np.ndarray) -> np.ndarray:
     """(T,) degrees: the twist of unit quaternions (T, 4), w first, about the unit ``axis``, in (-180, 180]."""
     q = np.asarray(quaternions, dtype=np.float64)
     along = q[:, 1:4] @ np.asarray(axis, dtype=np.float64)
-    return np.degrees(2.0 * np.arctan2(along, q[:, 0]) + 0.0) if len(q) else np.zeros(0)
+    return np.degrees(2.0 * np.arctan2(along, q[:, 0]))
 
 
 def _wrapped(degrees: np.ndarray) -> np.ndarray:
@@ -94,7 +94,7 @@ class RangeOfMotion(WindowStatisticModel):
             raise ModelInputError(f"RangeOfMotion: expected at least {self.support} training sequences (a limit "
                                   f"must be reached in {self.support}), found {len(sequences)}")
         self.axis_ = hinge_axis(sequences)
-        angles = [_filtered(self._angles(x)) for x in sequences]
+        angles = [_filtered(self._angles(x, centre=0.0)) for x in sequences]
         lows = np.sort([a.min() for a in angles])
         highs = np.sort([a.max() for a in angles])[::-1]
         self.low_, self.high_ = float(lows[self.support - 1]), float(highs[self.support - 1])
@@ -102,9 +102,9 @@ class RangeOfMotion(WindowStatisticModel):
         self.n_features_ = sequences[0].shape[1]
         return self
 
-    def _angles(self, X) -> np.ndarray:
+    def _angles(self, X, centre: float | None = None) -> np.ndarray:
         # wrapped about the range's centre, so that a knee folded past 180 is not read as bent backwards
-        centre = 0.5 * (getattr(self, "low_", 0.0) + getattr(self, "high_", 0.0))
+        centre = 0.5 * (self.low_ + self.high_) if centre is None else centre
         return centre + _wrapped(hinge_angles(np.asarray(X)[:, :4], self.axis_) - centre)
 
     # ----------------------------------------------------------------------------------------- scoring
