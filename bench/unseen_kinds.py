@@ -9,7 +9,8 @@ test subjects' clips, generated into ``--suite`` first if missing); the AUC of e
 suite's natural clips, scored in the same run. The kinds: played faster (cubic splines, 1.25 / 1.5 / 2
 times), low-pass filtered capture (2nd-order Butterworth on every rotation channel at 6 / 3 / 1.5 Hz), dropped
 frames shown twice (every 6th / 3rd / 2nd 30 Hz frame repeats the one before), an occlusion gap filled
-linearly on one limb (0.25 / 0.5 / 1 s), channels quantised to 0.5 / 1 / 2 degrees, and the whole body
+linearly on one limb (0.25 / 0.5 / 1 s), channels quantised to 0.5 / 1 / 2 degrees, a shoulder, hip or
+ankle turned 30 / 60 / 90 degrees further about its sideways axis (CMU's rz) for a second, and the whole body
 lowered through the floor (``sunk``) or raised off it (``floating``) by 5 / 10 / 20 cm for a second, ramped
 over 0.2 s (a body offset edited by hand, a bad retarget).
 
@@ -110,6 +111,15 @@ def bent_backwards(motion, degrees: float, rng):
     return out
 
 
+def limb_turned(motion, degrees: float, rng):
+    bone = ("rhumerus", "lhumerus", "rfemur", "lfemur", "rfoot", "lfoot")[int(rng.integers(6))]
+    sign = (-1.0, 1.0)[int(rng.integers(2))]
+    out = motion.copy()
+    col = motion.dofs[bone].index("rz")  # CMU: a shoulder's, hip's or ankle's sideways axis
+    out.channels[bone][:, col] += sign * degrees * _one_second(motion, rng)
+    return out
+
+
 def _root_raised(motion, metres: float, rng):
     out = motion.copy()
     col = motion.dofs["root"].index("ty")  # CMU: y is up, in the ASF's length units (1/0.45 inch)
@@ -128,7 +138,8 @@ def floating(motion, cm: float, rng):
 KINDS = {"played_faster": (played_faster, (1.25, 1.5, 2.0)), "low_pass": (low_pass, (6.0, 3.0, 1.5)),
          "frames_shown_twice": (frames_shown_twice, (6, 3, 2)), "gap_filled": (gap_filled, (0.25, 0.5, 1.0)),
          "quantised": (quantised, (0.5, 1.0, 2.0)), "bent_backwards": (bent_backwards, (5.0, 15.0, 30.0)),
-         "sunk": (sunk, (5.0, 10.0, 20.0)), "floating": (floating, (5.0, 10.0, 20.0))}
+         "limb_turned": (limb_turned, (30.0, 60.0, 90.0)), "sunk": (sunk, (5.0, 10.0, 20.0)),
+         "floating": (floating, (5.0, 10.0, 20.0))}
 
 
 def main(argv) -> int:

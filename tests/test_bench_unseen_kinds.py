@@ -65,3 +65,14 @@ def test_sunk_and_floating_move_only_the_roots_height_for_a_second(cmu_dir):
         extreme = delta[:, col].max() if sign > 0 else delta[:, col].min()
         assert abs(extreme - sign * 0.10) < 1e-9  # 10 cm, in the ASF's units
         assert np.count_nonzero(delta[:, col]) <= motion.frame_rate
+
+
+def test_limb_turned_adds_the_severity_to_one_sideways_channel_for_a_second(cmu_dir):
+    _, motion = load_trial("02_01")
+    turned = uk.limb_turned(motion, 60.0, np.random.default_rng(4))
+    changed = [b for b in motion.channels if not np.array_equal(turned.channels[b], motion.channels[b])]
+    assert len(changed) == 1 and changed[0] in ("rhumerus", "lhumerus", "rfemur", "lfemur", "rfoot", "lfoot")
+    delta = turned.channels[changed[0]] - motion.channels[changed[0]]
+    col = motion.dofs[changed[0]].index("rz")
+    assert np.allclose(np.delete(delta, col, axis=1), 0.0)
+    assert abs(np.abs(delta[:, col]).max() - 60.0) < 1e-9 and np.count_nonzero(delta[:, col]) <= motion.frame_rate
