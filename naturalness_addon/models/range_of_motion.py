@@ -11,13 +11,14 @@ data's median flexion is positive), and the range is ``[lo, hi]``, where ``lo`` 
 lowest of the training sequences' smallest angles and ``hi`` the ``support``-th highest of their largest
 (each sequence's angles first median-filtered over 3 rows): a limit counts only when at least two
 sequences reach it for at least two rows, so that one clip's capture glitch does not widen it (one
-training clip, 60_08, holds a knee 12 degrees backwards for 54 rows; the others stay within 1.2 degrees).
+training clip, 60_08, holds a knee 12 degrees backwards for 54 rows; every other row of every knee and
+elbow lies within 3 degrees of straight).
 Rotations off the hinge axis are not judged: the CMU knees and elbows have none, and a rig whose knee
 turns a little about the shin is not unnatural for it.
 
 A window's statistic is the largest excess of its (filtered) angles beyond the range; its score is
 ``-0.5 * (max(excess - tolerance, 0) / scale) ** 2``: 0 within ``tolerance`` (5 degrees) of the range,
-about -6 at 15 degrees backwards (the default's threshold is about -5.6), -32 at 25. Natural windows all
+about -6 at 15 degrees backwards (the shipped default's threshold is -5.8), about -28 at 25. Natural windows all
 score 0, so ``min_spread`` tells the ensemble to measure failures in the score's own units.
 """
 from __future__ import annotations
