@@ -248,3 +248,18 @@ def test_a_rotated_offset_root_and_radians_give_the_same_joints():
                             bone_order=list(radians.channels))
     for bone, values in radians.channels.items():
         np.testing.assert_allclose(back.channels[bone], values, atol=1e-9, err_msg=bone)
+
+
+def test_hinge_bend_is_the_signed_angle_about_the_axis_a_positive_turn_increases():
+    from naturalness_addon.core.armature import hinge_bend
+    from naturalness_addon.core.rotations import euler_to_matrix
+
+    down = np.array([0.0, -1.0, 0.0])
+    assert hinge_bend(down, down, [1.0, 0.0, 0.0]) == pytest.approx(0.0)
+    turned = euler_to_matrix(np.radians([[20.0, 0.0, 0.0]]), "XYZ")[0] @ down  # +20 degrees about x
+    assert hinge_bend(down, turned, [1.0, 0.0, 0.0]) == pytest.approx(20.0)
+    assert hinge_bend(down, turned, [-1.0, 0.0, 0.0]) == pytest.approx(-20.0)
+    # a component along the axis does not count
+    assert hinge_bend(down, turned + [0.3, 0.0, 0.0], [1.0, 0.0, 0.0]) == pytest.approx(20.0)
+    with pytest.raises(A.ArmatureError, match="off the hinge axis"):
+        hinge_bend([1.0, 0.0, 0.0], down, [1.0, 0.0, 0.0])

@@ -544,3 +544,20 @@ def pose_heads(rest: RestPose, pose: BlenderPose) -> tuple[dict[str, np.ndarray]
             heads[name] = heads[bone.parent] + np.einsum("fij,j->fi", to_parent, offset) \
                 + np.einsum("fij,fj->fi", to_parent @ bone.matrix, loc)
     return heads, frames
+
+
+#: CMU's hinges (one rx dof) and the bones they hang from: the joints whose rest bend a mapped rig may differ in.
+HINGE_PARENTS = {"rtibia": "rfemur", "ltibia": "lfemur", "rradius": "rhumerus", "lradius": "lhumerus"}
+
+
+def hinge_bend(parent_direction, child_direction, axis) -> float:
+    """Degrees: the signed angle from the parent bone's direction to the child's about the hinge ``axis``
+    (right-handed; both directions taken in the plane perpendicular to it), as a positive rotation of the
+    child about ``axis`` would increase it."""
+    a = np.asarray(axis, dtype=np.float64)
+    a = a / np.linalg.norm(a)
+    p, c = (np.asarray(v, dtype=np.float64) for v in (parent_direction, child_direction))
+    p, c = p - (p @ a) * a, c - (c @ a) * a
+    if np.linalg.norm(p) < 1e-12 or np.linalg.norm(c) < 1e-12:
+        raise ArmatureError("expected bone directions off the hinge axis, found one along it")
+    return float(np.degrees(np.arctan2(np.cross(p, c) @ a, p @ c)))

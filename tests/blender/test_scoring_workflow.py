@@ -563,3 +563,46 @@ def test_a_held_joint_is_noted_in_the_result_the_panel_and_the_report(models):
     scoring_ops.clear_action(context, obj, obj.animation_data.action)
     assert results.notes(stored) == []
     fresh()
+
+
+def _knee_angle(copy) -> float:
+    """Degrees between the posed left thigh and shin (a CMU knee is a pure hinge: its flexion)."""
+    thigh, shin = copy.pose.bones["LeftUpLeg"], copy.pose.bones["LeftLeg"]
+    t, s = np.array(thigh.tail - thigh.head), np.array(shin.tail - shin.head)
+    return math.degrees(math.acos(float(np.clip(t @ s / np.linalg.norm(t) / np.linalg.norm(s), -1.0, 1.0))))
+
+
+def test_a_rig_whose_knee_is_bent_at_rest_reads_its_knee_as_posed(scored):
+    """A rig bent at the knee at rest (as IK-ready rigs are) poses relative to that bend: the mapped knee
+    angle is the thigh-to-shin angle Blender poses, not 12 degrees short of it (a straight knee would
+    otherwise read as bent backwards, and the range check would flag it)."""
+    from mathutils import Matrix
+
+    context, obj = scored
+    copy = _foreign_copy(context, obj)
+    frames = (1, 400, 800, 1200)
+    original = action_source.action_source(copy).motion.channel("ltibia", "rx").copy()
+    # the knee's hinge axis at rest: the thigh-shin plane's normal where the knee is bent, taken back
+    # through the thigh's posed rotation (the hinge turns with the thigh)
+    context.scene.frame_set(1200)
+    thigh, shin = copy.pose.bones["LeftUpLeg"], copy.pose.bones["LeftLeg"]
+    normal = np.cross(np.array(thigh.tail - thigh.head), np.array(shin.tail - shin.head))
+    turned = np.array(thigh.matrix)[:3, :3] @ np.linalg.inv(np.array(thigh.bone.matrix_local)[:3, :3])
+    axis = turned.T @ (normal / np.linalg.norm(normal))  # flexion is positive about it
+    context.view_layer.objects.active = copy
+    bpy.ops.object.mode_set(mode="EDIT")
+    knee = copy.data.edit_bones["LeftLeg"]
+    pivot = Matrix.Translation(knee.head)
+    bend = pivot @ Matrix.Rotation(math.radians(12.0), 4, Vector(axis)) @ pivot.inverted()
+    for bone in [knee] + list(knee.children_recursive):
+        bone.transform(bend)
+    bpy.ops.object.mode_set(mode="OBJECT")
+    source = action_source.action_source(copy)
+    assert "rest pose bends LeftLeg +12 degrees from CMU's straight limbs: added to those hinges' angles" in \
+        source.notes, source.notes
+    mapped = source.motion.channel("ltibia", "rx")
+    for f in frames:
+        context.scene.frame_set(f)
+        k = int(np.flatnonzero(source.motion.frame_numbers == f)[0])
+        assert mapped[k] == pytest.approx(_knee_angle(copy), abs=0.5)  # what Blender shows
+        assert mapped[k] == pytest.approx(original[k] + 12.0, abs=0.5)  # the same keys, 12 degrees more bent
