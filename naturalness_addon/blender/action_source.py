@@ -22,7 +22,7 @@ import numpy as np
 from ..core import armature as arm
 from ..core.amc import Motion
 from ..core.asf import Bone, Skeleton
-from ..core.cmu import JOINTS
+from ..core.cmu import HINGE_PARENTS, JOINTS
 from ..core.errors import NaturalnessError
 from ..core.rotations import euler_to_matrix, euler_to_quat
 
@@ -233,7 +233,7 @@ def _add_rest_bends(motion, template, data_bones, names, frame, *, tolerance: fl
     elbows are straight at rest: without the bend a straight knee reads as bent backwards. Adds each mapped
     hinge's rest bend, measured about CMU's hinge axis, to its rx channel; returns the bends added (degrees)."""
     added = {}
-    for hinge, parent in arm.HINGE_PARENTS.items():
+    for hinge, parent in HINGE_PARENTS.items():
         if hinge not in names or parent not in names or "rx" not in template.bones[hinge].dofs:
             continue
         bone = template.bones[hinge]

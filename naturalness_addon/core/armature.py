@@ -546,10 +546,6 @@ def pose_heads(rest: RestPose, pose: BlenderPose) -> tuple[dict[str, np.ndarray]
     return heads, frames
 
 
-#: CMU's hinges (one rx dof) and the bones they hang from: the joints whose rest bend a mapped rig may differ in.
-HINGE_PARENTS = {"rtibia": "rfemur", "ltibia": "lfemur", "rradius": "rhumerus", "lradius": "lhumerus"}
-
-
 def hinge_bend(parent_direction, child_direction, axis) -> float:
     """Degrees: the signed angle from the parent bone's direction to the child's about the hinge ``axis``
     (right-handed; both directions taken in the plane perpendicular to it), as a positive rotation of the

@@ -20,6 +20,8 @@ LIMBS: dict[str, tuple[str, ...]] = {
 
 #: The 26 feature groups: 18 joints, the root, 6 limbs and the full-body pose.
 GROUPS: tuple[str, ...] = JOINTS + ("root",) + tuple(LIMBS) + ("full_body",)
+#: CMU's hinges (one rx dof: elbows and knees) and the bones they hang from.
+HINGE_PARENTS: dict[str, str] = {"rradius": "rhumerus", "lradius": "lhumerus", "rtibia": "rfemur", "ltibia": "lfemur"}
 
 #: Table 4.1: (id, joint group, thesis joint name, CMU bone, dof), in pose-vector order. The thesis's
 #: "forearm" is CMU's ``wrist`` (its only dof is the twist ry) and its "wrist" is CMU's ``hand`` rx.

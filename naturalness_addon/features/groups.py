@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..core.cmu import GROUPS, JOINTS, LIMBS
+from ..core.cmu import GROUPS, HINGE_PARENTS, JOINTS, LIMBS
 from ..core.errors import NaturalnessError
 
 N_FEATURES = 151
@@ -78,7 +78,7 @@ COLUMNS.update({limb + OSCILLATION_SUFFIX: tuple(c for j in joints for c in join
 #: Range-of-motion groups (``models.range_of_motion``): a hinge joint's orientation quaternion, judged by
 #: whether its angle stays within the range natural motion reaches (knees and elbows).
 RANGE_SUFFIX = ".range"
-RANGE_JOINTS = ("rradius", "lradius", "rtibia", "ltibia")
+RANGE_JOINTS = tuple(HINGE_PARENTS)
 RANGE_GROUPS: tuple[str, ...] = tuple(joint + RANGE_SUFFIX for joint in RANGE_JOINTS)
 COLUMNS.update({joint + RANGE_SUFFIX: joint_columns(joint, velocity=False) for joint in RANGE_JOINTS})
 #: The gravity check's group: columns of the contact rows (``features.ballistics.ground_rows`` after the toes').
