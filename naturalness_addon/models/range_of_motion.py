@@ -24,8 +24,10 @@ score 0, so ``min_spread`` tells the ensemble to measure failures in the score's
 from __future__ import annotations
 
 import numpy as np
+from numpy.lib.stride_tricks import sliding_window_view
 from scipy.ndimage import median_filter
 
+from ..core.rotations import quat_to_expmap
 from . import serialization as ser
 from .base import ModelInputError, WindowStatisticModel, check_sequences
 
@@ -54,11 +56,7 @@ def hinge_axis(sequences) -> np.ndarray:
     """The axis the training rotations turn about: the principal direction of their rotation vectors, signed
     so that the median hinge angle is positive (flexion)."""
     q = np.concatenate([np.asarray(x, dtype=np.float64)[:, :4] for x in sequences])
-    q = np.where(q[:, :1] < 0, -q, q)
-    sin_half = np.linalg.norm(q[:, 1:], axis=1)
-    angle = 2.0 * np.arctan2(sin_half, q[:, 0])
-    vectors = q[:, 1:] / np.maximum(sin_half, 1e-12)[:, None] * angle[:, None]
-    _, _, vt = np.linalg.svd(vectors, full_matrices=False)
+    _, _, vt = np.linalg.svd(quat_to_expmap(q), full_matrices=False)
     axis = vt[0] / np.linalg.norm(vt[0])
     if np.median(_wrapped(hinge_angles(q, axis))) < 0:
         axis = -axis
@@ -121,7 +119,7 @@ class RangeOfMotion(WindowStatisticModel):
         if starts.size and (starts.min() < 0 or starts.max() + length > len(excess) or length < 1):
             raise ModelInputError(f"RangeOfMotion: expected windows of {length} rows inside {len(excess)} rows, "
                                   f"found starts {starts.min()}..{starts.max()}")
-        worst = np.array([excess[s:s + length].max() for s in starts]) if starts.size else np.zeros(0)
+        worst = sliding_window_view(excess, length)[starts].max(axis=1) if starts.size else np.zeros(0)
         return -0.5 * (np.maximum(worst - self.tolerance, 0.0) / self.scale) ** 2
 
     # -------------------------------------------------------------------------------------------- files
