@@ -221,14 +221,15 @@ def _mapped(obj, action) -> Source:
     motion.frame_rate = float(scene.render.fps / scene.render.fps_base)
     motion.path = action.name
     notes = [f"mapped {len(names)} CMU-named bones of {obj.name!r} (rest pose within {worst[1]:.0f} degrees of CMU's)"]
-    bent = _add_rest_bends(motion, template, data_bones, names, frame)
+    bent = _add_rest_bends(motion, template, rest_bones, data_bones, names, frame)
     if bent:
         notes.append("rest pose bends " + ", ".join(f"{names[b]} {d:+.0f}" for b, d in bent.items())
                      + " degrees from CMU's straight limbs: added to those hinges' angles")
     return Source(skeleton, motion, names, "mapped", notes)
 
 
-def _add_rest_bends(motion, template, data_bones, names, frame, *, tolerance: float = 0.5) -> dict[str, float]:
+def _add_rest_bends(motion, template, rest_bones, data_bones, names, frame, *,
+                    tolerance: float = 0.5) -> dict[str, float]:
     """A rig's knee or elbow bent at rest (an IK-ready rig) poses relative to that bend, and CMU's knees and
     elbows are straight at rest: without the bend a straight knee reads as bent backwards. Adds each mapped
     hinge's rest bend, measured about CMU's hinge axis, to its rx channel; returns the bends added (degrees)."""
@@ -236,8 +237,7 @@ def _add_rest_bends(motion, template, data_bones, names, frame, *, tolerance: fl
     for hinge, parent in HINGE_PARENTS.items():
         if hinge not in names or parent not in names or "rx" not in template.bones[hinge].dofs:
             continue
-        bone = template.bones[hinge]
-        axis = frame @ euler_to_matrix(np.radians(np.asarray(bone.axis, dtype=np.float64)), bone.axis_order)[:, 0]
+        axis = rest_bones[hinge].axis[:, 0]  # CMU's rx axis in this armature's space
         rig = [_armature_vector(data_bones[names[b]]) for b in (parent, hinge)]
         cmu = [frame @ np.asarray(template.bones[b].direction, dtype=np.float64) for b in (parent, hinge)]
         bend = arm.hinge_bend(*rig, axis) - arm.hinge_bend(*cmu, axis)
