@@ -54,11 +54,11 @@ import numpy as np
 
 from ..core import rotations as rot
 from ..core.errors import NaturalnessError
+from .ballistics import GROUND_PERCENTILE  # the clip's ground: the same percentile for the toes' heights
 
 EPS = 1e-6
 CONTACT_HEIGHT_M = 0.05
 GROUND_TOLERANCE_M = 0.10  # the highest a clip's ground may lie above the coordinate floor (module docstring)
-GROUND_PERCENTILE = 2.0  # of the lower toe's height over the clip: its ground
 MIN_CONTACT_ROWS = 15  # planted rows a window needs to be judged (module docstring); model files keep their own
 CONTACT_PERCENTILE = 10.0  # of a window's planted speeds (module docstring); model files keep their own
 SPEED_FLOOR = 1e-3  # m/s: the log of a perfectly still planted toe stays finite
