@@ -29,7 +29,9 @@ def result_bone_colours(result) -> dict[str, tuple]:
         return {}
     worst = min(result.windows, key=lambda w: w["score"])
     spans = [tuple(map(int, span)) for span in result.window_spans]
-    inside = [i for i, (a, b) in enumerate(spans) if a >= worst["start"] and b <= worst["end"]]
+    # the flagged windows behind the range (a range may be shorter than a window: ``ensemble.flagged_ranges``)
+    inside = [i for i, (a, b) in enumerate(spans) if a <= worst["end"] and b >= worst["start"]
+              and min(float(v[i]) for v in result.window_scores.values()) < result.window_threshold]
     scored = []
     for bone in worst["bones"]:
         per_window = result.window_scores.get(bone)

@@ -9,8 +9,9 @@ the equal error rate on validation data).
 Beyond the thesis (its §3.4 suggestion), sliding windows of ``window_length`` rows (``window_step`` apart,
 plus one window flush with the end of each segment) are scored the same way, each as an independent
 sequence, and normalised per member with training statistics of windows of the same length. A window's
-score is the minimum over members; windows below ``window_threshold`` are the flagged frame ranges, and the
-per-frame curve is, for every frame of the clip, the minimum over the windows covering it.
+score is the minimum over members; windows below ``window_threshold`` are flagged, and the frames where
+their evidence concentrates are the flagged frame ranges (``flagged_ranges``); the per-frame curve is, for
+every frame of the clip, the minimum over the windows covering it.
 
 Which bones a result names (``flag_bones``): every member scoring below the threshold describes some bones.
 - a joint model (or the root model) names its joint;
@@ -602,24 +603,65 @@ def flag_bones(z_by_group: dict[str, float], threshold: float) -> list[tuple[str
     return sorted(named.items(), key=lambda item: (item[1], order.get(item[0], 99)))
 
 
-def merge_windows(spans: np.ndarray, scores: np.ndarray, flagged: np.ndarray, bones: list[list[tuple[str, float]]]):
-    """Adjacent or overlapping flagged windows merged into ranges: list of {start, end, score, bones}."""
-    out: list[dict] = []
-    for i in np.argsort(spans[:, 0], kind="stable"):
-        if not flagged[i]:
-            continue
-        start, end, score = int(spans[i, 0]), int(spans[i, 1]), float(scores[i])
-        if out and start <= out[-1]["end"] + 1:
-            last = out[-1]
-            last["end"] = max(last["end"], end)
-            last["score"] = min(last["score"], score)
-            for b, s in bones[i]:
-                last["_bones"][b] = min(s, last["_bones"].get(b, np.inf))
+#: Within a stretch of flagged windows, a frame is reported when its evidence (how far below the window
+#: threshold the windows covering it lie, summed) is at least this share of the stretch's strongest frame's.
+#: Windows are 2 s long and overlap: the plain union reports up to 2 s of natural motion either side of a
+#: short defect. Chosen on the validation suite (0.3-0.6 within 0.005 of each other in IoU with the altered
+#: frames; 0.5 flags fewer natural frames): docs/accuracy-notes.md, Session 10.
+RANGE_EVIDENCE_SHARE = 0.5
+
+
+def flagged_ranges(clip_frames: np.ndarray, spans: np.ndarray, scores: np.ndarray, threshold: float,
+                   bones: list[list[tuple[str, float]]], share: float = RANGE_EVIDENCE_SHARE) -> list[dict]:
+    """The clip frames a result reports as unnatural: list of {start, end, score, bones}, in frame order.
+
+    Windows scoring below ``threshold`` are flagged; overlapping or adjacent flagged windows form a stretch;
+    within a stretch the frames whose evidence is at least ``share`` of its maximum are kept (see
+    ``RANGE_EVIDENCE_SHARE``; ``share=0`` keeps the whole stretch). A range's score is the lowest of the
+    flagged windows overlapping it, its bones theirs (each at its lowest score), worst first.
+    """
+    frames = np.asarray(clip_frames)
+    spans, scores = np.asarray(spans), np.asarray(scores, dtype=np.float64)
+    flagged = scores < threshold
+    if not flagged.any():
+        return []
+    lo = np.searchsorted(frames, spans[:, 0], "left")
+    hi = np.searchsorted(frames, spans[:, 1], "right")
+    evidence = np.zeros(len(frames))
+    covered = np.zeros(len(frames) + 1, dtype=np.int64)
+    for w in np.flatnonzero(flagged):
+        evidence[lo[w]:hi[w]] += threshold - scores[w]
+        covered[lo[w]] += 1
+        covered[hi[w]] -= 1
+    # stretches: runs of frames covered by some flagged window, adjacent windows joined (frame numbers)
+    inside = np.cumsum(covered[:-1]) > 0
+    stretches = _runs(inside)
+    joined: list[list[int]] = []
+    for a, b in stretches:
+        if joined and frames[a] <= frames[joined[-1][1]] + 1:
+            joined[-1][1] = b
         else:
-            out.append({"start": start, "end": end, "score": score, "_bones": dict(bones[i])})
-    for item in out:
-        item["bones"] = [b for b, _ in sorted(item.pop("_bones").items(), key=lambda kv: kv[1])]
+            joined.append([a, b])
+    out = []
+    for a, b in joined:
+        e = evidence[a:b + 1]
+        keep = np.zeros(len(frames), dtype=bool)
+        keep[a:b + 1] = e >= share * e.max()
+        for i, j in _runs(keep):
+            ws = [w for w in np.flatnonzero(flagged) if lo[w] <= j and hi[w] - 1 >= i]
+            named: dict[str, float] = {}
+            for w in ws:
+                for bone, s in bones[w]:
+                    named[bone] = min(s, named.get(bone, np.inf))
+            out.append({"start": int(frames[i]), "end": int(frames[j]), "score": float(min(scores[w] for w in ws)),
+                        "bones": [bone for bone, _ in sorted(named.items(), key=lambda kv: kv[1])]})
     return out
+
+
+def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
+    """(first, last) index of every run of True in ``mask``."""
+    edges = np.diff(np.r_[0, mask.astype(np.int8), 0])
+    return list(zip(np.flatnonzero(edges == 1).tolist(), (np.flatnonzero(edges == -1) - 1).tolist()))
 
 
 def frame_curve(clip_frames: np.ndarray, spans: np.ndarray, scores: np.ndarray) -> np.ndarray:

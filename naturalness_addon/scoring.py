@@ -65,7 +65,7 @@ class ScoreResult:
     natural: bool
     models: dict[str, float]  # group -> combined clip score (Method.combine)
     flagged_bones: list[dict]  # {bone, score}, ASF bone names, worst first
-    windows: list[dict]  # flagged frame ranges {start, end, score, bones}, adjacent windows merged
+    windows: list[dict]  # flagged frame ranges {start, end, score, bones} (ensemble.flagged_ranges)
     window_threshold: float
     window_score: float  # the worst window's score (NaN when the clip has no full window)
     frame_numbers: np.ndarray = field(repr=False)  # (n,) the clip's frames
@@ -150,7 +150,8 @@ def score_motion(method: ensemble.Method | str, skeleton, motion, *, clip: str |
     flagged = window_score < method.window_threshold
     window_bones = [ensemble.flag_bones(dict(zip(groups, z_windows[:, w])), method.window_threshold)
                     if flagged[w] else [] for w in range(z_windows.shape[1])]
-    windows = ensemble.merge_windows(raw.window_spans, window_score, flagged, window_bones)
+    windows = ensemble.flagged_ranges(features.clip_frames, raw.window_spans, window_score,
+                                      method.window_threshold, window_bones)
     return ScoreResult(
         clip=clip or (motion.path or "<motion>"), method=method.name, score=score, threshold=method.threshold,
         natural=bool(score >= method.threshold), models=models, flagged_bones=bones, windows=windows,

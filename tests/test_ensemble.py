@@ -103,11 +103,44 @@ def test_per_frame_curve_and_merged_flagged_windows():
     np.testing.assert_allclose(curve[4:12], -2.0)
     np.testing.assert_allclose(curve[12:16], -1.0)
     np.testing.assert_allclose(curve[16:], 3.0)
-    flagged = scores < 0
     bones = [[], [("rfemur", -2.0)], [("rtibia", -1.0), ("rfemur", -0.5)], []]
-    merged = ensemble.merge_windows(spans, scores, flagged, bones)
-    assert merged == [{"start": 5, "end": 16, "score": -2.0, "bones": ["rfemur", "rtibia"]}]
+    # share 0: the union of the flagged windows
+    union = ensemble.flagged_ranges(frames, spans, scores, 0.0, bones, share=0.0)
+    assert union == [{"start": 5, "end": 16, "score": -2.0, "bones": ["rfemur", "rtibia"]}]
+    # evidence: frames 5-8 only the window at -2 (2), 9-12 both (2 + 1 = 3), 13-16 only the one at -1 (1)
+    tight = ensemble.flagged_ranges(frames, spans, scores, 0.0, bones)
+    assert tight == [{"start": 5, "end": 12, "score": -2.0, "bones": ["rfemur", "rtibia"]}]
+    assert ensemble.flagged_ranges(frames, spans, scores, -5.0, bones) == []
     assert np.isnan(ensemble.frame_curve(np.arange(1, 30), spans, scores)[25])
+
+
+def test_flagged_ranges_centre_on_a_short_defect_the_windows_share():
+    # 2 s windows every 0.5 s (at 120 Hz: 240 frames, 60 apart) over 12 s; a defect at frames 700-760 lowers
+    # every window that holds it, most those that hold all of it
+    frames = np.arange(1, 1441)
+    starts = np.arange(1, 1441 - 239, 60)
+    spans = np.stack([starts, starts + 239], axis=1)
+    overlap = np.clip(np.minimum(spans[:, 1], 760) - np.maximum(spans[:, 0], 700) + 1, 0, None)
+    scores = 1.0 - 4.0 * overlap / 61.0
+    bones = [[("lradius", float(s))] if s < 0 else [] for s in scores]
+    union = ensemble.flagged_ranges(frames, spans, scores, 0.0, bones, share=0.0)
+    tight = ensemble.flagged_ranges(frames, spans, scores, 0.0, bones)
+    assert len(union) == len(tight) == 1
+    assert (union[0]["start"], union[0]["end"]) == (481, 960)  # every window holding a frame of it
+    # kept: the frames at least two of the three windows holding all of it cover
+    assert (tight[0]["start"], tight[0]["end"]) == (601, 840)
+    assert tight[0]["bones"] == ["lradius"] and tight[0]["score"] == pytest.approx(scores.min())
+
+
+def test_flagged_ranges_keep_separate_stretches_apart():
+    frames = np.arange(1, 41)
+    spans = np.array([[1, 10], [11, 20], [21, 30], [31, 40]])
+    scores = np.array([-1.0, 2.0, 2.0, -3.0])
+    ranges = ensemble.flagged_ranges(frames, spans, scores, 0.0, [[("a", -1.0)], [], [], [("b", -3.0)]])
+    assert [(r["start"], r["end"], r["bones"]) for r in ranges] == [(1, 10, ["a"]), (31, 40, ["b"])]
+    # adjacent flagged windows form one stretch, and its stronger window's frames are kept
+    ranges = ensemble.flagged_ranges(frames, spans, np.array([-1.0, -3.0, 2.0, 2.0]), 0.0, [[], [], [], []])
+    assert [(r["start"], r["end"]) for r in ranges] == [(11, 20)]
 
 
 def test_flagging_rule_joint_limb_full_body():

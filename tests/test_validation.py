@@ -51,7 +51,10 @@ def test_folder_report_names_the_unnatural_clip_and_its_limb(clips, models):
     assert good["natural"] is True and good["flagged_bones"] == [] and good["windows"] == [] and good["notes"] == []
     assert bad["natural"] is False and bad["error"] is None
     assert {b["bone"] for b in bad["flagged_bones"]} <= set(LEFT_ARM) and bad["flagged_bones"]
-    assert any(w["start"] <= 900 and w["end"] >= 1140 for w in bad["windows"])
+    # the flagged frames lie mostly inside the corrupted ones (900-1140) and cover most of them
+    flagged = {f for w in bad["windows"] for f in range(w["start"], w["end"] + 1)}
+    corrupted = set(range(900, 1141))
+    assert len(flagged & corrupted) >= 0.6 * len(flagged) and len(flagged & corrupted) >= 0.6 * len(corrupted)
     assert validation.exit_status(report) == 1
     table = validation.format_table(report).splitlines()
     assert table[1].startswith("natural") and table[2].startswith("UNNATURAL") and "02_91" in table[2]
