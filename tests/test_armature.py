@@ -250,16 +250,65 @@ def test_a_rotated_offset_root_and_radians_give_the_same_joints():
         np.testing.assert_allclose(back.channels[bone], values, atol=1e-9, err_msg=bone)
 
 
-def test_hinge_bend_is_the_signed_angle_about_the_axis_a_positive_turn_increases():
-    from naturalness_addon.core.armature import hinge_bend
-    from naturalness_addon.core.rotations import euler_to_matrix
+def test_rest_offset_is_the_smallest_rotation_between_the_two_directions():
+    a, b = np.array([1.0, 0.0, 0.0]), np.array([1.0, 0.0, -1.0]) / math.sqrt(2.0)
+    o = A.rest_offset(a, b)
+    np.testing.assert_allclose(o @ a, b, atol=1e-12)
+    np.testing.assert_allclose(o.T @ o, np.eye(3), atol=1e-12)
+    assert np.linalg.det(o) == pytest.approx(1.0)
+    np.testing.assert_allclose(o @ np.cross(a, b), np.cross(a, b), atol=1e-12)  # no twist: the normal stays
+    np.testing.assert_allclose(A.rest_offset(b, b), np.eye(3), atol=1e-12)
+    with pytest.raises(A.ArmatureError, match="within 150 degrees of CMU's, found 180"):
+        A.rest_offset(a, -a)
 
-    down = np.array([0.0, -1.0, 0.0])
-    assert hinge_bend(down, down, [1.0, 0.0, 0.0]) == pytest.approx(0.0)
-    turned = euler_to_matrix(np.radians([[20.0, 0.0, 0.0]]), "XYZ")[0] @ down  # +20 degrees about x
-    assert hinge_bend(down, turned, [1.0, 0.0, 0.0]) == pytest.approx(20.0)
-    assert hinge_bend(down, turned, [-1.0, 0.0, 0.0]) == pytest.approx(-20.0)
-    # a component along the axis does not count
-    assert hinge_bend(down, turned + [0.3, 0.0, 0.0], [1.0, 0.0, 0.0]) == pytest.approx(20.0)
-    with pytest.raises(A.ArmatureError, match="off the hinge axis"):
-        hinge_bend([1.0, 0.0, 0.0], down, [1.0, 0.0, 0.0])
+
+def _turned_rest(rest: A.RestPose, chain_root: str, turn: np.ndarray) -> A.RestPose:
+    """``rest`` with ``chain_root`` and every bone below it turned by ``turn`` about its head (edit mode)."""
+    below = {chain_root}
+    for name, bone in rest.bones.items():
+        if bone.parent in below:
+            below.add(name)
+    pivot = rest.bones[chain_root].head
+    moved = lambda p: pivot + turn @ (p - pivot)  # noqa: E731
+    bones = {name: (dataclasses.replace(bone, head=moved(bone.head), tail=moved(bone.tail), end=moved(bone.end),
+                                        matrix=turn @ bone.matrix) if name in below else bone)
+             for name, bone in rest.bones.items()}
+    return dataclasses.replace(rest, bones=bones)
+
+
+@pytest.mark.parametrize("trial", ["02_01", "61_07"])
+def test_a_rig_at_another_rest_pose_maps_to_the_motion_it_shows(trial):
+    """A rig whose left arm hangs 45 degrees lower and whose right knee is bent 12 degrees at rest, keyed
+    with a CMU clip's pose channels, shows another motion than the clip; re-expressed from its rest offsets,
+    the mapped motion puts every bone where the rig shows it."""
+    skeleton, motion = load_trial(trial)
+    motion = motion.take(np.arange(0, motion.n_frames, 40))
+    cmu = A.rest_pose(skeleton)
+    pose = A.motion_to_pose(skeleton, motion, cmu, use_euler=False)
+    lower = Rotation.from_rotvec(np.radians(45.0) * np.array([0.0, -1.0, 0.0])).as_matrix()  # about the forward axis
+    knee_axis = cmu.bones["rtibia"].axis[:, 0]
+    bend = Rotation.from_rotvec(np.radians(12.0) * knee_axis).as_matrix()
+    rig = _turned_rest(_turned_rest(cmu, "lhumerus", lower), "rtibia", bend)
+    shown_heads, shown = A.pose_heads(rig, pose)  # what the rig shows: same keys, other rest
+    offsets = {name: A.rest_offset(cmu.bones[name].tail - cmu.bones[name].head, bone.tail - bone.head)
+               for name, bone in rig.bones.items() if name != A.ROOT}
+    parents = {name: bone.parent if bone.parent != A.ROOT else None for name, bone in rig.bones.items()}
+    rotations = A.retarget_rest_offsets(pose.rotations, {n: b.matrix for n, b in rig.bones.items() if n != A.ROOT},
+                                        offsets, parents, pose.n_frames)
+    rotations[A.ROOT] = pose.rotations[A.ROOT]
+    mapped = A.pose_to_motion(skeleton, dataclasses.replace(pose, rotations=rotations), rig)
+    heads, _ = A.pose_heads(cmu, A.motion_to_pose(skeleton, mapped, cmu, use_euler=False))
+    _, naive = A.pose_heads(cmu, A.motion_to_pose(skeleton, A.pose_to_motion(skeleton, pose, rig), cmu,
+                                                  use_euler=False))
+    worst_naive = 0.0
+    for name, bone in rig.bones.items():
+        children = [c for c, b in rig.bones.items() if b.parent == name and np.linalg.norm(b.head - bone.head) > 1e-6]
+        for child in children:  # the posed bone's direction: head to its child's head
+            want = shown_heads[child] - shown_heads[name]
+            got = heads[child] - heads[name]
+            cos = np.sum(want * got, 1) / np.linalg.norm(want, axis=1) / np.linalg.norm(got, axis=1)
+            assert np.degrees(np.arccos(np.clip(cos, -1, 1))).max() < 1e-4, (name, child)
+        if name in ("lhumerus", "rtibia"):
+            y_shown, y_naive = shown[name][:, :, 1], naive[name][:, :, 1]
+            worst_naive = max(worst_naive, np.degrees(np.arccos(np.clip(np.sum(y_shown * y_naive, 1), -1, 1))).max())
+    assert worst_naive > 10.0  # taking the rig's rest for CMU's zero pose would put these bones elsewhere

@@ -6,14 +6,18 @@ Two kinds of armature are accepted:
 - armatures this add-on imported (the ASF stored on the data): read back exactly with
   ``export_amc.action_to_motion``;
 - armatures from other importers that use CMU's bone names, either the ASF names (``lfemur``) or those of
-  the common BVH conversions of the CMU database (``LeftUpLeg``), in CMU's rest pose (the ASF zero pose:
-  arms out to the sides). Their bones' local rotations are re-expressed in CMU's dof axes (the axis
-  conventions of every CMU ASF, as in ``synth.demo_skeleton``), so ``core.armature.pose_to_motion`` turns
-  them into AMC values. Anything else is refused with a message naming what is missing or wrong.
+  the common BVH conversions of the CMU database (``LeftUpLeg``), with every bone at rest within
+  ``REST_TOLERANCE`` of CMU's rest pose (the ASF zero pose: arms out to the sides). A rest pose that is
+  itself posed (arms hanging in an A-pose, knees bent for IK) is taken out first: each bone's rotations
+  are re-expressed as if its rest were CMU's (``core.armature.retarget_rest_offsets``), so the mapped
+  motion puts every bone where Blender shows it. Their local rotations are then expressed in CMU's dof
+  axes (the axis conventions of every CMU ASF, as in ``synth.demo_skeleton``), so
+  ``core.armature.pose_to_motion`` turns them into AMC values. Anything else is refused with a message
+  naming what is missing or wrong.
 """
 from __future__ import annotations
 
-import math
+import dataclasses
 from dataclasses import dataclass, field
 
 import bpy
@@ -21,8 +25,8 @@ import numpy as np
 
 from ..core import armature as arm
 from ..core.amc import Motion
-from ..core.asf import Bone, Skeleton
-from ..core.cmu import HINGE_PARENTS, JOINTS
+from ..core.asf import Skeleton
+from ..core.cmu import JOINTS
 from ..core.errors import NaturalnessError
 from ..core.rotations import euler_to_matrix, euler_to_quat
 
@@ -37,8 +41,27 @@ BVH_NAMES = {
     "rightforearm": "rradius", "righthand": "rwrist", "rightfingerbase": "rhand", "righthandindex1": "rfingers",
     "rthumb": "rthumb",
 }
-#: How far (degrees) a foreign bone may point away from CMU's rest direction before the mapping is refused.
-REST_TOLERANCE = 25.0
+#: How far (degrees) a foreign bone may point away from CMU's rest direction before the mapping is refused
+#: (an A-pose's arms hang 45 degrees below CMU's).
+REST_TOLERANCE = 60.0
+#: The bones whose direction in the ASF zero pose is the same for every CMU subject (arms straight out to
+#: the sides, legs straight down: the corpus's 20 ASF files agree within 0.1 degree), so that a rig's rest
+#: turned away from it is a posed rest (an A-pose, knees bent for IK) and is taken out of its keys. The
+#: other bones' zero-pose directions are each subject's own build (spine, neck, clavicles, hips and feet lie
+#: 5-22 degrees apart across the corpus): a rig's rest is taken for its zero pose there, as CMU's are.
+CANONICAL_REST = ("lhumerus", "rhumerus", "lradius", "rradius", "lwrist", "rwrist",
+                  "lfemur", "rfemur", "ltibia", "rtibia")
+#: The rig's frame is fitted to its bones' rest directions with the canonical bones at full weight and the
+#: others at ``BUILD_WEIGHT`` (they settle only what the canonical ones leave open: an A-pose rig's legs all
+#: point down, its heading comes from its hips, shoulders and feet), each divided by 1 + (its angle from the
+#: last fit / ``FRAME_FIT_SCALE`` degrees)^2 (a Cauchy weight: an arm hanging 45 degrees counts 1/82).
+BUILD_WEIGHT = 0.05
+FRAME_FIT_SCALE = 5.0
+FRAME_FIT_ITERATIONS = 5
+#: Degrees: a canonical bone's rest offset below ``MIN_OFFSET`` is the fit's rounding, not a posed rest; one
+#: below ``NOTED_OFFSET`` is not worth a note.
+MIN_OFFSET = 0.5
+NOTED_OFFSET = 2.0
 SCORED = ("root",) + JOINTS
 
 
@@ -124,11 +147,18 @@ def _armature_vector(bone) -> np.ndarray:
     return np.array(bone.tail_local, dtype=np.float64) - np.array(bone.head_local, dtype=np.float64)
 
 
-def _kabsch(source: np.ndarray, target: np.ndarray) -> np.ndarray:
-    """The rotation Q minimising sum |Q s_i - t_i|^2 (rows are vectors)."""
-    u, _, vt = np.linalg.svd(target.T @ source)
+def _kabsch(source: np.ndarray, target: np.ndarray, weights: np.ndarray | None = None) -> np.ndarray:
+    """The rotation Q minimising sum w_i |Q s_i - t_i|^2 (rows are vectors)."""
+    w = np.ones(len(source)) if weights is None else np.asarray(weights, dtype=np.float64)
+    u, _, vt = np.linalg.svd((target * w[:, None]).T @ source)
     d = np.sign(np.linalg.det(u @ vt))
     return u @ np.diag([1.0, 1.0, d]) @ vt
+
+
+def _angles(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Degrees between the rows of ``a`` and ``b`` (any lengths)."""
+    cos = np.sum(a * b, axis=1) / (np.linalg.norm(a, axis=1) * np.linalg.norm(b, axis=1))
+    return np.degrees(np.arccos(np.clip(cos, -1.0, 1.0)))
 
 
 def _mapped(obj, action) -> Source:
@@ -162,24 +192,30 @@ def _mapped(obj, action) -> Source:
         blender_dirs.append(vec / np.linalg.norm(vec))
         cmu_dirs.append(g @ np.asarray(template.bones[cmu].direction, dtype=np.float64))
         mapped.append(cmu)
-    q = _kabsch(np.asarray(cmu_dirs), np.asarray(blender_dirs))
-    worst = None
-    for cmu, b_dir, c_dir in zip(mapped, blender_dirs, cmu_dirs):
-        angle = math.degrees(math.acos(float(np.clip(b_dir @ (q @ c_dir), -1.0, 1.0))))
-        if worst is None or angle > worst[1]:
-            worst = (cmu, angle)
+    blender_dirs, cmu_dirs = np.asarray(blender_dirs), np.asarray(cmu_dirs)
+    # refit, the canonical bones first (CANONICAL_REST) and each bone the less the further it points from
+    # the fit (iteratively reweighted), so that neither a posed rest (arms hanging, a knee bent) nor a
+    # subject's build tilts the frame
+    q = _kabsch(cmu_dirs, blender_dirs)
+    prior = np.where(np.isin(mapped, CANONICAL_REST), 1.0, BUILD_WEIGHT)
+    for _ in range(FRAME_FIT_ITERATIONS):
+        residual = _angles(cmu_dirs @ q.T, blender_dirs)
+        q = _kabsch(cmu_dirs, blender_dirs, prior / (1.0 + (residual / FRAME_FIT_SCALE) ** 2))
+    angles = _angles(cmu_dirs @ q.T, blender_dirs)
+    worst = (mapped[int(np.argmax(angles))], float(angles.max())) if len(mapped) else None
     if worst is not None and worst[1] > REST_TOLERANCE:
         cmu, angle = worst
-        raise SourceError(f"armature {obj.name!r}: expected CMU's rest pose (the ASF zero pose, arms out to the "
-                          f"sides), found bone {names[cmu]!r} (CMU {cmu}) {angle:.0f} degrees away from it; "
-                          f"mapping needs at most {REST_TOLERANCE:.0f}")
+        raise SourceError(f"armature {obj.name!r}: expected every bone at rest within {REST_TOLERANCE:.0f} degrees "
+                          f"of CMU's rest pose (the ASF zero pose, arms out to the sides), found bone "
+                          f"{names[cmu]!r} (CMU {cmu}) {angle:.0f} degrees away from it")
     frame = q @ g  # CMU world -> this armature's space
     # a stature estimate sets the scale of the root's translation (the features use its velocity)
     leg = sum(data_bones[names[b]].length for b in ("lfemur", "ltibia"))
     template_leg = sum(template.bones[b].length for b in ("lfemur", "ltibia")) * template.units.to_metres
     metres_per_unit = template_leg / leg if leg > 0 else 1.0
 
-    skeleton = _skeleton_like(template, obj, names, frame)
+    offsets, parents, turned = _rest_offsets(template, data_bones, names, frame)
+    skeleton = _skeleton_like(template, obj, names, frame, offsets)
     rest_bones = {}
     for name in ["root", *skeleton.topological_order()]:
         t_axis = (template.root.orientation, template.root.axis_order) if name == "root" else \
@@ -206,6 +242,12 @@ def _mapped(obj, action) -> Source:
     for b, e in eulers.items():
         order = orders[b]
         rotations[b] = euler_to_quat(e[:, ["XYZ".index(a) for a in order]], order)
+    # a rest pose that is itself posed: the keys re-expressed from CMU's zero pose (bones it does not turn,
+    # nor their parents, are left exactly as they are)
+    turns = {b: o for b, o in offsets.items() if o is not None}
+    moved = [b for b, up in parents.items() if b in turns or up in turns]
+    rotations.update(arm.retarget_rest_offsets(rotations, {b: rest_bones[b].matrix for b in moved}, turns,
+                                               parents, times.shape[0]))
     local_pose = arm.BlenderPose(rotations=rotations, root_location=None)
     motion = arm.pose_to_motion(skeleton, local_pose, rest, angle_unit="deg", frame_numbers=times.astype(np.int64))
     # the root's translation: its head in armature space, in CMU's world, in ASF length units
@@ -221,45 +263,52 @@ def _mapped(obj, action) -> Source:
     motion.frame_rate = float(scene.render.fps / scene.render.fps_base)
     motion.path = action.name
     notes = [f"mapped {len(names)} CMU-named bones of {obj.name!r} (rest pose within {worst[1]:.0f} degrees of CMU's)"]
-    bent = _add_rest_bends(motion, template, rest_bones, data_bones, names, frame)
-    if bent:
-        notes.append("rest pose bends " + ", ".join(f"{names[b]} {d:+.0f}" for b, d in bent.items())
-                     + " degrees from CMU's straight limbs: added to those hinges' angles")
+    posed = sorted(((d, b) for b, d in turned.items() if d >= NOTED_OFFSET), reverse=True)
+    if posed:
+        listed = ", ".join(f"{names[b]} {d:.0f}" for d, b in posed[:4])
+        notes.append(f"rest pose turned from CMU's at {listed}{' ...' if len(posed) > 4 else ''} degrees: "
+                     "its keys are read from that rest, so every bone is scored where it is shown")
     return Source(skeleton, motion, names, "mapped", notes)
 
 
-def _add_rest_bends(motion, template, rest_bones, data_bones, names, frame, *,
-                    tolerance: float = 0.5) -> dict[str, float]:
-    """A rig's knee or elbow bent at rest (an IK-ready rig) poses relative to that bend, and CMU's knees and
-    elbows are straight at rest: without the bend a straight knee reads as bent backwards. Adds each mapped
-    hinge's rest bend, measured about CMU's hinge axis, to its rx channel; returns the bends added (degrees)."""
-    added = {}
-    for hinge, parent in HINGE_PARENTS.items():
-        if hinge not in names or parent not in names or "rx" not in template.bones[hinge].dofs:
+def _rest_offsets(template: Skeleton, data_bones, names: dict[str, str], frame: np.ndarray):
+    """How far the rig's rest pose is posed: per mapped bone, the turn (armature space) from CMU's zero pose
+    to the rig's rest. A canonical bone (``CANONICAL_REST``) turns from CMU's direction to the rig's; any
+    other bone turns with its parent (its own rest direction is its build). Returns (offsets: bone -> 3x3,
+    None where there is no turn; parents: bone -> nearest mapped ancestor or None under the root; turned:
+    canonical bone -> degrees its rest turns from its parent's, for the notes)."""
+    offsets, parents, turned = {}, {}, {}
+    for cmu in template.topological_order():
+        if cmu not in names:
             continue
-        axis = rest_bones[hinge].axis[:, 0]  # CMU's rx axis in this armature's space
-        rig = [_armature_vector(data_bones[names[b]]) for b in (parent, hinge)]
-        cmu = [frame @ np.asarray(template.bones[b].direction, dtype=np.float64) for b in (parent, hinge)]
-        bend = arm.hinge_bend(*rig, axis) - arm.hinge_bend(*cmu, axis)
-        if abs(bend) > tolerance:
-            motion.channels[hinge][:, list(motion.dofs[hinge]).index("rx")] += bend
-            added[hinge] = bend
-    return added
+        up = template.parent[cmu]
+        while up != "root" and up not in names:
+            up = template.parent[up]
+        parents[cmu] = None if up == "root" else up
+        inherited = offsets.get(parents[cmu])
+        offsets[cmu] = inherited
+        if cmu in CANONICAL_REST:
+            c_dir = frame @ np.asarray(template.bones[cmu].direction, dtype=np.float64)
+            r_dir = _armature_vector(data_bones[names[cmu]])
+            if np.linalg.norm(r_dir) > 1e-9 and _angles(c_dir[None], r_dir[None])[0] >= MIN_OFFSET:
+                offsets[cmu] = arm.rest_offset(c_dir, r_dir)
+            local = (np.eye(3) if inherited is None else inherited).T @ \
+                (np.eye(3) if offsets[cmu] is None else offsets[cmu])
+            turned[cmu] = float(np.degrees(np.arccos(np.clip((np.trace(local) - 1.0) / 2.0, -1.0, 1.0))))
+    return offsets, parents, turned
 
 
-def _skeleton_like(template: Skeleton, obj, names, frame) -> Skeleton:
-    """The template's bones (CMU dofs and axes) with this armature's rest directions and lengths."""
+def _skeleton_like(template: Skeleton, obj, names, frame, offsets) -> Skeleton:
+    """The template's bones (CMU dofs, axes and lengths) with this armature's rest directions, its rest
+    offsets taken out (``_rest_offsets``): the canonical bones keep CMU's directions, the others point as
+    the rig's do when its canonical bones are turned back to CMU's zero pose."""
     bones = {}
-    units = template.units
     for name, bone in template.bones.items():
-        direction, length = bone.direction, bone.length
-        if name in names:
-            b = obj.data.bones[names[name]]
-            vec = _armature_vector(b)
+        direction = bone.direction
+        if name in names and name not in CANONICAL_REST:
+            vec = _armature_vector(obj.data.bones[names[name]])
             if np.linalg.norm(vec) > 1e-9:
-                d = frame.T @ (vec / np.linalg.norm(vec))
-                direction, length = tuple(float(x) for x in d), bone.length
-        bones[name] = Bone(id=bone.id, name=name, direction=direction, length=length, axis=bone.axis,
-                           axis_order=bone.axis_order, dofs=bone.dofs, limits=bone.limits, line=bone.line)
-    return Skeleton(name=f"{obj.name} (mapped to CMU)", units=units, root=template.root, bones=bones,
-                    parent=dict(template.parent), documentation="")
+                turn = np.eye(3) if offsets.get(name) is None else offsets[name]
+                direction = tuple(float(x) for x in frame.T @ turn.T @ (vec / np.linalg.norm(vec)))
+        bones[name] = dataclasses.replace(bone, direction=direction)
+    return dataclasses.replace(template, name=f"{obj.name} (mapped to CMU)", bones=bones, documentation="")

@@ -546,14 +546,48 @@ def pose_heads(rest: RestPose, pose: BlenderPose) -> tuple[dict[str, np.ndarray]
     return heads, frames
 
 
-def hinge_bend(parent_direction, child_direction, axis) -> float:
-    """Degrees: the signed angle from the parent bone's direction to the child's about the hinge ``axis``
-    (right-handed; both directions taken in the plane perpendicular to it), as a positive rotation of the
-    child about ``axis`` would increase it."""
-    a = np.asarray(axis, dtype=np.float64)
-    a = a / np.linalg.norm(a)
-    p, c = (np.asarray(v, dtype=np.float64) for v in (parent_direction, child_direction))
-    p, c = p - (p @ a) * a, c - (c @ a) * a
-    if np.linalg.norm(p) < 1e-12 or np.linalg.norm(c) < 1e-12:
-        raise ArmatureError("expected bone directions off the hinge axis, found one along it")
-    return float(np.degrees(np.arctan2(np.cross(p, c) @ a, p @ c)))
+# ------------------------------------------------------------------------------- rigs at another rest
+def rest_offset(cmu_direction, rig_direction, *, largest: float = 150.0) -> np.ndarray:
+    """(3, 3) the smallest rotation taking a bone's direction in CMU's zero pose to its direction in a rig's
+    rest pose (both in the rig's armature space): how far the rig's rest pose is posed, for that bone."""
+    a, b = (np.asarray(v, dtype=np.float64) for v in (cmu_direction, rig_direction))
+    if not (np.linalg.norm(a) > 1e-12 and np.linalg.norm(b) > 1e-12):
+        raise ArmatureError("expected two bone directions of non-zero length, found a zero vector")
+    a, b = a / np.linalg.norm(a), b / np.linalg.norm(b)
+    c = float(np.clip(a @ b, -1.0, 1.0))
+    if math.degrees(math.acos(c)) > largest:
+        raise ArmatureError(f"expected a rest direction within {largest:g} degrees of CMU's, found "
+                            f"{math.degrees(math.acos(c)):.0f}")
+    v = np.cross(a, b)
+    k = np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
+    return np.eye(3) + k + k @ k / (1.0 + c)
+
+
+def retarget_rest_offsets(rotations: dict[str, np.ndarray], matrices: dict[str, np.ndarray],
+                          offsets: dict[str, np.ndarray], parents: dict[str, str | None],
+                          n_frames: int) -> dict[str, np.ndarray]:
+    """A rig's pose-bone quaternions re-expressed as if its rest pose were CMU's zero pose.
+
+    Bone ``b``'s rotation relative to its rest, in armature space, is ``D_b = B_b P_b B_b^-1`` (``B_b``:
+    its rest frame, ``matrices``; ``P_b``: its pose quaternion). Posed, it points where the chain's
+    ``W_b = W_p D_b`` turns its rest direction, which is ``O_b`` (``offsets``, :func:`rest_offset`) turning
+    CMU's: so the CMU bone turns by ``W_b O_b`` from CMU's zero pose, that is by ``O_p^-1 D_b O_b`` from its
+    parent ``p`` (``parents``: the nearest ancestor in ``matrices``, None under the root, whose offset is the
+    identity). Returns ``P'_b = B_b^-1 O_p^-1 D_b O_b B_b`` as (n_frames, 4) quaternions for every bone of
+    ``matrices`` (bones missing from ``rotations`` rest: ``P_b`` = 1). The twist of a rest offset about the
+    bone is unknown from directions alone and taken as none.
+    """
+    identity = np.eye(3)
+    out = {}
+    for bone, b in matrices.items():
+        b = np.asarray(b, dtype=np.float64)
+        q = rotations.get(bone)
+        p = np.tile(identity, (n_frames, 1, 1)) if q is None else quat_to_matrix(quat_normalize(q))
+        if p.shape != (n_frames, 3, 3):
+            raise ArmatureError(f"expected ({n_frames}, 4) quaternions for {bone!r}, found {np.shape(q)}")
+        parent = parents.get(bone)
+        o_p = identity if parent is None else offsets.get(parent, identity)
+        o_b = offsets.get(bone, identity)
+        left, right = b.T @ o_p.T @ b, b.T @ o_b @ b  # B^-1 O_p^-1 B and B^-1 O_b B
+        out[bone] = quat_make_continuous(matrix_to_quat(left @ p @ right))
+    return out

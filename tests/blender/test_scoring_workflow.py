@@ -332,9 +332,10 @@ def test_other_armatures_are_refused_with_a_clear_message(scored):
     arm = copy.data.edit_bones["LeftArm"]
     arm.tail = arm.head + Vector((0, 0, -(arm.tail - arm.head).length))  # the arm hangs down: not CMU's rest pose
     bpy.ops.object.mode_set(mode="OBJECT")
-    with pytest.raises(action_source.SourceError, match="expected CMU's rest pose.*LeftArm"):
+    with pytest.raises(action_source.SourceError, match="expected every bone at rest within 60 degrees of CMU's "
+                                                        "rest pose.*LeftArm.* 90 degrees away"):
         action_source.action_source(copy)
-    assert "expected CMU's rest pose" in reported_error(bpy.ops.naturalness.score)
+    assert "within 60 degrees of CMU's rest pose" in reported_error(bpy.ops.naturalness.score)
 
 
 def test_train_models_from_the_panel_on_own_clips(tmp_path):
@@ -598,11 +599,57 @@ def test_a_rig_whose_knee_is_bent_at_rest_reads_its_knee_as_posed(scored):
         bone.transform(bend)
     bpy.ops.object.mode_set(mode="OBJECT")
     source = action_source.action_source(copy)
-    assert "rest pose bends LeftLeg +12 degrees from CMU's straight limbs: added to those hinges' angles" in \
-        source.notes, source.notes
+    assert "rest pose turned from CMU's at LeftLeg 12 degrees: its keys are read from that rest, so every bone " \
+        "is scored where it is shown" in source.notes, source.notes
     mapped = source.motion.channel("ltibia", "rx")
     for f in frames:
         context.scene.frame_set(f)
         k = int(np.flatnonzero(source.motion.frame_numbers == f)[0])
         assert mapped[k] == pytest.approx(_knee_angle(copy), abs=0.5)  # what Blender shows
         assert mapped[k] == pytest.approx(original[k] + 12.0, abs=0.5)  # the same keys, 12 degrees more bent
+
+
+def test_a_rig_whose_arms_hang_at_rest_is_scored_where_blender_shows_it(scored):
+    """An A-pose rig (the left arm hanging 45 degrees below CMU's at rest, the same keys): every joint of
+    the mapped motion makes the angle with its parent that Blender shows, so the arm is scored 45 degrees
+    lower than the rig's keys would put it on CMU's rest pose."""
+    from mathutils import Matrix
+
+    from naturalness_addon.core.cmu import JOINTS
+    from naturalness_addon.core.kinematics import forward_kinematics
+
+    context, obj = scored
+    copy = _foreign_copy(context, obj)
+    names = action_source.bone_map(copy)
+    before = action_source.action_source(copy)
+    context.view_layer.objects.active = copy
+    bpy.ops.object.mode_set(mode="EDIT")
+    arm = copy.data.edit_bones["LeftArm"]
+    out, up = np.array(arm.tail - arm.head), np.array([0.0, 0.0, 1.0])
+    axis = np.cross(up, out / np.linalg.norm(out))  # turning about it lowers the arm
+    pivot = Matrix.Translation(arm.head)
+    lower = pivot @ Matrix.Rotation(math.radians(45.0), 4, Vector(axis / np.linalg.norm(axis))) @ pivot.inverted()
+    for bone in [arm] + list(arm.children_recursive):
+        bone.transform(lower)
+    bpy.ops.object.mode_set(mode="OBJECT")
+    source = action_source.action_source(copy)
+    assert any(n.startswith("rest pose turned from CMU's at LeftArm 45 degrees") for n in source.notes), source.notes
+    fk, fk_before = forward_kinematics(source.skeleton, source.motion), forward_kinematics(before.skeleton, before.motion)
+
+    def bone_angle(result, k, a, b):
+        da = result.ends[k, result.index(a)] - result.starts[k, result.index(a)]
+        db = result.ends[k, result.index(b)] - result.starts[k, result.index(b)]
+        return math.degrees(math.acos(float(np.clip(da @ db / np.linalg.norm(da) / np.linalg.norm(db), -1, 1))))
+
+    pairs = [(source.skeleton.parent[j], j) for j in JOINTS if source.skeleton.parent[j] in names
+             and source.skeleton.parent[j] != "root"]
+    moved = 0.0
+    for f in (1, 600, 1200):
+        context.scene.frame_set(f)
+        k = int(np.flatnonzero(source.motion.frame_numbers == f)[0])
+        for parent, child in pairs:
+            pa, ch = copy.pose.bones[names[parent]], copy.pose.bones[names[child]]
+            shown = math.degrees(pa.vector.angle(ch.vector))
+            assert bone_angle(fk, k, parent, child) == pytest.approx(shown, abs=0.5), (f, parent, child)
+        moved = max(moved, abs(bone_angle(fk, k, "lclavicle", "lhumerus") - bone_angle(fk_before, k, "lclavicle", "lhumerus")))
+    assert moved > 20.0  # the hanging rest is in the scored motion, not taken for CMU's arms-out rest
