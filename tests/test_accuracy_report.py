@@ -127,7 +127,7 @@ def test_errors_are_counted_not_scored(scored):
 def test_localisation_by_hand(scored):
     _, manifest, results, summary, _ = scored
     entries = {c["id"]: c for c in manifest["clips"]}
-    hits, ious = [], []
+    hits, ious, ious_flagged = [], [], []
     for r in results["ens-hmm"]:
         e = entries[r["id"]]
         if e["natural"]:
@@ -140,9 +140,13 @@ def test_localisation_by_hand(scored):
             f = {x for w in r["windows"] for x in range(w["start"], w["end"] + 1)}
             t = {x for a, b in e["truth"]["frames"] for x in range(a, b + 1)}
             ious.append(len(f & t) / len(f | t))
+            if f:
+                ious_flagged.append(ious[-1])
     loc = summary["ens-hmm"]["localisation"]
     assert loc["bone_cases"] == len(hits) and loc["bone_hit_rate"] == pytest.approx(np.mean(hits))
     assert loc["time_cases"] == len(ious) and loc["window_iou"] == pytest.approx(np.mean(ious))
+    assert ious_flagged and len(ious_flagged) < len(ious)
+    assert loc["window_iou_when_flagged"] == pytest.approx(np.mean(ious_flagged))
 
 
 def _png_size(path):

@@ -272,7 +272,7 @@ def _limiting_members(records: list[dict], entries: dict) -> dict[str, float]:
 
 def _localisation(records: list[dict], entries: dict) -> dict:
     hits, recalls, precisions, hits_detected = [], [], [], []
-    ious, overlaps, kinds_bone, kinds_time = [], [], {}, {}
+    ious, ious_flagged, overlaps, kinds_bone, kinds_time = [], [], [], {}, {}
     false_frames, positive_frames = 0, 0
     for r in records:
         e = entries[r["id"]]
@@ -297,13 +297,16 @@ def _localisation(records: list[dict], entries: dict) -> dict:
         if truth["localised_frames"] and truth["frames"]:
             iou = mx.frames_iou(r["windows"], truth["frames"])
             ious.append(iou)
+            if r["windows"]:  # how well it says when, where it says anything
+                ious_flagged.append(iou)
             overlaps.append(mx.frames_overlap(r["windows"], truth["frames"]))
             kinds_time.setdefault(e["kind"], []).append(iou)
     mean = lambda v: float(np.mean(v)) if len(v) else None  # noqa: E731
     return {
         "bone_cases": len(hits), "bone_hit_rate": mean(hits), "bone_recall": mean(recalls),
         "bone_precision": mean(precisions), "bone_hit_rate_when_flagged": mean(hits_detected),
-        "time_cases": len(ious), "window_iou": mean(ious), "window_overlap_rate": mean(overlaps),
+        "time_cases": len(ious), "window_iou": mean(ious), "window_iou_when_flagged": mean(ious_flagged),
+        "window_overlap_rate": mean(overlaps),
         "natural_frames_flagged": (false_frames / positive_frames) if positive_frames else None,
         "bone_hit_rate_by_kind": {k: mean(v) for k, v in sorted(kinds_bone.items())},
         "window_iou_by_kind": {k: mean(v) for k, v in sorted(kinds_time.items())},
