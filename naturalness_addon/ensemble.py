@@ -78,9 +78,11 @@ METHODS: dict[str, tuple[str, tuple[str, ...]]] = {
     "ens-slds": ("slds", GROUPS),
     # beyond the thesis: window statistics of each joint's dynamics, of each foot's contacts, of whether a
     # limb copies its mirror image, whether flights fall with gravity (FlightGravity, not a Gaussian) and
-    # whether knees and elbows stay within their natural range (RangeOfMotion)
+    # whether knees and elbows stay within their natural range, shoulders and hips within their twist's
+    # (RangeOfMotion)
     "dynamics": ("window_gaussian", fgroups.DYNAMICS_GROUPS + fgroups.CONTACT_GROUPS + fgroups.SYMMETRY_GROUPS
-                 + (fgroups.FLIGHT_GROUP,) + fgroups.OSCILLATION_GROUPS + fgroups.RANGE_GROUPS),
+                 + (fgroups.FLIGHT_GROUP,) + fgroups.OSCILLATION_GROUPS + fgroups.RANGE_GROUPS
+                 + fgroups.TWIST_GROUPS),
     # the joints' dynamics at the capture rate, and the traces of a retiming there (clips at 120 Hz only:
     # raw mocap, pipelines)
     "dynamics120": ("window_gaussian", fgroups.FINE_GROUPS + (fgroups.RESAMPLING_GROUP,)),
@@ -366,6 +368,15 @@ class Method:
         only = [i for i in active if self.members[i].windows_only]
         if only and win.shape[1]:
             clip[only] = win[only].min(axis=1)
+        # a check of single rows (a joint's range) also judges the segments too short for a window: a limb
+        # turned over for a second is such a segment, cut from the rest where its quaternion jumps
+        rows = [j for j, i in enumerate(active) if getattr(models[j], "ROW_CHECK", False)]
+        for s in (usable if windowed and rows else []):
+            if s not in windowed:
+                for j in rows:
+                    x = self.members[active[j]].inputs(features, s)
+                    worst = float(models[j].window_log_density(x, np.zeros(1, dtype=np.intp), len(x))[0])
+                    clip[active[j]] = min(clip[active[j]], worst)
         return RawScores(clip=clip, windows=win, window_spans=spans, n_rows=n_rows, short=short,
                          left_out=tuple(self.members[i].group for i in left_out))
 

@@ -94,11 +94,12 @@ def _finite(x: float) -> float:
 
 
 def range_notes(method: ensemble.Method, features) -> list[str]:
-    """Why a range-of-motion member fails, in the animator's terms: which hinge goes how far beyond its natural
-    range, and where (clip frame numbers; only excesses beyond the member's tolerance, which are what it scores)."""
+    """Why a range-of-motion member fails, in the animator's terms: which hinge (or shoulder or hip, by its
+    twist) goes how far beyond its natural range, and where (clip frame numbers; only excesses beyond the
+    member's tolerance, which are what it scores)."""
     notes = []
     for member in method.members:
-        if not fgroups.is_range(member.group):
+        if not (fgroups.is_range(member.group) or fgroups.is_twist(member.group)):
             continue
         model, worst, first, last = member.model, 0.0, None, None
         for k, span in enumerate(features.spans):
@@ -108,7 +109,11 @@ def range_notes(method: ensemble.Method, features) -> list[str]:
                 worst = max(worst, float(excess.max()))
                 a, b = int(span[beyond[0], 0]), int(span[beyond[-1], 1])
                 first, last = (a, b) if first is None else (min(first, a), max(last, b))
-        if first is not None:
+        if first is not None and fgroups.is_twist(member.group):
+            notes.append(f"{member.group.split('.')[0]} twists up to {worst:.0f} degrees beyond its natural range "
+                         f"({model.low_:.0f} to {model.high_:.0f} degrees about the bone; a limb turned over, its "
+                         f"elbow or knee bending the wrong way), frames {first}-{last}")
+        elif first is not None:
             notes.append(f"{member.group.split('.')[0]} goes up to {worst:.0f} degrees beyond its natural range "
                          f"({model.low_:.0f} to {model.high_:.0f} degrees of flexion; a knee or elbow bent backwards "
                          f"or folded too far), frames {first}-{last}")

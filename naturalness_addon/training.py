@@ -222,9 +222,12 @@ def make_estimator(kind: str, n_components: int, seed: int, group: str = "", win
             from .models.flight_gravity import FlightGravity
 
             return FlightGravity(window_length=window[0], window_step=window[1])
-        if fgroups.is_range(group):  # a hinge's range is learned from the data, not its shape
-            from .models.range_of_motion import RangeOfMotion
+        if fgroups.is_range(group) or fgroups.is_twist(group):  # a range learned from the data, not a shape
+            from .models.range_of_motion import TWIST_AXIS, TWIST_SUPPORT, RangeOfMotion
 
+            if fgroups.is_twist(group):  # about the bone's own axis
+                return RangeOfMotion(window_length=window[0], window_step=window[1], axis=TWIST_AXIS,
+                                     support=TWIST_SUPPORT)
             return RangeOfMotion(window_length=window[0], window_step=window[1])
         if fgroups.is_oscillation(group):  # spectra need a few periods: 3 s about each window's centre
             return WindowGaussian(statistic="oscillation", window_length=window[0], window_step=window[1],
@@ -285,7 +288,13 @@ def fit_method(name: str, train_features: list[qf.ClipFeatures], reference, *, p
     estimators, datasets, pcas = [], [], []
     for i, group in enumerate(method_groups):
         probe = ensemble.Member(group=group, model=None)
-        x = [probe.inputs(f, s) for f, s in segments]
+        if fgroups.is_range(group) or fgroups.is_twist(group):
+            # a limit counts by the clips that reach it: a clip cut into segments (a limb that flips over is
+            # cut there) is one sequence, so that one clip's glitches count once
+            x = [np.concatenate([probe.inputs(f, s) for s in range(len(f.segments))]) for f in train_features
+                 if f.segments]
+        else:
+            x = [probe.inputs(f, s) for f, s in segments]
         pca = None
         if kind in ensemble.PCA_KINDS:
             variance = FULL_BODY_VARIANCE if fgroups.group_level(group) == 2 else GROUP_VARIANCE
@@ -304,7 +313,7 @@ def fit_method(name: str, train_features: list[qf.ClipFeatures], reference, *, p
         own = list(datasets)
         for i, group in enumerate(method_groups):
             other = fgroups.mirror_group(group)
-            if other in index:
+            if other in index and not fgroups.is_twist(group):  # a twist's sign turns with the side
                 datasets[i] = own[i] + own[index[other]]
     fitted = fit_many(estimators, datasets, n_jobs=jobs,
                       progress=(lambda d, t: progress(d, t, f"fitting {name}")) if progress else None)
@@ -537,12 +546,18 @@ def rethreshold(models_dir, data_dir, methods, *, seed: int | None = None, log=N
 
 # ---------------------------------------------------------------------------------------- model card
 def _range_lines(methods) -> list[str]:
-    """The hinge ranges the range-of-motion members learned (from the first method that holds them)."""
+    """The hinge and twist ranges the range-of-motion members learned (from the first method that holds them)."""
     for m in methods:
-        found = [(x.group, x.model) for x in m.members if fgroups.is_range(x.group)]
-        if found:
-            ranges = ", ".join(f"{g.split('.')[0]} {model.low_:.1f} to {model.high_:.1f}" for g, model in found)
-            return [f"Learned hinge ranges (degrees of flexion, 0 straight; `{m.name}`): {ranges}."]
+        lines = []
+        for test, what in ((fgroups.is_range, "hinge ranges (degrees of flexion, 0 straight"),
+                           (fgroups.is_twist, "twist ranges (degrees about the upper arm or thigh, 0 at CMU's "
+                                              "zero pose")):
+            found = [(x.group, x.model) for x in m.members if test(x.group)]
+            if found:
+                ranges = ", ".join(f"{g.split('.')[0]} {model.low_:.1f} to {model.high_:.1f}" for g, model in found)
+                lines.append(f"Learned {what}; `{m.name}`): {ranges}.")
+        if lines:
+            return lines
     return []
 
 
@@ -583,8 +598,10 @@ def model_card(models_dir) -> str:
         if kind == "window_gaussian":
             flights = any(fgroups.is_flight(x.group) for x in m.members)  # FlightGravity: a check, not a Gaussian
             ranges = any(fgroups.is_range(x.group) for x in m.members)  # RangeOfMotion: a learned range
+            twists = any(fgroups.is_twist(x.group) for x in m.members)
             size, label = ("one Gaussian each" + (", gravity for flights" if flights else "")
-                           + (", a range for knees and elbows" if ranges else "")), "ours"
+                           + (", a range for knees and elbows" if ranges else "")
+                           + (", a twist range for shoulders and hips" if twists else "")), "ours"
         elif kind == "composite":
             size, label = " + ".join(m.info.get("parts", [])), "their own"
         pca = "yes" if any(x.pca is not None for x in m.members) else "no"
@@ -605,7 +622,8 @@ def model_card(models_dir) -> str:
         "frequencies, each far above its spectrum's trend, as procedural noise makes them (`features.oscillation`;",
         "a dead zone of Mahalanobis distance 4.5), and one per knee and elbow that fails when its hinge angle goes",
         "more than 5 degrees beyond the range at least two training clips reach (a knee bent backwards;",
-        "`models.range_of_motion`);",
+        "`models.range_of_motion`), and one per shoulder and hip that fails when its twist about the upper arm",
+        "or thigh goes more than 5 degrees beyond the range three training clips reach (a limb turned over);",
         "`hybrid` holds the members of `ens-slds` and `dynamics` (each with its own normalisation) and the retiming",
         "check of `retiming120` (below), judged only where a clip has 120 Hz rows: the default.",
         "`dynamics120` holds the same joint statistics at the capture rate (clips at 120 Hz only) and a check for",

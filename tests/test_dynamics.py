@@ -297,7 +297,7 @@ def test_dynamics_groups_name_their_bones():
     assert fgroups.BONES["left_foot.contact"] == ("lfemur", "ltibia", "lfoot")
     assert fgroups.group_level("left_foot.contact") == 1 and fgroups.width("left_foot.contact") == 2
     kind, groups = ensemble.METHODS["dynamics"]
-    assert kind == "window_gaussian" and len(groups) == 37  # 18 joints, 2 feet, 6 mirror pairs, flights, 6 limbs, 4 hinges
+    assert kind == "window_gaussian" and len(groups) == 41  # 18 joints, 2 feet, 6 pairs, flights, 6 limbs, 4 hinges, 4 twists
     assert fgroups.BONES["left_arm.oscillation"] == ("lhumerus", "lradius", "lwrist")
     assert fgroups.group_level("left_arm.oscillation") == 1 and fgroups.width("left_arm.oscillation") == 12
     assert fgroups.mirror_group("left_arm.oscillation") == "right_arm.oscillation"
@@ -397,7 +397,7 @@ def test_capture_rate_members_refuse_clips_at_other_rates_clearly(held_out_walk)
                              + list(fgroups.FINE_GROUPS) + [fgroups.RESAMPLING_GROUP])
     assert method.combination == "val-z"
     result = scoring.score_motion(method, skeleton, motion)
-    assert result.natural and len(result.models) == len(method.groups) == 26 + 37 + 19  # ens-slds, dynamics, 120 Hz
+    assert result.natural and len(result.models) == len(method.groups) == 26 + 41 + 19  # ens-slds, dynamics, 120 Hz
     low = motion.take(slice(None, None, 4), frame_rate=30.0)
     with pytest.raises(Exception, match=r"expected a clip at 120 Hz \(or a multiple\) .* found one at 30 Hz"):
         scoring.score_motion(method, skeleton, low)
@@ -483,6 +483,8 @@ def test_left_and_right_dynamics_members_learn_from_both_sides():
             if other and fgroups.is_range(group):  # one range fitted on both sides' hinges
                 np.testing.assert_allclose(model.axis_, members[other].axis_, rtol=1e-12)
                 assert (model.low_, model.high_) == (members[other].low_, members[other].high_)
+            elif other and fgroups.is_twist(group):  # a twist's sign turns with the side: each its own
+                assert (model.low_, model.high_) != (members[other].low_, members[other].high_)
             elif other:  # one Gaussian fitted on both sides' windows
                 np.testing.assert_allclose(model.mean_, members[other].mean_, rtol=1e-10)
                 np.testing.assert_allclose(model.precision_, members[other].precision_, rtol=1e-8)

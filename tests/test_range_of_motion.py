@@ -138,3 +138,94 @@ def test_the_verdict_says_which_hinge_went_how_far_and_where(cmu_dir):
     frames = motion.frame_numbers[rows]
     assert frames[0] - 4 <= first <= frames[0] + 8 and frames[-1] - 8 <= last <= frames[-1] + 4
     assert not result.natural
+
+
+def test_a_twist_range_about_a_given_axis_keeps_that_axis_and_catches_a_limb_turned_over():
+    from naturalness_addon.models.range_of_motion import TWIST_AXIS, TWIST_SUPPORT
+
+    t = np.linspace(0.0, 20.0, 300)
+    # a thigh twisting -30..50 degrees about its own axis while it swings (the swing is not judged)
+    sequences = [np.array([_compose(_hinge([a], (0.0, 1.0, 0.0))[0], _hinge([s], (1.0, 0.0, 0.0))[0])
+                           for a, s in zip(10.0 + 40.0 * np.sin(t + k), 40.0 * np.sin(2 * t + k))])
+                 for k in range(4)]
+    model = RangeOfMotion(axis=TWIST_AXIS, support=TWIST_SUPPORT).fit(sequences)
+    np.testing.assert_allclose(model.axis_, [0.0, 1.0, 0.0])  # as given, not the data's principal axis
+    assert model.low_ == pytest.approx(-30.0, abs=0.5) and model.high_ == pytest.approx(50.0, abs=0.5)
+    np.testing.assert_array_equal(model.score_windows(sequences[0], 60, 15), 0.0)
+    turned = sequences[0].copy()
+    turned[100:130] = np.array([_compose(q, _hinge([180.0], (0.0, 1.0, 0.0))[0]) for q in turned[100:130]])
+    scores = model.score_windows(turned, 60, 60)
+    assert scores.min() < -50 and scores[0] == 0.0 and scores[-1] == 0.0
+    # the learned axis is kept in the file, and a bad one is refused
+    again = load_model(saved_arrays(model))
+    np.testing.assert_array_equal(again.score_windows(turned, 60, 15), model.score_windows(turned, 60, 15))
+    with pytest.raises(ModelInputError, match="axis as a non-zero 3-vector"):
+        RangeOfMotion(axis=(0.0, 0.0, 0.0)).fit(sequences)
+
+
+def _compose(a, b):
+    """Quaternion product a * b (w first)."""
+    from naturalness_addon.core.rotations import quat_mul
+
+    return quat_mul(np.asarray(a)[None], np.asarray(b)[None])[0]
+
+
+def test_the_twist_groups_read_a_shoulders_or_hips_quaternion_and_are_not_mirror_pooled():
+    assert fgroups.TWIST_GROUPS == ("lhumerus.twist", "rhumerus.twist", "lfemur.twist", "rfemur.twist")
+    assert fgroups.width("lfemur.twist") == 4 and fgroups.BONES["lfemur.twist"] == ("lfemur",)
+    assert fgroups.group_level("rhumerus.twist") == 0
+    assert set(fgroups.TWIST_GROUPS) <= set(ensemble.METHODS["dynamics"][1])
+    estimator = training.make_estimator("window_gaussian", 1, 0, "lfemur.twist")
+    assert isinstance(estimator, RangeOfMotion) and estimator.axis == (0.0, 1.0, 0.0) and estimator.support == 3
+    assert training.make_estimator("window_gaussian", 1, 0, "ltibia.range").axis is None
+
+
+def test_shipped_dynamics_flag_a_femur_turned_over_and_say_so(cmu_dir):
+    skeleton, motion = load_trial("02_01")  # a walk of a test subject
+    method = scoring.load_method("hybrid")
+    natural = scoring.score_motion(method, skeleton, motion)
+    assert all(natural.models[g] == pytest.approx(0.0, abs=1e-9) for g in fgroups.TWIST_GROUPS), natural.models
+    assert not [n for n in natural.notes if "twists up to" in n]
+    flipped = motion.copy()
+    # the left femur: the right one's range is wide (subject 05's flips), a flip lands inside it more often
+    col = motion.dofs["lfemur"].index("ry")
+    rows = np.arange(150, 270)  # a second with the thigh turned over
+    flipped.channels["lfemur"][rows, col] += 180.0
+    result = scoring.score_motion(method, skeleton, flipped)
+    assert result.models["lfemur.twist"] < method.threshold and not result.natural
+    note, = [n for n in result.notes if "twists up to" in n]
+    assert note.startswith("lfemur twists up to ") and "a limb turned over" in note
+    first, last = map(int, note.rsplit("frames ", 1)[1].split("-"))
+    frames = motion.frame_numbers[rows]
+    assert frames[0] - 4 <= first <= frames[0] + 8 and frames[-1] - 8 <= last <= frames[-1] + 4
+
+
+def test_a_range_member_judges_segments_too_short_for_a_window():
+    """A limb turned over for a second is cut from the rest of the clip where its quaternion jumps: a
+    segment shorter than a window, which the window members never see. The range check's clip score is its
+    worst row's, that segment's included."""
+    from naturalness_addon.features.quaternion_features import ClipFeatures
+
+    model = RangeOfMotion(axis=(0.0, 1.0, 0.0), support=1, window_length=60, window_step=15).fit(
+        [_hinge(np.linspace(-30.0, 50.0, 200), (0.0, 1.0, 0.0))])
+    member = ensemble.Member(group="lfemur.twist", model=model)
+    member.clip_mean = member.window_mean = member.val_clip_mean = 0.0
+    member.clip_std = member.window_std = member.val_clip_std = 1.0
+    method = ensemble.Method(name="twist", members=[member], reference=np.tile([1.0, 0, 0, 0], (18, 1)),
+                             window_length=60, window_step=15)
+    column = fgroups.COLUMNS["lfemur.twist"][0]
+
+    def rows(degrees):
+        x = np.zeros((len(degrees), 151))
+        x[:, column:column + 4] = _hinge(degrees, (0.0, 1.0, 0.0))
+        return x
+
+    long, turned = rows(np.full(90, 10.0)), rows(np.full(30, 10.0 + 180.0))  # 1 s turned over
+    spans = [np.stack([np.arange(1, 91)] * 2, 1), np.stack([np.arange(91, 121)] * 2, 1)]
+    features = ClipFeatures(segments=[long, turned], spans=spans, clip_frames=np.arange(1, 121))
+    raw = method.raw_scores(features)
+    assert raw.windows.shape[1] == 3 and np.all(raw.windows == 0.0)  # the full windows lie in the long segment
+    expected = -0.5 * ((min(190.0 - 50.0, 30.0 + 170.0) - model.tolerance) / model.scale) ** 2
+    assert raw.clip[0] == pytest.approx(expected)
+    alone = method.raw_scores(ClipFeatures(segments=[long], spans=spans[:1], clip_frames=np.arange(1, 91)))
+    assert alone.clip[0] == 0.0

@@ -132,5 +132,6 @@ def test_the_shipped_model_card_is_the_one_the_shipped_files_give():
     for line in card.splitlines():  # the first table: one row per method file
         if line.startswith("| "):
             rows.setdefault(line.split(" | ")[0].lstrip("| "), line)
-    assert "one Gaussian each, gravity for flights, a range for knees and elbows (ours)" in rows["dynamics"]
+    assert ("one Gaussian each, gravity for flights, a range for knees and elbows, a twist range for shoulders "
+            "and hips (ours)") in rows["dynamics"]
     assert "one Gaussian each (ours)" in rows["dynamics120"] and "gravity" not in rows["dynamics120"]

@@ -17,7 +17,8 @@ joint and its mirror image, right then left, judged by whether one copies the ot
 the heights of the centre of mass and of the lowest foot point in columns 4-5 of the contact rows, judged by
 whether flights fall with gravity (``features.ballistics``); and ``"<joint>.range"`` (knees and elbows), the
 joint's orientation quaternion, judged by whether its hinge angle stays within the natural range
-(``models.range_of_motion``); and ``"body.resampling120"``, every joint's 16
+(``models.range_of_motion``), and ``"<joint>.twist"`` (shoulders and hips), the same about the bone's own
+axis; and ``"body.resampling120"``, every joint's 16
 capture-rate columns at once, judged by whether the whole body's acceleration floor carries the periodic
 traces of a retiming (``features.resampling``; clips at 120 Hz only).
 """
@@ -81,6 +82,13 @@ RANGE_SUFFIX = ".range"
 RANGE_JOINTS = tuple(HINGE_PARENTS)
 RANGE_GROUPS: tuple[str, ...] = tuple(joint + RANGE_SUFFIX for joint in RANGE_JOINTS)
 COLUMNS.update({joint + RANGE_SUFFIX: joint_columns(joint, velocity=False) for joint in RANGE_JOINTS})
+#: Twist-range groups (``models.range_of_motion`` about the bone's own axis): a shoulder's or a hip's
+#: orientation quaternion, judged by whether its twist about the upper arm or thigh stays within the range
+#: natural motion reaches (a limb turned over, its elbow or knee bending the wrong way).
+TWIST_SUFFIX = ".twist"
+TWIST_JOINTS = ("lhumerus", "rhumerus", "lfemur", "rfemur")
+TWIST_GROUPS: tuple[str, ...] = tuple(joint + TWIST_SUFFIX for joint in TWIST_JOINTS)
+COLUMNS.update({joint + TWIST_SUFFIX: joint_columns(joint, velocity=False) for joint in TWIST_JOINTS})
 #: The gravity check's group: columns of the contact rows (``features.ballistics.ground_rows`` after the toes').
 FLIGHT_GROUP = "body.flight"
 FLIGHT_COLUMNS = (4, 5)
@@ -100,6 +108,8 @@ def _bones() -> dict[str, tuple[str, ...]]:
         bones[joint + FINE_SUFFIX] = (joint,)
     for joint in RANGE_JOINTS:
         bones[joint + RANGE_SUFFIX] = (joint,)
+    for joint in TWIST_JOINTS:
+        bones[joint + TWIST_SUFFIX] = (joint,)
     for group, limb in CONTACT_LIMBS.items():
         bones[group] = tuple(LIMBS[limb])
     bones.update(SYMMETRY_PAIRS)  # either side may be the copy: both are named
@@ -118,7 +128,7 @@ def group_level(group: str) -> int:
     """0 for a joint or the root (or a joint's dynamics, or a pair of mirror joints), 1 for a limb (or a foot's
     contacts), 2 for the full body (or all 151 features, or the flights' gravity)."""
     if group in JOINTS or group == "root" or group in DYNAMICS_GROUPS or group in FINE_GROUPS \
-            or group in SYMMETRY_PAIRS or group in RANGE_GROUPS:
+            or group in SYMMETRY_PAIRS or group in RANGE_GROUPS or group in TWIST_GROUPS:
         return 0
     if group in LIMBS or group in CONTACT_COLUMNS or group in OSCILLATION_GROUPS:
         return 1
@@ -156,6 +166,10 @@ def row_columns(group: str) -> tuple[int, ...]:
 
 def is_range(group: str) -> bool:
     return group in RANGE_GROUPS
+
+
+def is_twist(group: str) -> bool:
+    return group in TWIST_GROUPS
 
 
 def is_symmetry(group: str) -> bool:

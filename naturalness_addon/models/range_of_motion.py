@@ -9,12 +9,20 @@ from the data instead of a shape: the hinge angle is the joint's rotation about 
 twist of its quaternion about the axis the training rotations turn about, signed so that the training
 data's median flexion is positive), and the range is ``[lo, hi]``, where ``lo`` is the ``support``-th
 lowest of the training sequences' smallest angles and ``hi`` the ``support``-th highest of their largest
-(each sequence's angles first median-filtered over 3 rows): a limit counts only when at least two
-sequences reach it for at least two rows, so that one clip's capture glitch does not widen it (one
+(each sequence's angles first median-filtered over 3 rows; training passes one sequence per clip): a limit
+counts only when at least two clips reach it for at least two rows, so that one clip's capture glitch does
+not widen it (one
 training clip, 60_08, holds a knee 12 degrees backwards for 54 rows; every other row of every knee and
 elbow lies within 3 degrees of straight).
 Rotations off the hinge axis are not judged: the CMU knees and elbows have none, and a rig whose knee
 turns a little about the shin is not unnatural for it.
+
+The same check judges a shoulder's or a hip's twist about the upper arm or thigh (``axis`` given: the
+bone's own axis, +y of CMU's dof frames): a limb turned over, so that the elbow or knee below bends the
+wrong way (a marker swap or an Euler flip in the solve), twists it half a turn beyond anything natural.
+The training data holds such flips itself: subject 05's right femur turns over (172-180 degrees from one
+30 Hz row to the next) in 9 of its 20 clips, and 01_06's, 01_12's and 60_08's femurs jump by 120-180
+degrees, so twist limits take ``support=3`` clips (docs/accuracy-notes.md, session 10).
 
 A window's statistic is the largest excess of its (filtered) angles beyond the range; its score is
 ``-0.5 * (max(excess - tolerance, 0) / scale) ** 2``: 0 within ``tolerance`` (5 degrees) of the range,
@@ -35,6 +43,10 @@ TOLERANCE_DEG = 5.0
 SCALE_DEG = 2.5
 SUPPORT = 2  # training sequences that must reach a limit
 FILTER_ROWS = 3  # a reach counts when it lasts two of three rows
+#: A shoulder's or hip's twist: about the bone's own axis (+y of CMU's humerus and femur dof frames, the
+#: bone pointing along -y), its limits reached by three training sequences (module docstring).
+TWIST_AXIS = (0.0, 1.0, 0.0)
+TWIST_SUPPORT = 3
 
 
 def hinge_angles(quaternions: np.ndarray, axis: np.ndarray) -> np.ndarray:
@@ -67,14 +79,16 @@ class RangeOfMotion(WindowStatisticModel):
     KIND = "range_of_motion"
     MIN_FRAMES = 1
     min_spread = 1.0
+    ROW_CHECK = True  # a window's score is its worst row's: segments shorter than a window are judged too
 
     def __init__(self, *, window_length: int = 60, window_step: int = 15, tolerance: float = TOLERANCE_DEG,
-                 scale: float = SCALE_DEG, support: int = SUPPORT):
+                 scale: float = SCALE_DEG, support: int = SUPPORT, axis=None):
         self.window_length = window_length
         self.window_step = window_step
         self.tolerance = tolerance
         self.scale = scale
         self.support = support
+        self.axis = axis  # None: the hinge axis the training rotations turn about (``hinge_axis``)
 
     def _check_parameters(self) -> None:
         if not (np.isfinite(self.tolerance) and self.tolerance >= 0 and np.isfinite(self.scale) and self.scale > 0):
@@ -82,6 +96,11 @@ class RangeOfMotion(WindowStatisticModel):
                                   f"{self.tolerance!r} and {self.scale!r}")
         if int(self.support) != self.support or self.support < 1:
             raise ModelInputError(f"RangeOfMotion: expected a support of at least 1 sequence, found {self.support!r}")
+        if self.axis is not None:
+            axis = np.asarray(self.axis, dtype=np.float64)
+            if axis.shape != (3,) or not np.all(np.isfinite(axis)) or np.linalg.norm(axis) < 1e-9:
+                raise ModelInputError(f"RangeOfMotion: expected the axis as a non-zero 3-vector (or None for the "
+                                      f"hinge axis of the data), found {self.axis!r}")
 
     def fit(self, sequences) -> "RangeOfMotion":
         self._check_parameters()
@@ -92,7 +111,8 @@ class RangeOfMotion(WindowStatisticModel):
         if len(sequences) < self.support:
             raise ModelInputError(f"RangeOfMotion: expected at least {self.support} training sequences (a limit "
                                   f"must be reached in {self.support}), found {len(sequences)}")
-        self.axis_ = hinge_axis(sequences)
+        self.axis_ = hinge_axis(sequences) if self.axis is None else \
+            np.asarray(self.axis, dtype=np.float64) / np.linalg.norm(self.axis)
         angles = [_filtered(self._angles(x, centre=0.0)) for x in sequences]
         lows = np.sort([a.min() for a in angles])
         highs = np.sort([a.max() for a in angles])[::-1]

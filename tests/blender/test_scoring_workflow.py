@@ -634,7 +634,8 @@ def test_a_rig_whose_arms_hang_at_rest_is_scored_where_blender_shows_it(scored):
     bpy.ops.object.mode_set(mode="OBJECT")
     source = action_source.action_source(copy)
     assert any(n.startswith("rest pose turned from CMU's at LeftArm 45 degrees") for n in source.notes), source.notes
-    fk, fk_before = forward_kinematics(source.skeleton, source.motion), forward_kinematics(before.skeleton, before.motion)
+    fk = forward_kinematics(source.skeleton, source.motion)
+    fk_before = forward_kinematics(before.skeleton, before.motion)
 
     def bone_angle(result, k, a, b):
         da = result.ends[k, result.index(a)] - result.starts[k, result.index(a)]
@@ -651,5 +652,6 @@ def test_a_rig_whose_arms_hang_at_rest_is_scored_where_blender_shows_it(scored):
             pa, ch = copy.pose.bones[names[parent]], copy.pose.bones[names[child]]
             shown = math.degrees(pa.vector.angle(ch.vector))
             assert bone_angle(fk, k, parent, child) == pytest.approx(shown, abs=0.5), (f, parent, child)
-        moved = max(moved, abs(bone_angle(fk, k, "lclavicle", "lhumerus") - bone_angle(fk_before, k, "lclavicle", "lhumerus")))
+        change = bone_angle(fk, k, "lclavicle", "lhumerus") - bone_angle(fk_before, k, "lclavicle", "lhumerus")
+        moved = max(moved, abs(change))
     assert moved > 20.0  # the hanging rest is in the scored motion, not taken for CMU's arms-out rest
