@@ -177,9 +177,7 @@ def _mapped(obj, action) -> Source:
     # parents must correspond for the scored joints: a local rotation is relative to the parent
     for cmu in JOINTS:
         parent = data_bones[names[cmu]].parent
-        want = template.parent[cmu]
-        while want != "root" and want not in names:
-            want = template.parent[want]
+        want = _mapped_parent(template, names, cmu) or "root"
         if parent is None or names.get(want) != parent.name:
             raise SourceError(f"armature {obj.name!r}: expected bone {names[cmu]!r} (CMU {cmu}) to hang from "
                               f"{names.get(want, want)!r}, found {parent.name if parent else 'no parent'}")
@@ -271,6 +269,14 @@ def _mapped(obj, action) -> Source:
     return Source(skeleton, motion, names, "mapped", notes)
 
 
+def _mapped_parent(template: Skeleton, names: dict[str, str], cmu: str) -> str | None:
+    """The nearest ancestor of CMU bone ``cmu`` that the armature has (None: the root)."""
+    up = template.parent[cmu]
+    while up != "root" and up not in names:
+        up = template.parent[up]
+    return None if up == "root" else up
+
+
 def _rest_offsets(template: Skeleton, data_bones, names: dict[str, str], frame: np.ndarray):
     """How far the rig's rest pose is posed: per mapped bone, the turn (armature space) from CMU's zero pose
     to the rig's rest. A canonical bone (``CANONICAL_REST``) turns from CMU's direction to the rig's; any
@@ -281,10 +287,7 @@ def _rest_offsets(template: Skeleton, data_bones, names: dict[str, str], frame: 
     for cmu in template.topological_order():
         if cmu not in names:
             continue
-        up = template.parent[cmu]
-        while up != "root" and up not in names:
-            up = template.parent[up]
-        parents[cmu] = None if up == "root" else up
+        parents[cmu] = _mapped_parent(template, names, cmu)
         inherited = offsets.get(parents[cmu])
         offsets[cmu] = inherited
         if cmu in CANONICAL_REST:
