@@ -93,11 +93,10 @@ def _finite(x: float) -> float:
     return x if np.isfinite(x) else (-1e300 if x < 0 else 1e300)
 
 
-def range_notes(method: ensemble.Method, features) -> list[str]:
-    """Why a range-of-motion member fails, in the animator's terms: which hinge (or shoulder or hip, by its
-    twist) goes how far beyond its natural range, and where (clip frame numbers; only excesses beyond the
-    member's tolerance, which are what it scores)."""
-    notes = []
+def range_findings(method: ensemble.Method, features) -> list[tuple[ensemble.Member, float, int, int]]:
+    """(member, worst excess in degrees, first and last clip frame) for every range-of-motion member (hinge or
+    twist) whose joint goes beyond its natural range by more than the member's tolerance (what it scores)."""
+    found = []
     for member in method.members:
         if not (fgroups.is_range(member.group) or fgroups.is_twist(member.group)):
             continue
@@ -109,15 +108,35 @@ def range_notes(method: ensemble.Method, features) -> list[str]:
                 worst = max(worst, float(excess.max()))
                 a, b = int(span[beyond[0], 0]), int(span[beyond[-1], 1])
                 first, last = (a, b) if first is None else (min(first, a), max(last, b))
-        if first is not None and fgroups.is_twist(member.group):
-            notes.append(f"{member.group.split('.')[0]} twists up to {worst:.0f} degrees beyond its natural range "
-                         f"({model.low_:.0f} to {model.high_:.0f} degrees about the bone; a limb turned over, its "
-                         f"elbow or knee bending the wrong way), frames {first}-{last}")
-        elif first is not None:
-            notes.append(f"{member.group.split('.')[0]} goes up to {worst:.0f} degrees beyond its natural range "
-                         f"({model.low_:.0f} to {model.high_:.0f} degrees of flexion; a knee or elbow bent backwards "
-                         f"or folded too far), frames {first}-{last}")
+        if first is not None:
+            found.append((member, worst, first, last))
+    return found
+
+
+def range_notes(method: ensemble.Method, features, findings=None) -> list[str]:
+    """Why a range-of-motion member fails, in the animator's terms: which hinge (or shoulder or hip, by its
+    twist) goes how far beyond its natural range, and where (clip frame numbers; ``range_findings``)."""
+    notes = []
+    for member, worst, first, last in (range_findings(method, features) if findings is None else findings):
+        model, joint = member.model, member.group.split(".")[0]
+        if fgroups.is_twist(member.group):
+            notes.append(f"{joint} twists up to {worst:.0f} degrees beyond its natural range ({model.low_:.0f} to "
+                         f"{model.high_:.0f} degrees about the bone; a limb turned over, its elbow or knee bending "
+                         f"the wrong way), frames {first}-{last}")
+        else:
+            notes.append(f"{joint} goes up to {worst:.0f} degrees beyond its natural range ({model.low_:.0f} to "
+                         f"{model.high_:.0f} degrees of flexion; a knee or elbow bent backwards or folded too far), "
+                         f"frames {first}-{last}")
     return notes
+
+
+def _with_range_findings(windows: list[dict], findings, models: dict, threshold: float) -> list[dict]:
+    """The flagged ranges plus, for a range member that fails the clip where no flagged range lies (a limb
+    turned over for a second is a segment too short for any window), the frames beyond its range."""
+    extra = [{"start": first, "end": last, "score": models[member.group], "bones": [member.group.split(".")[0]]}
+             for member, _, first, last in findings
+             if models[member.group] < threshold and not any(w["start"] <= last and w["end"] >= first for w in windows)]
+    return sorted(windows + extra, key=lambda w: w["start"]) if extra else windows
 
 
 def score_motion(method: ensemble.Method | str, skeleton, motion, *, clip: str | None = None) -> ScoreResult:
@@ -139,7 +158,8 @@ def score_motion(method: ensemble.Method | str, skeleton, motion, *, clip: str |
         notes.append(f"foot contacts not judged: no toe comes within {dynamics.GROUND_TOLERANCE_M * 100:g} cm of the "
                      f"floor (height 0) often enough to stand on it (hanging, climbing, a platform, or a rig whose "
                      f"floor is not at 0)")
-    notes += range_notes(method, features)
+    findings = range_findings(method, features)
+    notes += range_notes(method, features, findings)
     runs = holds.held_runs(motion)
     if runs:  # why a frozen joint is flagged, and where to look: an edit's hold or the capture's lost markers
         frames = np.asarray(motion.frame_numbers)
@@ -157,6 +177,7 @@ def score_motion(method: ensemble.Method | str, skeleton, motion, *, clip: str |
                     if flagged[w] else [] for w in range(z_windows.shape[1])]
     windows = ensemble.flagged_ranges(features.clip_frames, raw.window_spans, window_score,
                                       method.window_threshold, window_bones)
+    windows = _with_range_findings(windows, findings, models, method.threshold)
     return ScoreResult(
         clip=clip or (motion.path or "<motion>"), method=method.name, score=score, threshold=method.threshold,
         natural=bool(score >= method.threshold), models=models, flagged_bones=bones, windows=windows,

@@ -198,6 +198,9 @@ def test_shipped_dynamics_flag_a_femur_turned_over_and_say_so(cmu_dir):
     first, last = map(int, note.rsplit("frames ", 1)[1].split("-"))
     frames = motion.frame_numbers[rows]
     assert frames[0] - 4 <= first <= frames[0] + 8 and frames[-1] - 8 <= last <= frames[-1] + 4
+    # the turned second is a segment of its own, too short for a window: its frames are a flagged range still
+    assert [(w["start"], w["end"], w["bones"]) for w in result.windows if "lfemur" in w["bones"]] == \
+        [(first, last, ["lfemur"])]
 
 
 def test_a_range_member_judges_segments_too_short_for_a_window():
