@@ -65,7 +65,7 @@ class ScoreResult:
     natural: bool
     models: dict[str, float]  # group -> combined clip score (Method.combine)
     flagged_bones: list[dict]  # {bone, score}, ASF bone names, worst first
-    windows: list[dict]  # flagged frame ranges {start, end, score, bones} (ensemble.flagged_ranges)
+    windows: list[dict]  # flagged frame ranges {start, end, score, bones} (flagged_ranges, _with_range_findings)
     window_threshold: float
     window_score: float  # the worst window's score (NaN when the clip has no full window)
     frame_numbers: np.ndarray = field(repr=False)  # (n,) the clip's frames
