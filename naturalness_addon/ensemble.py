@@ -633,14 +633,14 @@ def flagged_ranges(clip_frames: np.ndarray, spans: np.ndarray, scores: np.ndarra
     """
     frames = np.asarray(clip_frames)
     spans, scores = np.asarray(spans), np.asarray(scores, dtype=np.float64)
-    flagged = scores < threshold
-    if not flagged.any():
+    flagged = np.flatnonzero(scores < threshold)
+    if not flagged.size:
         return []
     lo = np.searchsorted(frames, spans[:, 0], "left")
     hi = np.searchsorted(frames, spans[:, 1], "right")
     evidence = np.zeros(len(frames))
     covered = np.zeros(len(frames) + 1, dtype=np.int64)
-    for w in np.flatnonzero(flagged):
+    for w in flagged:
         evidence[lo[w]:hi[w]] += threshold - scores[w]
         covered[lo[w]] += 1
         covered[hi[w]] -= 1
@@ -656,10 +656,8 @@ def flagged_ranges(clip_frames: np.ndarray, spans: np.ndarray, scores: np.ndarra
     out = []
     for a, b in joined:
         e = evidence[a:b + 1]
-        keep = np.zeros(len(frames), dtype=bool)
-        keep[a:b + 1] = e >= share * e.max()
-        for i, j in _runs(keep):
-            ws = [w for w in np.flatnonzero(flagged) if lo[w] <= j and hi[w] - 1 >= i]
+        for i, j in ((a + i, a + j) for i, j in _runs(e >= share * e.max())):
+            ws = [w for w in flagged if lo[w] <= j and hi[w] - 1 >= i]
             named: dict[str, float] = {}
             for w in ws:
                 for bone, s in bones[w]:

@@ -98,7 +98,7 @@ def range_findings(method: ensemble.Method, features) -> list[tuple[ensemble.Mem
     twist) whose joint goes beyond its natural range by more than the member's tolerance (what it scores)."""
     found = []
     for member in method.members:
-        if not (fgroups.is_range(member.group) or fgroups.is_twist(member.group)):
+        if not fgroups.is_range_of_motion(member.group):
             continue
         model, worst, first, last = member.model, 0.0, None, None
         for k, span in enumerate(features.spans):

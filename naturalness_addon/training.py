@@ -222,7 +222,7 @@ def make_estimator(kind: str, n_components: int, seed: int, group: str = "", win
             from .models.flight_gravity import FlightGravity
 
             return FlightGravity(window_length=window[0], window_step=window[1])
-        if fgroups.is_range(group) or fgroups.is_twist(group):  # a range learned from the data, not a shape
+        if fgroups.is_range_of_motion(group):  # a range learned from the data, not a shape
             from .models.range_of_motion import TWIST_AXIS, TWIST_SUPPORT, RangeOfMotion
 
             if fgroups.is_twist(group):  # about the bone's own axis
@@ -288,7 +288,7 @@ def fit_method(name: str, train_features: list[qf.ClipFeatures], reference, *, p
     estimators, datasets, pcas = [], [], []
     for i, group in enumerate(method_groups):
         probe = ensemble.Member(group=group, model=None)
-        if fgroups.is_range(group) or fgroups.is_twist(group):
+        if fgroups.is_range_of_motion(group):
             # a limit counts by the clips that reach it: a clip cut into segments (a limb that flips over is
             # cut there) is one sequence, so that one clip's glitches count once
             x = [np.concatenate([probe.inputs(f, s) for s in range(len(f.segments))]) for f in train_features

@@ -172,6 +172,11 @@ def is_twist(group: str) -> bool:
     return group in TWIST_GROUPS
 
 
+def is_range_of_motion(group: str) -> bool:
+    """A hinge's range or a shoulder's or hip's twist range (``models.range_of_motion``)."""
+    return group in RANGE_GROUPS or group in TWIST_GROUPS
+
+
 def is_symmetry(group: str) -> bool:
     return group in SYMMETRY_PAIRS
 
