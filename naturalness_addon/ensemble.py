@@ -59,6 +59,7 @@ import numpy as np
 from .core.cmu import GROUPS, JOINTS
 from .core.errors import NaturalnessError
 from .core.fileio import atomic_write_bytes
+from .core.runs import true_runs
 from .features import groups as fgroups
 from .features.pca import PCA
 from .features.quaternion_features import ClipFeatures
@@ -646,9 +647,9 @@ def flagged_ranges(clip_frames: np.ndarray, spans: np.ndarray, scores: np.ndarra
         covered[hi[w]] -= 1
     # stretches: runs of frames covered by some flagged window, adjacent windows joined (frame numbers)
     inside = np.cumsum(covered[:-1]) > 0
-    stretches = _runs(inside)
     joined: list[list[int]] = []
-    for a, b in stretches:
+    for a, stop in true_runs(inside):
+        b = stop - 1  # inclusive from here on
         if joined and frames[a] <= frames[joined[-1][1]] + 1:
             joined[-1][1] = b
         else:
@@ -656,7 +657,7 @@ def flagged_ranges(clip_frames: np.ndarray, spans: np.ndarray, scores: np.ndarra
     out = []
     for a, b in joined:
         e = evidence[a:b + 1]
-        for i, j in ((a + i, a + j) for i, j in _runs(e >= share * e.max())):
+        for i, j in ((a + i, a + k - 1) for i, k in true_runs(e >= share * e.max())):
             ws = [w for w in flagged if lo[w] <= j and hi[w] - 1 >= i]
             named: dict[str, float] = {}
             for w in ws:
@@ -665,12 +666,6 @@ def flagged_ranges(clip_frames: np.ndarray, spans: np.ndarray, scores: np.ndarra
             out.append({"start": int(frames[i]), "end": int(frames[j]), "score": float(min(scores[w] for w in ws)),
                         "bones": [bone for bone, _ in sorted(named.items(), key=lambda kv: kv[1])]})
     return out
-
-
-def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
-    """(first, last) index of every run of True in ``mask``."""
-    edges = np.diff(np.r_[0, mask.astype(np.int8), 0])
-    return list(zip(np.flatnonzero(edges == 1).tolist(), (np.flatnonzero(edges == -1) - 1).tolist()))
 
 
 def frame_curve(clip_frames: np.ndarray, spans: np.ndarray, scores: np.ndarray) -> np.ndarray:

@@ -23,6 +23,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..core.errors import NaturalnessError
+from ..core.runs import true_runs
 
 G = 9.81  # m/s^2
 FLIGHT_CLEARANCE_M = 0.06
@@ -68,10 +69,9 @@ def flights(rows: np.ndarray, rate: float) -> list[tuple[int, int, float]]:
         raise BallisticsError(f"expected ground rows of shape (T, 2), found {rows.shape}")
     com, clearance = rows[:, 0], rows[:, 1]
     up = clearance > FLIGHT_CLEARANCE_M
-    edges = np.flatnonzero(np.diff(np.r_[0, up.astype(np.int8), 0]))
     shortest, longest = (int(np.ceil(s * rate)) for s in FLIGHT_SECONDS)
     out = []
-    for a, b in zip(edges[::2], edges[1::2]):
+    for a, b in true_runs(up):
         if a == 0 or b == len(up) or not max(shortest, 4) <= b - a <= longest:
             continue  # a flight cut by the clip's ends, or too short or long to be one
         y = com[a:b]

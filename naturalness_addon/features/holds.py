@@ -13,6 +13,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..core.cmu import JOINTS
+from ..core.runs import true_runs
 
 HELD_SECONDS = 1.0
 HELD_TOLERANCE_DEG = 1e-6
@@ -32,8 +33,7 @@ def held_runs(motion, seconds: float = HELD_SECONDS) -> list[tuple[str, int, int
         values = motion.channels[joint][:, cols]
         same = np.all(np.abs(np.diff(values, axis=0)) <= HELD_TOLERANCE_DEG, axis=1)
         same &= np.any(np.abs(values[1:]) > HELD_TOLERANCE_DEG, axis=1)  # not resting at its stop
-        edges = np.flatnonzero(np.diff(np.r_[0, same.astype(np.int8), 0]))
-        for a, b in zip(edges[::2], edges[1::2]):  # frames a .. b all repeat frame a's values
+        for a, b in true_runs(same):  # frames a .. b all repeat frame a's values
             if b - a + 1 >= shortest:
                 out.append((joint, int(a), int(b)))
     return out
