@@ -216,6 +216,48 @@ def test_window_density_is_the_library_gaussian(joint_model):
     np.testing.assert_allclose(ours, reference, rtol=1e-9)
 
 
+def test_a_joint_judged_given_its_speed_scores_the_library_conditional_gaussian(joint_model):
+    model, train = joint_model
+    speed = dynamics.JOINT_STATISTICS.index("log_speed_mean")
+    given = WindowGaussian(statistic="joint", window_length=60, window_step=15, given=(speed,)).fit(train)
+    np.testing.assert_array_equal(given.mean_, model.mean_)
+    stats = dynamics.joint_statistics(train[0][:, :4], np.array([0, 15, 135]), 60)
+    # the conditional Gaussian of the other five given the speed, written out (Schur complement)
+    cov, mu = np.linalg.inv(given.precision_), given.mean_
+    rest = [i for i in range(6) if i != speed]
+    gain = cov[np.ix_(rest, [speed])] / cov[speed, speed]
+    conditional = cov[np.ix_(rest, rest)] - gain @ cov[np.ix_([speed], rest)]
+    reference = [multivariate_normal(mu[rest] + gain[:, 0] * (x[speed] - mu[speed]), conditional).logpdf(x[rest])
+                 for x in stats]
+    np.testing.assert_allclose(given.score_windows(train[0], 60, 15)[[0, 1, -1]], reference, rtol=1e-9)
+
+
+def test_a_still_joint_with_a_captured_texture_is_no_rarer_given_its_speed(joint_model):
+    model, train = joint_model
+    speed = dynamics.JOINT_STATISTICS.index("log_speed_mean")
+    given = WindowGaussian(statistic="joint", window_length=60, window_step=15, given=(speed,)).fit(train)
+    # the same texture at a tenth of the speed: a seated knee's noise is its own, its motion small
+    rng = np.random.default_rng(7)
+    slow = np.concatenate([rot.expmap_to_quat(np.cumsum(rng.normal(scale=0.003, size=(200, 3)), axis=0)),
+                           np.zeros((200, 4))], axis=1)
+    assert model.score_windows(slow, 60, 15).min() < given.score_windows(slow, 60, 15).min() - 5
+    # a frozen stretch is still far less likely (no texture at all), and the choice survives a file
+    frozen = train[0].copy()
+    frozen[60:140, :4] = frozen[60, :4]
+    assert given.score_windows(frozen, 60, 15)[5] < given.score_windows(train[0], 60, 15)[5] - 50
+    arrays = given.to_arrays()
+    again = load_model(arrays)
+    assert again.given == (speed,)
+    np.testing.assert_array_equal(again.score_windows(train[1], 60, 15), given.score_windows(train[1], 60, 15))
+    assert load_model({k: v for k, v in arrays.items() if k != "given"}).given == ()  # files from before
+    with pytest.raises(ModelFormatError, match="'given' to hold distinct indices below 6"):
+        load_model(dict(arrays, given=np.array([2, 9])))
+    with pytest.raises(ModelInputError, match=r"found \(0, 1, 2, 3, 4, 5\) for 'joint'"):
+        WindowGaussian(statistic="joint", given=tuple(range(6))).fit(train)
+    with pytest.raises(ModelInputError, match="two-sided statistic"):
+        WindowGaussian(statistic="contact", given=(0,)).fit([np.ones((60, 2))])
+
+
 def test_a_frozen_joint_is_far_less_likely(joint_model):
     model, train = joint_model
     frozen = train[0].copy()

@@ -16,6 +16,14 @@ sliding faster than usual counts against a window, for symmetry, where only two 
 usual do, for resampling, where only a floor more periodic than usual does, and for oscillation). A
 statistic that never varies over the training windows is refused (its Gaussian would be singular).
 
+A two-sided model may be judged ``given`` some of its statistics: a window then scores the log density of
+the other statistics conditioned on those (the full density less the marginal of the given ones). The joint
+members at 30 Hz are judged given their mean speed: how much a joint moves is what the person is doing (a
+seated knee hardly moves), the texture of its accelerations and jerks at that speed is what makes the
+motion look captured (``docs/accuracy-notes.md``, session 11). The capture-rate members are not: at 120 Hz
+jitter raises the mean speed itself, and judged given it they would see jitter barely better than the
+30 Hz members do, which is what they are for.
+
 A one-sided model may have a ``dead_zone``: a window whose one-sided deviation lies within that Mahalanobis
 distance of the mean is not judged, so that the model becomes a check natural motion never fails
 (symmetry: natural windows stay within 6 of the mean, exact copies lie 19 and more away). Beyond it a
@@ -103,8 +111,9 @@ class WindowGaussian(WindowStatisticModel):
 
     def __init__(self, *, statistic: str = "joint", window_length: int = 60, window_step: int = 15,
                  dead_zone: float = 0.0, contact_percentile: float = dynamics.CONTACT_PERCENTILE, context: int = 0,
-                 contact_min_rows: int = dynamics.MIN_CONTACT_ROWS):
+                 contact_min_rows: int = dynamics.MIN_CONTACT_ROWS, given: tuple[int, ...] = ()):
         self.statistic = statistic
+        self.given = tuple(int(i) for i in given)
         self.window_length = window_length
         self.window_step = window_step
         self.dead_zone = dead_zone
@@ -137,6 +146,12 @@ class WindowGaussian(WindowStatisticModel):
         if int(self.contact_min_rows) < 1:
             raise ModelInputError(f"WindowGaussian: expected a contact window to need at least 1 planted row, "
                                   f"found {self.contact_min_rows!r}")
+        width = N_STATISTICS.get(self.statistic, len(dynamics.JOINT_STATISTICS))
+        if self.given and (self.statistic in ONE_SIDED or len(set(self.given)) != len(self.given)
+                           or not all(0 <= i < width for i in self.given) or len(self.given) >= width):
+            raise ModelInputError(f"WindowGaussian: expected the statistics it is judged given to be distinct "
+                                  f"indices below {width}, leaving some judged, of a two-sided statistic; found "
+                                  f"{self.given} for {self.statistic!r}")
         if int(self.context) < 0 or (int(self.context) > 0 and self.statistic not in CONTEXT_STATISTICS):
             raise ModelInputError(f"WindowGaussian: expected a context of 0 rows, or more for the statistics "
                                   f"{', '.join(CONTEXT_STATISTICS)} only; found {self.context!r} for {self.statistic!r}")
@@ -181,7 +196,15 @@ class WindowGaussian(WindowStatisticModel):
                 d, edge = np.maximum(d * side, 0.0), self.dead_zone ** 2
         sign, logdet = np.linalg.slogdet(self.precision_)
         squared = np.einsum("wi,ij,wj->w", d, self.precision_, d)
-        return 0.5 * (logdet - d.shape[1] * np.log(2 * np.pi)) - 0.5 * np.maximum(squared - edge, 0.0)
+        full = 0.5 * (logdet - d.shape[1] * np.log(2 * np.pi)) - 0.5 * np.maximum(squared - edge, 0.0)
+        if not self.given:
+            return full
+        g = list(self.given)  # two-sided only (fit): the conditional is the full density less the marginal
+        cov = np.linalg.inv(self.precision_)[np.ix_(g, g)]
+        dg = d[:, g]
+        marginal = -0.5 * (len(g) * np.log(2 * np.pi) + np.linalg.slogdet(cov)[1]
+                           + np.einsum("wi,ij,wj->w", dg, np.linalg.inv(cov), dg))
+        return full - marginal
 
     def window_log_density(self, X, starts, length: int) -> np.ndarray:
         """(W,) the log density of each window's statistics."""
@@ -203,6 +226,7 @@ class WindowGaussian(WindowStatisticModel):
                 "window_length": np.array(self.window_length, dtype=np.int64),
                 "window_step": np.array(self.window_step, dtype=np.int64),
                 "dead_zone": np.array(float(self.dead_zone)), "dead_zone_rule": np.array(self.dead_zone_rule),
+                "given": np.array(self.given, dtype=np.int64),
                 **({"contact_percentile": np.array(float(self.contact_percentile)),
                     "contact_min_rows": np.array(int(self.contact_min_rows), dtype=np.int64)}
                    if self.statistic == "contact" else {}),
@@ -227,6 +251,7 @@ class WindowGaussian(WindowStatisticModel):
             raise ser.ModelFormatError(f"expected 'dead_zone_rule' among {', '.join(DEAD_ZONE_RULES)}, "
                                        f"found {rule!r}")
         model.dead_zone_rule = str(rule)
+        model.given = _given(arrays, str(statistic), width)
         model.mean_ = ser.array(arrays, "mean", (width,))
         precision = ser.array(arrays, "precision", (width, width))
         if not np.allclose(precision, precision.T, atol=1e-9 * max(1.0, float(np.abs(precision).max()))):
@@ -236,6 +261,22 @@ class WindowGaussian(WindowStatisticModel):
         model.precision_ = precision
         model.n_features_ = ser.integer(arrays, "n_features", minimum=model._min_width())
         return model
+
+
+def _given(arrays, statistic: str, width: int) -> tuple[int, ...]:
+    """The statistics the file's windows are judged given; none in files written before there were any."""
+    if "given" not in arrays:
+        return ()
+    given = np.asarray(arrays["given"])
+    if given.dtype.kind not in "iu" or given.ndim != 1:
+        raise ser.ModelFormatError(f"expected 'given' as a 1-D array of integers, found {given.dtype} of shape "
+                                   f"{given.shape}")
+    out = tuple(int(i) for i in given)
+    if out and (statistic in ONE_SIDED or len(set(out)) != len(out) or not all(0 <= i < width for i in out)
+                or len(out) >= width):
+        raise ser.ModelFormatError(f"expected 'given' to hold distinct indices below {width}, leaving some "
+                                   f"judged, of a two-sided statistic; found {out} for {statistic!r}")
+    return out
 
 
 def _dead_zone(arrays, statistic: str) -> float:
