@@ -68,7 +68,9 @@ SCHEMA = "naturalness.method"
 SCHEMA_VERSION = 1
 MAX_METHOD_FILE_BYTES = 256 * 2**20
 
-#: The seven methods of Table 3.1 and ours: model kind and feature groups.
+#: The seven methods of Table 3.1 and ours: model kind and feature groups. "window_checks" members each judge
+#: windows by one statistic, the check chosen by group (``training.make_estimator``: a Gaussian over window
+#: statistics, a range of motion, gravity in flight); "composite" methods hold other methods' members.
 METHODS: dict[str, tuple[str, tuple[str, ...]]] = {
     "naive_bayes": ("naive_bayes", (fgroups.ALL,)),
     "mog": ("mog", (fgroups.ALL,)),
@@ -81,14 +83,14 @@ METHODS: dict[str, tuple[str, tuple[str, ...]]] = {
     # limb copies its mirror image, whether flights fall with gravity (FlightGravity, not a Gaussian) and
     # whether knees and elbows stay within their natural range, shoulders and hips within their twist's
     # (RangeOfMotion)
-    "dynamics": ("window_gaussian", fgroups.DYNAMICS_GROUPS + fgroups.CONTACT_GROUPS + fgroups.SYMMETRY_GROUPS
+    "dynamics": ("window_checks", fgroups.DYNAMICS_GROUPS + fgroups.CONTACT_GROUPS + fgroups.SYMMETRY_GROUPS
                  + (fgroups.FLIGHT_GROUP,) + fgroups.OSCILLATION_GROUPS + fgroups.RANGE_GROUPS
                  + fgroups.TWIST_GROUPS),
     # the joints' dynamics at the capture rate, and the traces of a retiming there (clips at 120 Hz only:
     # raw mocap, pipelines)
-    "dynamics120": ("window_gaussian", fgroups.FINE_GROUPS + (fgroups.RESAMPLING_GROUP,)),
+    "dynamics120": ("window_checks", fgroups.FINE_GROUPS + (fgroups.RESAMPLING_GROUP,)),
     # the retiming check alone, at the capture rate: part of the default, judged where a clip has 120 Hz rows
-    "retiming120": ("window_gaussian", (fgroups.RESAMPLING_GROUP,)),
+    "retiming120": ("window_checks", (fgroups.RESAMPLING_GROUP,)),
     # the members of other methods together ("composite": the groups name those methods)
     "hybrid": ("composite", ("ens-slds", "dynamics", "retiming120")),
     "hybrid120": ("composite", ("ens-slds", "dynamics", "dynamics120")),

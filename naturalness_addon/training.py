@@ -49,7 +49,7 @@ PROFILES: dict[str, dict[str, tuple[int, int]]] = {
     "quick": {"naive_bayes": (50, 50), "mog": (4, 3), "hmm": (4, 3), "slds": (2, 2)},
 }
 for _profile in PROFILES.values():
-    _profile["window_gaussian"] = (1, 1)  # one Gaussian per member: nothing to size
+    _profile["window_checks"] = (1, 1)  # one check per member (a Gaussian, a range, gravity): nothing to size
 
 
 # ------------------------------------------------------------------------------------------------ data
@@ -215,7 +215,7 @@ def validation_items(loaded: list[LoadedClip], reference, seed: int, *, capture_
 
 # ------------------------------------------------------------------------------------------ fitting
 def make_estimator(kind: str, n_components: int, seed: int, group: str = "", window=(60, 15)):
-    if kind == "window_gaussian":
+    if kind == "window_checks":
         from .models.window_gaussian import WindowGaussian
 
         if fgroups.is_flight(group):  # gravity is known: a check, not a Gaussian
@@ -257,7 +257,7 @@ def make_estimator(kind: str, n_components: int, seed: int, group: str = "", win
         from .models.slds import SLDS
 
         return SLDS(n_components=n_components, random_state=seed)
-    raise NaturalnessError(f"expected a model kind among naive_bayes, mog, hmm, slds; found {kind!r}")
+    raise NaturalnessError(f"expected a model kind among window_checks, naive_bayes, mog, hmm, slds; found {kind!r}")
 
 
 def stderr_progress(done: int, total: int, label: str = "") -> None:
@@ -308,7 +308,7 @@ def fit_method(name: str, train_features: list[qf.ClipFeatures], reference, *, p
         datasets.append([s for s in x if len(s) >= min_frames])
         estimators.append(estimator)
         pcas.append(pca)
-    if kind == "window_gaussian":
+    if kind == "window_checks":
         # the window statistics are norms and speeds, the same for a joint and its mirror image: a left and a
         # right member learn from both sides (twice the windows, and a left-handed person is natural too)
         index = {g: i for i, g in enumerate(method_groups)}
@@ -331,7 +331,7 @@ def fit_method(name: str, train_features: list[qf.ClipFeatures], reference, *, p
         if progress:
             progress(i + 1, len(train_features), f"normalising {name}")
     method.set_statistics(raws)
-    method.info.update({"profile": profile, "seed": seed, "kind": kind, "mirror_pooled": kind == "window_gaussian",
+    method.info.update({"profile": profile, "seed": seed, "kind": kind, "mirror_pooled": kind == "window_checks",
                         "n_components": {"single": single, "per_group": per_group},
                         "pca_variance": {"full_body": FULL_BODY_VARIANCE, "groups": GROUP_VARIANCE}
                         if kind in ensemble.PCA_KINDS else None,
@@ -361,7 +361,7 @@ def default_combination(name: str) -> str:
     """The score rule a method ships with: "val-z" for methods with dynamics members, "selfref" for the
     other ensembles, "thesis" for single models (docs/accuracy-notes.md)."""
     kind = ensemble.METHODS[name][0]
-    if kind in ("window_gaussian", "composite"):
+    if kind in ("window_checks", "composite"):
         return "val-z"
     return "selfref" if len(ensemble.METHODS[name][1]) > 1 else "thesis"
 
@@ -597,7 +597,7 @@ def model_card(models_dir) -> str:
         kind = m.info.get("kind")
         thesis = PROFILES["thesis"].get(kind, (None, None))[0 if len(m.members) == 1 else 1]
         label = "thesis" if size == thesis else f"{m.info.get('profile')}; thesis {thesis}"
-        if kind == "window_gaussian":
+        if kind == "window_checks":
             flights = any(fgroups.is_flight(x.group) for x in m.members)  # FlightGravity: a check, not a Gaussian
             ranges = any(fgroups.is_range(x.group) for x in m.members)  # RangeOfMotion: a learned range
             twists = any(fgroups.is_twist(x.group) for x in m.members)

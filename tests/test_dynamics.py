@@ -339,7 +339,7 @@ def test_dynamics_groups_name_their_bones():
     assert fgroups.BONES["left_foot.contact"] == ("lfemur", "ltibia", "lfoot")
     assert fgroups.group_level("left_foot.contact") == 1 and fgroups.width("left_foot.contact") == 2
     kind, groups = ensemble.METHODS["dynamics"]
-    assert kind == "window_gaussian" and len(groups) == 41  # 18 joints, 2 feet, 6 pairs, flights, 6 limbs, 4 hinges, 4 twists
+    assert kind == "window_checks" and len(groups) == 41  # 18 joints, 2 feet, 6 pairs, flights, 6 limbs, 4 hinges, 4 twists
     assert fgroups.BONES["left_arm.oscillation"] == ("lhumerus", "lradius", "lwrist")
     assert fgroups.group_level("left_arm.oscillation") == 1 and fgroups.width("left_arm.oscillation") == 12
     assert fgroups.mirror_group("left_arm.oscillation") == "right_arm.oscillation"

@@ -95,7 +95,7 @@ def test_the_range_groups_read_a_hinges_quaternion_and_name_it():
     assert fgroups.width("rtibia.range") == 4 and fgroups.BONES["rtibia.range"] == ("rtibia",)
     assert fgroups.group_level("ltibia.range") == 0 and fgroups.mirror_group("ltibia.range") == "rtibia.range"
     assert set(fgroups.RANGE_GROUPS) <= set(ensemble.METHODS["dynamics"][1])
-    assert isinstance(training.make_estimator("window_gaussian", 1, 0, "rtibia.range"), RangeOfMotion)
+    assert isinstance(training.make_estimator("window_checks", 1, 0, "rtibia.range"), RangeOfMotion)
 
 
 def test_shipped_dynamics_pass_a_real_walk_and_flag_its_knee_bent_backwards(cmu_dir):
@@ -175,9 +175,9 @@ def test_the_twist_groups_read_a_shoulders_or_hips_quaternion_and_are_not_mirror
     assert fgroups.width("lfemur.twist") == 4 and fgroups.BONES["lfemur.twist"] == ("lfemur",)
     assert fgroups.group_level("rhumerus.twist") == 0
     assert set(fgroups.TWIST_GROUPS) <= set(ensemble.METHODS["dynamics"][1])
-    estimator = training.make_estimator("window_gaussian", 1, 0, "lfemur.twist")
+    estimator = training.make_estimator("window_checks", 1, 0, "lfemur.twist")
     assert isinstance(estimator, RangeOfMotion) and estimator.axis == (0.0, 1.0, 0.0) and estimator.support == 3
-    assert training.make_estimator("window_gaussian", 1, 0, "ltibia.range").axis is None
+    assert training.make_estimator("window_checks", 1, 0, "ltibia.range").axis is None
 
 
 def test_shipped_dynamics_flag_a_femur_turned_over_and_say_so(cmu_dir):
