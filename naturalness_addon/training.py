@@ -239,8 +239,8 @@ def make_estimator(kind: str, n_components: int, seed: int, group: str = "", win
                      else "symmetry" if fgroups.is_symmetry(group) else "joint")
         # a joint is judged on its motion's texture given how fast it moves (models.window_gaussian)
         given = (dynamics.JOINT_STATISTICS.index("log_speed_mean"),) if statistic == "joint" else ()
-        return WindowGaussian(statistic=statistic, window_length=window[0], window_step=window[1],
-                              dead_zone=dynamics.SYMMETRY_DEAD_ZONE if statistic == "symmetry" else 0.0, given=given)
+        return WindowGaussian(statistic=statistic, window_length=window[0], window_step=window[1], given=given,
+                              dead_zone=dynamics.SYMMETRY_DEAD_ZONE if statistic == "symmetry" else 0.0)
     if kind == "naive_bayes":
         from .models.naive_bayes import NaiveBayes
 

@@ -250,7 +250,7 @@ def test_a_still_joint_with_a_captured_texture_is_no_rarer_given_its_speed(joint
     assert again.given == (speed,)
     np.testing.assert_array_equal(again.score_windows(train[1], 60, 15), given.score_windows(train[1], 60, 15))
     assert load_model({k: v for k, v in arrays.items() if k != "given"}).given == ()  # files from before
-    with pytest.raises(ModelFormatError, match="'given' to hold distinct indices below 6"):
+    with pytest.raises(ModelFormatError, match="'given': expected .* distinct indices below 6"):
         load_model(dict(arrays, given=np.array([2, 9])))
     with pytest.raises(ModelInputError, match=r"found \(0, 1, 2, 3, 4, 5\) for 'joint'"):
         WindowGaussian(statistic="joint", given=tuple(range(6))).fit(train)

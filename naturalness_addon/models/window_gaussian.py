@@ -146,12 +146,9 @@ class WindowGaussian(WindowStatisticModel):
         if int(self.contact_min_rows) < 1:
             raise ModelInputError(f"WindowGaussian: expected a contact window to need at least 1 planted row, "
                                   f"found {self.contact_min_rows!r}")
-        width = N_STATISTICS.get(self.statistic, len(dynamics.JOINT_STATISTICS))
-        if self.given and (self.statistic in ONE_SIDED or len(set(self.given)) != len(self.given)
-                           or not all(0 <= i < width for i in self.given) or len(self.given) >= width):
-            raise ModelInputError(f"WindowGaussian: expected the statistics it is judged given to be distinct "
-                                  f"indices below {width}, leaving some judged, of a two-sided statistic; found "
-                                  f"{self.given} for {self.statistic!r}")
+        problem = _given_problem(self.given, self.statistic)
+        if problem:
+            raise ModelInputError(f"WindowGaussian: {problem}")
         if int(self.context) < 0 or (int(self.context) > 0 and self.statistic not in CONTEXT_STATISTICS):
             raise ModelInputError(f"WindowGaussian: expected a context of 0 rows, or more for the statistics "
                                   f"{', '.join(CONTEXT_STATISTICS)} only; found {self.context!r} for {self.statistic!r}")
@@ -251,7 +248,7 @@ class WindowGaussian(WindowStatisticModel):
             raise ser.ModelFormatError(f"expected 'dead_zone_rule' among {', '.join(DEAD_ZONE_RULES)}, "
                                        f"found {rule!r}")
         model.dead_zone_rule = str(rule)
-        model.given = _given(arrays, str(statistic), width)
+        model.given = _given(arrays, str(statistic))
         model.mean_ = ser.array(arrays, "mean", (width,))
         precision = ser.array(arrays, "precision", (width, width))
         if not np.allclose(precision, precision.T, atol=1e-9 * max(1.0, float(np.abs(precision).max()))):
@@ -263,7 +260,7 @@ class WindowGaussian(WindowStatisticModel):
         return model
 
 
-def _given(arrays, statistic: str, width: int) -> tuple[int, ...]:
+def _given(arrays, statistic: str) -> tuple[int, ...]:
     """The statistics the file's windows are judged given; none in files written before there were any."""
     if "given" not in arrays:
         return ()
@@ -272,11 +269,20 @@ def _given(arrays, statistic: str, width: int) -> tuple[int, ...]:
         raise ser.ModelFormatError(f"expected 'given' as a 1-D array of integers, found {given.dtype} of shape "
                                    f"{given.shape}")
     out = tuple(int(i) for i in given)
-    if out and (statistic in ONE_SIDED or len(set(out)) != len(out) or not all(0 <= i < width for i in out)
-                or len(out) >= width):
-        raise ser.ModelFormatError(f"expected 'given' to hold distinct indices below {width}, leaving some "
-                                   f"judged, of a two-sided statistic; found {out} for {statistic!r}")
+    problem = _given_problem(out, statistic)
+    if problem:
+        raise ser.ModelFormatError(f"'given': {problem}")
     return out
+
+
+def _given_problem(given: tuple[int, ...], statistic: str) -> str | None:
+    """What is wrong with judging ``statistic``'s windows given the statistics ``given``, or None."""
+    width = N_STATISTICS.get(statistic, len(dynamics.JOINT_STATISTICS))
+    if given and (statistic in ONE_SIDED or len(set(given)) != len(given) or len(given) >= width
+                  or not all(0 <= i < width for i in given)):
+        return (f"expected the statistics a window is judged given to be distinct indices below {width}, leaving "
+                f"some judged, of a two-sided statistic; found {given} for {statistic!r}")
+    return None
 
 
 def _dead_zone(arrays, statistic: str) -> float:
