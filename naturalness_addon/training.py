@@ -240,6 +240,7 @@ def make_estimator(kind: str, n_components: int, seed: int, group: str = "", win
         # a joint is judged on its motion's texture given how fast it moves (models.window_gaussian)
         given = (dynamics.JOINT_STATISTICS.index("log_speed_mean"),) if statistic == "joint" else ()
         return WindowGaussian(statistic=statistic, window_length=window[0], window_step=window[1], given=given,
+                              given_squared=bool(given),
                               dead_zone=dynamics.SYMMETRY_DEAD_ZONE if statistic == "symmetry" else 0.0)
     if kind == "naive_bayes":
         from .models.naive_bayes import NaiveBayes
@@ -616,11 +617,11 @@ def model_card(models_dir) -> str:
         "every ensemble member (the 72-D full-body pose member included) has the per-group size. Parameter",
         "counts include transition matrices and PCA bases (the thesis's counts seem to leave transitions out).",
         "Beyond the thesis: `dynamics` holds one full-covariance Gaussian per joint over six window statistics",
-        "of its motion texture, judged given the window's mean speed (how much a joint moves is what the person",
-        "does; the texture at that speed is what looks captured), one per foot over how fast the stillest tenth",
-        "of its planted frames slide, and one per pair of mirror joints that fails only when one side moves at",
-        "exactly the other's speed (a mirrored or pasted copy: captured sides never match; a dead zone of 8",
-        "standard deviations) (`models.window_gaussian`),",
+        "of its motion texture, judged given the window's mean speed and its square (how much a joint moves is",
+        "what the person does; the texture at that speed is what looks captured), one per foot over how fast the",
+        "stillest tenth of its planted frames slide, and one per pair of mirror joints that fails only when one",
+        "side moves at exactly the other's speed (a mirrored or pasted copy: captured sides never match; a dead",
+        "zone of 8 standard deviations) (`models.window_gaussian`),",
         "a check that flights fall with gravity (a clip played faster makes jumps fall faster than 1.4 g;",
         "`models.flight_gravity`), and one per limb that fails only when two of its channels swing at unrelated",
         "frequencies, each far above its spectrum's trend, as procedural noise makes them (`features.oscillation`;",

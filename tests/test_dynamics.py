@@ -232,6 +232,33 @@ def test_a_joint_judged_given_its_speed_scores_the_library_conditional_gaussian(
     np.testing.assert_allclose(given.score_windows(train[0], 60, 15)[[0, 1, -1]], reference, rtol=1e-9)
 
 
+def test_a_joint_judged_given_its_speed_and_its_square_scores_the_library_conditional_gaussian(joint_model):
+    _, train = joint_model
+    speed = dynamics.JOINT_STATISTICS.index("log_speed_mean")
+    model = WindowGaussian(statistic="joint", window_length=60, window_step=15, given=(speed,),
+                           given_squared=True).fit(train)
+    assert model.mean_.shape == (7,) and model.n_parameters == 7 + 28  # the speed's square is the 7th column
+    stats = dynamics.joint_statistics(train[0][:, :4], np.array([0, 15, 135]), 60)
+    x7 = np.c_[stats, stats[:, speed] ** 2]
+    cov, mu = np.linalg.inv(model.precision_), model.mean_
+    given, rest = [speed, 6], [i for i in range(6) if i != speed]
+    gain = cov[np.ix_(rest, given)] @ np.linalg.inv(cov[np.ix_(given, given)])
+    conditional = cov[np.ix_(rest, rest)] - gain @ cov[np.ix_(given, rest)]
+    reference = [multivariate_normal(mu[rest] + gain @ (x[given] - mu[given]), conditional).logpdf(x[rest])
+                 for x in x7]
+    np.testing.assert_allclose(model.score_windows(train[0], 60, 15)[[0, 1, -1]], reference, rtol=1e-9)
+    arrays = model.to_arrays()
+    again = load_model(arrays)
+    assert again.given == (speed,) and again.given_squared
+    np.testing.assert_array_equal(again.score_windows(train[1], 60, 15), model.score_windows(train[1], 60, 15))
+    with pytest.raises(ModelFormatError, match="'given_squared' as one boolean"):
+        load_model(dict(arrays, given_squared=np.array([1, 0])))
+    with pytest.raises(ModelFormatError, match=r"'mean'"):
+        load_model(dict(arrays, given_squared=np.array(False)))  # a 7-column Gaussian without the square
+    with pytest.raises(ModelInputError, match="squares of given statistics only where some are given"):
+        WindowGaussian(statistic="joint", given_squared=True).fit(train)
+
+
 def test_a_still_joint_with_a_captured_texture_is_no_rarer_given_its_speed(joint_model):
     model, train = joint_model
     speed = dynamics.JOINT_STATISTICS.index("log_speed_mean")
@@ -346,6 +373,15 @@ def test_dynamics_groups_name_their_bones():
     assert fgroups.mirror_group("head_neck.oscillation") is None
     assert ensemble.METHODS["hybrid"] == ("composite", ("ens-slds", "dynamics", "retiming120"))
     assert training.default_combination("hybrid") == "val-z"
+
+
+def test_shipped_joint_members_are_judged_given_their_speed_at_30_hz_only():
+    speed = dynamics.JOINT_STATISTICS.index("log_speed_mean")
+    hybrid, hybrid120 = scoring.load_method("hybrid"), scoring.load_method("hybrid120")
+    joints = [m for m in hybrid.members if getattr(m.model, "statistic", None) == "joint"]
+    assert len(joints) == 18 and all(m.model.given == (speed,) and m.model.given_squared for m in joints)
+    fine = [m for m in hybrid120.members if getattr(m.model, "statistic", None) == "joint_fine"]
+    assert len(fine) == 18 and all(m.model.given == () for m in fine)  # jitter raises the speed at 120 Hz
 
 
 def test_compose_refuses_parts_that_do_not_fit_together():

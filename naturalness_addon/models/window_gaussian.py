@@ -17,10 +17,13 @@ usual do, for resampling, where only a floor more periodic than usual does, and 
 statistic that never varies over the training windows is refused (its Gaussian would be singular).
 
 A two-sided model may be judged ``given`` some of its statistics: a window then scores the log density of
-the other statistics conditioned on those (the full density less the marginal of the given ones). The joint
-members at 30 Hz are judged given their mean speed: how much a joint moves is what the person is doing (a
-seated knee hardly moves), the texture of its accelerations and jerks at that speed is what makes the
-motion look captured (``docs/accuracy-notes.md``, session 11). The capture-rate members are not: at 120 Hz
+the other statistics conditioned on those (the full density less the marginal of the given ones); with
+``given_squared`` the Gaussian is over the statistics and the squares of the given ones, and a window is
+judged given both, so that what the others are expected to be is quadratic in the given ones, not linear.
+The joint members at 30 Hz are judged given their mean speed and its square: how much a joint moves is
+what the person is doing (a seated knee hardly moves), the texture of its accelerations and jerks at that
+speed is what makes the motion look captured, and near the capture's noise floor that texture stops
+falling with the speed (``docs/accuracy-notes.md``, session 11). The capture-rate members are not: at 120 Hz
 jitter raises the mean speed itself, and judged given it they would see jitter barely better than the
 30 Hz members do, which is what they are for.
 
@@ -111,9 +114,11 @@ class WindowGaussian(WindowStatisticModel):
 
     def __init__(self, *, statistic: str = "joint", window_length: int = 60, window_step: int = 15,
                  dead_zone: float = 0.0, contact_percentile: float = dynamics.CONTACT_PERCENTILE, context: int = 0,
-                 contact_min_rows: int = dynamics.MIN_CONTACT_ROWS, given: tuple[int, ...] = ()):
+                 contact_min_rows: int = dynamics.MIN_CONTACT_ROWS, given: tuple[int, ...] = (),
+                 given_squared: bool = False):
         self.statistic = statistic
         self.given = tuple(int(i) for i in given)
+        self.given_squared = bool(given_squared)
         self.window_length = window_length
         self.window_step = window_step
         self.dead_zone = dead_zone
@@ -146,7 +151,7 @@ class WindowGaussian(WindowStatisticModel):
         if int(self.contact_min_rows) < 1:
             raise ModelInputError(f"WindowGaussian: expected a contact window to need at least 1 planted row, "
                                   f"found {self.contact_min_rows!r}")
-        problem = _given_problem(self.given, self.statistic)
+        problem = _given_problem(self.given, self.given_squared, self.statistic)
         if problem:
             raise ModelInputError(f"WindowGaussian: {problem}")
         if int(self.context) < 0 or (int(self.context) > 0 and self.statistic not in CONTEXT_STATISTICS):
@@ -196,7 +201,7 @@ class WindowGaussian(WindowStatisticModel):
         full = 0.5 * (logdet - d.shape[1] * np.log(2 * np.pi)) - 0.5 * np.maximum(squared - edge, 0.0)
         if not self.given:
             return full
-        g = list(self.given)  # two-sided only (fit): the conditional is the full density less the marginal
+        g = self._conditioned()  # two-sided only (fit): the conditional is the full density less the marginal
         cov = np.linalg.inv(self.precision_)[np.ix_(g, g)]
         dg = d[:, g]
         marginal = -0.5 * (len(g) * np.log(2 * np.pi) + np.linalg.slogdet(cov)[1]
@@ -208,8 +213,14 @@ class WindowGaussian(WindowStatisticModel):
         return self._log_density(self._statistics(X, starts, length))
 
     def _statistics(self, X, starts, length: int) -> np.ndarray:
-        return window_statistics(X, starts, length, self.statistic, self.contact_percentile, int(self.context),
-                                 int(self.contact_min_rows))
+        stats = window_statistics(X, starts, length, self.statistic, self.contact_percentile, int(self.context),
+                                  int(self.contact_min_rows))
+        return np.c_[stats, stats[:, list(self.given)] ** 2] if self.given_squared else stats
+
+    def _conditioned(self) -> list[int]:
+        """The columns a window is judged given: the given statistics, and their squares after the others."""
+        width = N_STATISTICS.get(self.statistic, len(dynamics.JOINT_STATISTICS))
+        return list(self.given) + (list(range(width, width + len(self.given))) if self.given_squared else [])
 
     # -------------------------------------------------------------------------------------------- files
     @property
@@ -223,7 +234,7 @@ class WindowGaussian(WindowStatisticModel):
                 "window_length": np.array(self.window_length, dtype=np.int64),
                 "window_step": np.array(self.window_step, dtype=np.int64),
                 "dead_zone": np.array(float(self.dead_zone)), "dead_zone_rule": np.array(self.dead_zone_rule),
-                "given": np.array(self.given, dtype=np.int64),
+                "given": np.array(self.given, dtype=np.int64), "given_squared": np.array(self.given_squared),
                 **({"contact_percentile": np.array(float(self.contact_percentile)),
                     "contact_min_rows": np.array(int(self.contact_min_rows), dtype=np.int64)}
                    if self.statistic == "contact" else {}),
@@ -248,7 +259,8 @@ class WindowGaussian(WindowStatisticModel):
             raise ser.ModelFormatError(f"expected 'dead_zone_rule' among {', '.join(DEAD_ZONE_RULES)}, "
                                        f"found {rule!r}")
         model.dead_zone_rule = str(rule)
-        model.given = _given(arrays, str(statistic))
+        model.given, model.given_squared = _given(arrays, str(statistic))
+        width += len(model.given) if model.given_squared else 0  # the squares of the given statistics
         model.mean_ = ser.array(arrays, "mean", (width,))
         precision = ser.array(arrays, "precision", (width, width))
         if not np.allclose(precision, precision.T, atol=1e-9 * max(1.0, float(np.abs(precision).max()))):
@@ -260,28 +272,36 @@ class WindowGaussian(WindowStatisticModel):
         return model
 
 
-def _given(arrays, statistic: str) -> tuple[int, ...]:
-    """The statistics the file's windows are judged given; none in files written before there were any."""
+def _given(arrays, statistic: str) -> tuple[tuple[int, ...], bool]:
+    """The statistics the file's windows are judged given, and whether their squares too; none in files
+    written before there were any."""
     if "given" not in arrays:
-        return ()
+        return (), False
     given = np.asarray(arrays["given"])
     if given.dtype.kind not in "iu" or given.ndim != 1:
         raise ser.ModelFormatError(f"expected 'given' as a 1-D array of integers, found {given.dtype} of shape "
                                    f"{given.shape}")
+    squared = np.asarray(arrays.get("given_squared", np.array(False)))
+    if squared.dtype.kind != "b" or squared.shape != ():
+        raise ser.ModelFormatError(f"expected 'given_squared' as one boolean, found {squared.dtype} of shape "
+                                   f"{squared.shape}")
     out = tuple(int(i) for i in given)
-    problem = _given_problem(out, statistic)
+    problem = _given_problem(out, bool(squared), statistic)
     if problem:
         raise ser.ModelFormatError(f"'given': {problem}")
-    return out
+    return out, bool(squared)
 
 
-def _given_problem(given: tuple[int, ...], statistic: str) -> str | None:
-    """What is wrong with judging ``statistic``'s windows given the statistics ``given``, or None."""
+def _given_problem(given: tuple[int, ...], squared: bool, statistic: str) -> str | None:
+    """What is wrong with judging ``statistic``'s windows given the statistics ``given`` (and their squares
+    when ``squared``), or None."""
     width = N_STATISTICS.get(statistic, len(dynamics.JOINT_STATISTICS))
     if given and (statistic in ONE_SIDED or len(set(given)) != len(given) or len(given) >= width
                   or not all(0 <= i < width for i in given)):
         return (f"expected the statistics a window is judged given to be distinct indices below {width}, leaving "
                 f"some judged, of a two-sided statistic; found {given} for {statistic!r}")
+    if squared and not given:
+        return "expected the squares of given statistics only where some are given, found none given"
     return None
 
 
