@@ -86,7 +86,7 @@ def test_the_check_round_trips_and_refuses_junk():
         RangeOfMotion().fit(_bends(n=1))
     with pytest.raises(ModelInputError, match="tolerance >= 0 and a scale > 0"):
         RangeOfMotion(scale=0.0).fit(_bends())
-    with pytest.raises(ModelInputError, match="windows of 60 rows inside 30 rows"):
+    with pytest.raises(ModelInputError, match="windows of 60 rows inside the 30 rows"):
         model.window_log_density(_bends(rows=30)[0], [0], 60)
 
 

@@ -54,6 +54,7 @@ import numpy as np
 
 from ..core import rotations as rot
 from ..core.errors import NaturalnessError
+from ..core.windows import window_starts, windows_problem
 from .ballistics import GROUND_PERCENTILE  # the clip's ground: the same percentile for the toes' heights
 
 EPS = 1e-6
@@ -93,12 +94,10 @@ class DynamicsError(NaturalnessError, ValueError):
 
 
 def _check_starts(n: int, starts, length: int) -> np.ndarray:
-    starts = np.asarray(starts, dtype=np.intp).reshape(-1)
-    if length < MIN_ROWS:
-        raise DynamicsError(f"expected windows of at least {MIN_ROWS} rows, found {length}")
-    if starts.size and (starts.min() < 0 or starts.max() + length > n):
-        raise DynamicsError(f"expected windows inside the {n} rows, found starts {starts.min()}..{starts.max()} "
-                            f"of length {length}")
+    starts = window_starts(starts)
+    problem = windows_problem(n, starts, length, minimum=MIN_ROWS)
+    if problem:
+        raise DynamicsError(problem)
     return starts
 
 

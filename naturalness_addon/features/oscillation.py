@@ -27,6 +27,7 @@ from functools import lru_cache
 import numpy as np
 
 from ..core import rotations as rot
+from ..core.windows import window_starts, windows_problem
 from .dynamics import DynamicsError, _windows
 
 OSCILLATION_ROWS = 90  # 3 s at 30 Hz
@@ -96,10 +97,10 @@ def oscillation_statistics(quaternions: np.ndarray, starts, length: int, rate: f
     q = np.asarray(quaternions, dtype=np.float64)
     if q.ndim != 2 or q.shape[1] % 4 or q.shape[1] == 0:
         raise OscillationError(f"expected joint quaternions of shape (T, 4 J), found {q.shape}")
-    starts = np.asarray(starts, dtype=np.intp).reshape(-1)
-    if length < 1 or (starts.size and (starts.min() < 0 or starts.max() + length > len(q))):
-        raise OscillationError(f"expected windows inside the {len(q)} rows, found length {length} from starts "
-                               f"{starts.min() if starts.size else None}-{starts.max() if starts.size else None}")
+    starts = window_starts(starts)
+    problem = windows_problem(len(q), starts, length)
+    if problem:
+        raise OscillationError(problem)
     if length < OSCILLATION_ROWS:  # too few periods for a spectrum: not judged
         return np.full((len(starts), 1), np.nan)
     out = np.zeros((len(starts), 1))

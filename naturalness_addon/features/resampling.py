@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..core.windows import window_starts, windows_problem
 from .dynamics import EPS, DynamicsError, angular_velocity
 
 PERIODS = (2, 3, 4, 5)
@@ -93,10 +94,10 @@ def resampling_statistics(orientations: np.ndarray, starts, length: int, rate: f
     """(W, len(PERIODS)) statistics of windows ``orientations[s:s+length]`` (frames at ``rate``) of the
     joints' sign-continuous unit quaternions (T, J, 4); NaN where undefined (``windows_phase_f_ratios``)."""
     q = np.asarray(orientations, dtype=np.float64)
-    starts = np.asarray(starts, dtype=np.intp).reshape(-1)
-    if starts.size and (starts.min() < 0 or starts.max() + length > len(q)):
-        raise DynamicsError(f"expected windows inside the {len(q)} frames, found starts "
-                            f"{starts.min()}..{starts.max()} of length {length}")
+    starts = window_starts(starts)
+    problem = windows_problem(len(q), starts, length, unit="frames")
+    if problem:
+        raise DynamicsError(problem)
     if len(q) < 3 or not starts.size:
         return np.full((len(starts), len(PERIODS)), np.nan)
     return windows_phase_f_ratios(frame_floor(q, rate), starts, length - 2)  # floor[i] belongs to frame i+1

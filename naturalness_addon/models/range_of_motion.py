@@ -36,6 +36,7 @@ from numpy.lib.stride_tricks import sliding_window_view
 from scipy.ndimage import median_filter
 
 from ..core.rotations import quat_to_expmap
+from ..core.windows import window_starts, windows_problem
 from . import serialization as ser
 from .base import ModelInputError, WindowStatisticModel, check_sequences
 
@@ -135,10 +136,10 @@ class RangeOfMotion(WindowStatisticModel):
     def window_log_density(self, X, starts, length: int) -> np.ndarray:
         """(W,) each window's score (module docstring): 0 unless its worst excess beats the tolerance."""
         excess = self.excess(X)
-        starts = np.asarray(starts, dtype=np.intp).reshape(-1)
-        if starts.size and (starts.min() < 0 or starts.max() + length > len(excess) or length < 1):
-            raise ModelInputError(f"RangeOfMotion: expected windows of {length} rows inside {len(excess)} rows, "
-                                  f"found starts {starts.min()}..{starts.max()}")
+        starts = window_starts(starts)
+        problem = windows_problem(len(excess), starts, length)
+        if problem:
+            raise ModelInputError(f"RangeOfMotion: {problem}")
         worst = sliding_window_view(excess, length)[starts].max(axis=1) if starts.size else np.zeros(0)
         return -0.5 * (np.maximum(worst - self.tolerance, 0.0) / self.scale) ** 2
 
