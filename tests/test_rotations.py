@@ -91,3 +91,13 @@ def test_quat_mean_of_a_tight_cluster(rng):
     noise = r.expmap_to_quat(rng.normal(scale=0.01, size=(400, 3)))
     q = r.quat_mul(noise, centre) * np.where(rng.random(400) < 0.5, -1, 1)[:, None]
     assert abs(np.dot(r.quat_mean(q), centre)) > 0.9999
+
+
+def test_rotation_between_is_the_smallest_rotation_scipy_aligns(rng):
+    a, b = rng.normal(size=(20, 3)), rng.normal(size=(20, 3))
+    ours = r.rotation_between(a, b)
+    for k in range(20):
+        want, _ = Rotation.align_vectors(b[k][None], a[k][None])  # the shortest arc for one pair
+        np.testing.assert_allclose(ours[k], want.as_matrix(), atol=1e-10)
+        np.testing.assert_allclose(ours[k] @ (a[k] / np.linalg.norm(a[k])), b[k] / np.linalg.norm(b[k]), atol=1e-12)
+    np.testing.assert_allclose(r.rotation_between(a[0], b[0]), ours[0], atol=1e-15)  # one pair alone

@@ -42,7 +42,7 @@ from .amc import Motion
 from .asf import ROTATION_DOFS, TRANSLATION_DOFS, Skeleton
 from .errors import NaturalnessError
 from .rotations import (axis_rotation, euler_to_matrix, euler_to_quat, matrix_to_euler, matrix_to_quat, quat_conj,
-                        quat_make_continuous, quat_mul, quat_normalize, quat_to_matrix)
+                        quat_make_continuous, quat_mul, quat_normalize, quat_to_matrix, rotation_between)
 
 ROOT = "root"
 #: CMU's Y-up world to Blender's Z-up armature space.
@@ -553,14 +553,10 @@ def rest_offset(cmu_direction, rig_direction, *, largest: float = 150.0) -> np.n
     a, b = (np.asarray(v, dtype=np.float64) for v in (cmu_direction, rig_direction))
     if not (np.linalg.norm(a) > 1e-12 and np.linalg.norm(b) > 1e-12):
         raise ArmatureError("expected two bone directions of non-zero length, found a zero vector")
-    a, b = a / np.linalg.norm(a), b / np.linalg.norm(b)
-    c = float(np.clip(a @ b, -1.0, 1.0))
-    if math.degrees(math.acos(c)) > largest:
-        raise ArmatureError(f"expected a rest direction within {largest:g} degrees of CMU's, found "
-                            f"{math.degrees(math.acos(c)):.0f}")
-    v = np.cross(a, b)
-    k = np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
-    return np.eye(3) + k + k @ k / (1.0 + c)
+    angle = math.degrees(math.acos(float(np.clip(a @ b / (np.linalg.norm(a) * np.linalg.norm(b)), -1.0, 1.0))))
+    if angle > largest:
+        raise ArmatureError(f"expected a rest direction within {largest:g} degrees of CMU's, found {angle:.0f}")
+    return rotation_between(a, b)
 
 
 def retarget_rest_offsets(rotations: dict[str, np.ndarray], matrices: dict[str, np.ndarray],

@@ -145,6 +145,21 @@ def matrix_to_euler(m, order: str = "XYZ") -> np.ndarray:
     return np.stack([a_i, a_j, a_k], axis=-1)
 
 
+def rotation_between(a, b) -> np.ndarray:
+    """(..., 3, 3) the smallest rotations taking directions ``a`` to ``b`` (..., 3; any lengths); about any
+    axis is as small for opposite directions, and those are left to the caller to refuse."""
+    a, b = (np.asarray(v, dtype=np.float64) for v in (a, b))
+    a = a / np.linalg.norm(a, axis=-1, keepdims=True)
+    b = b / np.linalg.norm(b, axis=-1, keepdims=True)
+    v = np.cross(a, b)
+    c = np.sum(a * b, axis=-1)
+    k = np.zeros(v.shape + (3,))
+    k[..., 0, 1], k[..., 0, 2], k[..., 1, 2] = -v[..., 2], v[..., 1], -v[..., 0]
+    k[..., 1, 0], k[..., 2, 0], k[..., 2, 1] = v[..., 2], -v[..., 1], v[..., 0]
+    scale = (1.0 / np.maximum(1.0 + c, 1e-9))[..., None, None]
+    return np.eye(3) + k + k @ k * scale
+
+
 def quat_to_expmap(q) -> np.ndarray:
     """Log map into R^3 (axis times angle), ``|v| <= pi`` (Yahia and Gagalowicz's one-to-one range)."""
     q = quat_normalize(q)

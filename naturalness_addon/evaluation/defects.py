@@ -30,7 +30,7 @@ from ..core.asf import ROTATION_DOFS, Skeleton
 from ..core.cmu import JOINTS, LIMBS
 from ..core.errors import NaturalnessError
 from ..core.kinematics import axis_matrices, forward_kinematics
-from ..core.rotations import axis_rotation, euler_to_matrix, matrix_to_euler
+from ..core.rotations import axis_rotation, euler_to_matrix, matrix_to_euler, rotation_between
 
 SEVERITIES = (1, 2, 3)
 #: Below this change a channel value counts as unchanged (AMC files carry about 6 decimals).
@@ -367,25 +367,12 @@ def solve_two_bone(skeleton: Skeleton, motion: Motion, upper: str, lower: str, i
     # the ankle after the hinge moved (Rodrigues about the hinge axis), then aim the chain at the target
     cos, sin = np.cos(phi)[:, None], np.sin(phi)[:, None]
     s_new = s_par + cos * s_perp + sin * np.cross(axis, s_perp)
-    rot = _rotation_between(knee + s_new - hip, target - hip)  # world rotation about the hip
+    rot = rotation_between(knee + s_new - hip, target - hip)  # world rotation about the hip
     w_upper = fk.rotations[:, iu]
     m_upper = _bone_local_rotation(motion, upper, index)
     # W' = R W = P M'  with  P = W M^-1  =>  M' = M W^T R W
     m_new = m_upper @ np.swapaxes(w_upper, 1, 2) @ rot @ w_upper
     _set_bone_rotation(motion, upper, index, m_new)
-
-
-def _rotation_between(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """(k, 3, 3) the smallest rotations taking directions ``a`` to ``b`` (k, 3)."""
-    a = a / np.linalg.norm(a, axis=1, keepdims=True)
-    b = b / np.linalg.norm(b, axis=1, keepdims=True)
-    v = np.cross(a, b)
-    c = np.sum(a * b, 1)
-    k = np.zeros((a.shape[0], 3, 3))
-    k[:, 0, 1], k[:, 0, 2], k[:, 1, 2] = -v[:, 2], v[:, 1], -v[:, 0]
-    k[:, 1, 0], k[:, 2, 0], k[:, 2, 1] = v[:, 2], -v[:, 1], v[:, 0]
-    scale = (1.0 / np.maximum(1.0 + c, 1e-9))[:, None, None]
-    return np.eye(3)[None] + k + k @ k * scale
 
 
 def _changed_bones(before: Motion, after: Motion, bones) -> tuple[str, ...]:
