@@ -2,7 +2,7 @@
 looked at), side by side per method. A probe of generalisation, since a user's defects are not our
 generators' (issue 4).
 
-    python -m bench unseen_kinds [--suite /tmp/acc_suite] [--methods ens-hmm hybrid hybrid120] [--every 3]
+    python -m bench unseen_kinds [--suite /tmp/acc_suite] [--methods ens-hmm hybrid hybrid120] [--every 3] [--kinds K ...]
 
 Each kind is applied at three severities to every ``--every``-th natural clip of the suite (the held-out
 test subjects' clips, generated into ``--suite`` first if missing); the AUC of each is against all of the
@@ -155,6 +155,7 @@ def main(argv) -> int:
     p.add_argument("--methods", nargs="+", default=list(DEFAULT_METHODS))
     p.add_argument("--every", type=int, default=3, help="every n-th natural clip gets each defect (default 3)")
     p.add_argument("--seed", type=int, default=7)
+    p.add_argument("--kinds", nargs="+", choices=sorted(KINDS), default=list(KINDS), help="kinds to apply (default: all)")
     args = p.parse_args(argv)
     started = time.time()
     if not (args.suite / "manifest.json").is_file():
@@ -174,7 +175,8 @@ def main(argv) -> int:
                  for name, m in methods.items()}
     print(f"AUC against the suite's {len(natural)} natural clips; each defect on {len(sources)} of them")
     print(f"{'kind':20s} {'severity':>8s} " + " ".join(f"{n:>10s}" for n in methods))
-    for kind, (make, severities) in KINDS.items():
+    for kind in args.kinds:
+        make, severities = KINDS[kind]
         for severity in severities:
             rng = np.random.default_rng(args.seed)
             altered = [(s, make(m, severity, rng)) for s, m in sources]
