@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import ensemble
+from . import ensemble, pinpoint
 from .core.amc import CMU_FRAME_RATE
 from .core.errors import NaturalnessError
 from .features import dynamics, holds
@@ -65,7 +65,7 @@ class ScoreResult:
     natural: bool
     models: dict[str, float]  # group -> combined clip score (Method.combine)
     flagged_bones: list[dict]  # {bone, score}, ASF bone names, worst first
-    windows: list[dict]  # flagged frame ranges {start, end, score, bones} (flagged_ranges, _with_range_findings)
+    windows: list[dict]  # flagged frame ranges {start, end, score, bones} (flagged_ranges, pinpoint, _with_range_findings)
     window_threshold: float
     window_score: float  # the worst window's score (NaN when the clip has no full window)
     frame_numbers: np.ndarray = field(repr=False)  # (n,) the clip's frames
@@ -177,6 +177,9 @@ def score_motion(method: ensemble.Method | str, skeleton, motion, *, clip: str |
                     if flagged[w] else [] for w in range(z_windows.shape[1])]
     windows = ensemble.flagged_ranges(features.clip_frames, raw.window_spans, window_score,
                                       method.window_threshold, window_bones)
+    if not raw.short:  # a range that jumps alone explain is their frames (``pinpoint``)
+        windows, jump_notes = pinpoint.pinpointed(method, features, z_windows, windows)
+        notes += jump_notes
     windows = _with_range_findings(windows, findings, models, method.threshold)
     return ScoreResult(
         clip=clip or (motion.path or "<motion>"), method=method.name, score=score, threshold=method.threshold,

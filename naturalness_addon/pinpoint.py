@@ -1,0 +1,188 @@
+"""Flagged ranges narrowed to the frames of a jump, where one jump is all the flagged windows see.
+
+A window is 2 s long, so a flagged range cannot say by itself whether a defect lasts two seconds or one
+frame: a pop, a flipped key or a capture glitch is reported as 2 s of motion (docs/accuracy-notes.md,
+sessions 10 and 13). This asks the models a counterfactual instead. Within a flagged range, take the joint
+whose texture member fails worst, find the feature row where its velocity turns most (the peak of its
+angular acceleration) and, if that row (or it and a neighbour) lies out of line with the rows about it
+(``_is_jump``: a pose off the joint's path, not a change of speed), replace it by the interpolation of its
+neighbours. If, after at most ``MAX_JUMPS`` such repairs, every member that flagged a window of the range
+finds those windows natural again, the range *is* those jumps: it is reported as their frames (each a range
+of its own, the repaired joint its bone). Otherwise the range stays as it was: the defect is in the motion
+itself (a knee that never straightens, a limb pasted from another clip, a blend), not in a few frames of it.
+
+Only members that read the clip's feature rows can be asked (pose, texture, symmetry and range members); a
+range that a foot-contact, flight or capture-rate member also flags is left whole, since repairing rows
+would not change what those members see. Pure NumPy, no bpy.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from .core import rotations as rot
+from .core.cmu import JOINTS
+from .features import groups as fgroups
+
+#: The most jumps one range may be explained by (a clip with three pops in two seconds has three).
+MAX_JUMPS = 6
+#: A jump lasts one or two 30 Hz rows (a pop of one 120 Hz frame lands in one row, an Euler flip of 8
+#: frames in two): longer repairs would also smooth away the 0.1 s cross-fade of a pasted limb, and report
+#: its seam as a jump.
+#: A jump is a pose out of line with its neighbours, not a change of speed: the rows repaired must lie at
+#: least this far (degrees) from the interpolation that replaces them, and at least ``JUMP_RATIO`` times
+#: the joint's own motion per row about them. The seam of a pasted limb or a blend is a kink the
+#: interpolation also smooths away, but its rows lie on the way (1-2 rows' motion from it); a pop lies off it.
+JUMP_MIN_DEG = 5.0
+JUMP_RATIO = 3.0
+
+
+def _repairable(member) -> bool:
+    """Whether the member's inputs are the clip's feature rows (so a repair of rows changes what it sees)."""
+    g = member.group
+    return not (fgroups.is_fine(g) or fgroups.is_contact(g) or fgroups.is_flight(g))
+
+
+def _texture_joint(member) -> str | None:
+    """The joint of a 30 Hz texture member ("<joint>.dynamics"), else None."""
+    g = member.group
+    if not g.endswith(fgroups.DYNAMICS_SUFFIX) or getattr(member.model, "statistic", "") != "joint":
+        return None
+    joint = g[: -len(fgroups.DYNAMICS_SUFFIX)]
+    return joint if joint in JOINTS else None
+
+
+def _window_z(member, rows: np.ndarray, start: int, length: int) -> float:
+    """The member's normalised score of the window rows[start:start+length] (as ``Method.normalise``)."""
+    x = member.project(rows)
+    raw = member.model._window_log_likelihood(x, np.array([start], dtype=np.intp), length)[0] / length
+    return float((raw - member.window_mean) / member.window_std)
+
+
+def _peak_row(rows: np.ndarray, joint: str, start: int, length: int) -> int:
+    """The row of the window where the joint's velocity turns most (its angular acceleration peaks)."""
+    cols = list(fgroups.joint_columns(joint, velocity=False))
+    q = rows[start:start + length, cols]
+    omega = rot.quat_to_expmap(rot.quat_mul(rot.quat_conj(q[:-1]), q[1:]))
+    return start + 1 + int(np.argmax(np.linalg.norm(np.diff(omega, axis=0), axis=-1)))
+
+
+def _repaired(rows: np.ndarray, joint: str, first: int, last: int) -> np.ndarray | None:
+    """A copy of ``rows`` with the joint's orientation in rows first..last interpolated between rows first-1
+    and last+1, and the velocity columns that read them recomputed; None where that needs rows beyond the
+    segment."""
+    if first < 2 or last > len(rows) - 3:
+        return None
+    cols = fgroups.joint_columns(joint)
+    pose, vel = list(cols[:4]), list(cols[4:])
+    out = rows.copy()
+    q0, q1 = rows[first - 1, pose], rows[last + 1, pose]
+    q1 = q1 if q0 @ q1 >= 0 else -q1
+    t = (np.arange(first, last + 1) - (first - 1)) / (last + 2 - first)
+    q = rot.quat_normalize((1 - t)[:, None] * q0 + t[:, None] * q1)
+    out[first:last + 1, pose] = q  # on its neighbours' side (a segment never crosses hemispheres)
+    k = np.arange(first - 1, last + 2)
+    v = rot.quat_mul(rot.quat_conj(out[k - 1][:, pose]), out[k + 1][:, pose])
+    out[k[:, None], vel] = np.where(v[:, :1] < 0, -v, v)  # the identity's half, as rows are
+    return out
+
+
+def _angles_deg(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    return np.degrees(2 * np.arccos(np.clip(np.abs(np.sum(a * b, axis=-1)), 0.0, 1.0)))
+
+
+def _is_jump(rows: np.ndarray, repaired: np.ndarray, joint: str, first: int, last: int) -> bool:
+    """Whether the repaired rows were out of line (``JUMP_MIN_DEG``, ``JUMP_RATIO``), not on the way."""
+    cols = list(fgroups.joint_columns(joint, velocity=False))
+    off = float(_angles_deg(rows[first:last + 1][:, cols], repaired[first:last + 1][:, cols]).max())
+    around = np.r_[np.arange(max(first - 3, 0), first - 1), np.arange(last + 1, min(last + 3, len(rows) - 1))]
+    q = rows[:, cols]
+    step = float(np.mean(_angles_deg(q[around], q[around + 1]))) if around.size else 0.0
+    return off >= JUMP_MIN_DEG and off >= JUMP_RATIO * step
+
+
+def _repair_at(rows: np.ndarray, joint: str, peak: int) -> tuple[int, int, np.ndarray] | None:
+    """(first row, last row, repaired rows) of the jump at ``peak``: that row, or it and the neighbour that is
+    out of line too (a two-row flip); None when neither is a jump (``_is_jump``)."""
+    one = _repaired(rows, joint, peak, peak)
+    if one is not None and _is_jump(rows, one, joint, peak, peak):
+        for n in (peak - 1, peak + 1):
+            again = _repaired(one, joint, n, n)
+            if again is not None and _is_jump(one, again, joint, n, n):
+                two = _repaired(rows, joint, min(peak, n), max(peak, n))
+                if two is not None:
+                    return min(peak, n), max(peak, n), two
+        return peak, peak, one
+    for first, last in ((peak - 1, peak), (peak, peak + 1)):  # a flip whose first row is not the peak
+        two = _repaired(rows, joint, first, last)
+        if two is not None and _is_jump(rows, two, joint, first, last):
+            return first, last, two
+    return None
+
+
+def jump_frames(method, features, layout, z_windows: np.ndarray, window_range: dict) -> list[tuple[str, int, int]] | None:
+    """[(joint, first clip frame, last clip frame)] of the jumps that explain the flagged windows overlapping
+    ``window_range`` (a ``flagged_ranges`` dict), or None when they do not (module docstring).
+
+    ``layout`` is ``ensemble.window_layout`` of the clip's segments (window -> (segment, start row)), in the
+    order of ``z_windows`` (members x windows, normalised) and of the raw scores' window spans."""
+    spans = np.array([[features.spans[s][a, 0], features.spans[s][a + method.window_length - 1, 1]]
+                      for s, a in layout]).reshape(-1, 2)
+    over = [w for w in range(len(layout)) if spans[w, 0] <= window_range["end"] and spans[w, 1] >= window_range["start"]]
+    threshold, length = method.window_threshold, method.window_length
+    flaggers = sorted({i for i in range(len(method.members)) for w in over if z_windows[i, w] < threshold})
+    segments = {layout[w][0] for w in over}
+    if not flaggers or len(segments) != 1 or not any(_texture_joint(method.members[i]) for i in flaggers):
+        return None
+    if not all(_repairable(method.members[i]) for i in flaggers):
+        return None
+    s = segments.pop()
+    rows = np.asarray(features.segments[s], dtype=np.float64)
+    jumps: list[tuple[str, int, int]] = []
+    for _ in range(MAX_JUMPS + 1):
+        z = {(i, w): _window_z(method.members[i], rows, layout[w][1], length) for i in flaggers for w in over}
+        failing = [iw for iw, v in z.items() if v < threshold]
+        if not failing:
+            return [(joint, int(features.spans[s][a, 0]), int(features.spans[s][b, 1])) for joint, a, b in jumps]
+        texture = [iw for iw in failing if _texture_joint(method.members[iw[0]])]
+        if not texture or len(jumps) == MAX_JUMPS:
+            return None  # what is left is not a texture member's jump
+        i, w = min(texture, key=z.get)
+        member, start = method.members[i], layout[w][1]
+        joint = _texture_joint(member)
+        peak = _peak_row(rows, joint, start, length)
+        repair = _repair_at(rows, joint, peak)
+        if repair is None:
+            return None  # the peak is no jump: what fails the window is not a few frames
+        # kept even if the window scores no better yet: judged given its speed, a window with three pops
+        # may look no more natural until all of them are gone (each pop also speeds the joint up)
+        first, last, rows = repair
+        jumps.append((joint, first, last))
+    return None
+
+
+def pinpointed(method, features, z_windows: np.ndarray, windows: list[dict]) -> tuple[list[dict], list[str]]:
+    """``windows`` (flagged ranges) with each range that jumps explain replaced by the jumps' frames, and a
+    note per such range saying so."""
+    from .ensemble import window_layout
+
+    layout = window_layout([len(seg) for seg in features.segments], method.window_length, method.window_step)
+    if not windows or len(layout) != z_windows.shape[1]:  # a short clip scored as one window: nothing to narrow
+        return windows, []
+    out, notes = [], []
+    for window_range in windows:
+        jumps = jump_frames(method, features, layout, z_windows, window_range)
+        if not jumps:
+            out.append(window_range)
+            continue
+        merged: list[list] = []
+        for joint, a, b in sorted(jumps, key=lambda j: j[1]):
+            if merged and merged[-1][0] == joint and a <= merged[-1][2] + 1:
+                merged[-1][2] = max(merged[-1][2], b)
+            else:
+                merged.append([joint, a, b])
+        out += [{"start": a, "end": b, "score": window_range["score"], "bones": [joint]} for joint, a, b in merged]
+        where = ", ".join(f"{joint} frames {a}-{b}" for joint, a, b in merged)
+        notes.append(f"frames {window_range['start']}-{window_range['end']} are flagged for {len(merged)} "
+                     f"jump{'s' if len(merged) > 1 else ''} alone ({where}): with those frames interpolated the "
+                     f"flagged windows are natural (a pop, a flipped key or a capture glitch)")
+    return sorted(out, key=lambda w: w["start"]), notes

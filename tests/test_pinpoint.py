@@ -1,0 +1,95 @@
+"""Flagged ranges narrowed to a jump's frames (naturalness_addon/pinpoint.py): a pop is reported where it is,
+a defect of the motion itself keeps its range, and a repair rebuilds the rows the way the features do."""
+import numpy as np
+import pytest
+
+from naturalness_addon import pinpoint, scoring
+from naturalness_addon.core import rotations as rot
+from naturalness_addon.core.cmu import JOINTS
+from naturalness_addon.features import groups as fgroups
+from naturalness_addon.features import quaternion_features as qf
+
+from .conftest import REPO, load_trial
+
+
+@pytest.fixture(scope="module")
+def hybrid():
+    return scoring.load_method("hybrid", REPO / "models")
+
+
+def _popped(motion, bone: str, frames, degrees: float = 30.0):
+    """The clip with one rotation channel of ``bone`` pushed by ``degrees`` for each 4-frame run in ``frames``
+    (one 30 Hz row of a 120 Hz clip each)."""
+    out = motion.copy()
+    col = out.rotation_columns(bone)[0]
+    for f in frames:
+        out.channels[bone][f:f + 4, col] += degrees
+    return out
+
+
+def test_a_pop_is_reported_at_its_own_frames_and_bone(hybrid, cmu_dir):
+    skeleton, motion = load_trial("02_01")
+    assert scoring.score_motion(hybrid, skeleton, motion).windows == []
+    result = scoring.score_motion(hybrid, skeleton, _popped(motion, "rhumerus", [200]))
+    # indices 200-203 are the clip's frames 201-204 (AMC frames count from 1)
+    assert [(w["start"], w["end"], w["bones"]) for w in result.windows] == [(201, 204, ["rhumerus"])]
+    assert any("1 jump alone (rhumerus frames 201-204)" in n for n in result.notes)
+
+
+def test_three_pops_in_one_range_are_three_ranges(hybrid, cmu_dir):
+    skeleton, motion = load_trial("02_01")
+    result = scoring.score_motion(hybrid, skeleton, _popped(motion, "rhumerus", [120, 160, 200], 45.0))
+    assert [(w["start"], w["end"]) for w in result.windows] == [(121, 124), (161, 164), (201, 204)]
+    assert all(w["bones"] == ["rhumerus"] for w in result.windows)
+
+
+def test_a_joint_held_still_keeps_its_range(hybrid, cmu_dir):
+    skeleton, motion = load_trial("02_01")
+    frozen = motion.copy()
+    frozen.channels["rhumerus"][100:300] = frozen.channels["rhumerus"][100]
+    result = scoring.score_motion(hybrid, skeleton, frozen)
+    assert result.windows and max(w["end"] - w["start"] + 1 for w in result.windows) >= 120  # a second or more
+    assert not any("jump" in n for n in result.notes)
+
+
+def _rows(angles_deg: np.ndarray) -> np.ndarray:
+    """Feature rows of a body at its zero pose but for rhumerus turning about x by ``angles_deg`` per frame."""
+    n = len(angles_deg)
+    q = np.tile([1.0, 0.0, 0.0, 0.0], (n, len(JOINTS), 1))
+    half = np.radians(angles_deg) / 2
+    q[:, JOINTS.index("rhumerus")] = np.c_[np.cos(half), np.sin(half), np.zeros(n), np.zeros(n)]
+    rows, _ = qf.features_from_trajectories(q, np.zeros((n, 3)), np.tile([1.0, 0, 0, 0], (n, 1)),
+                                            np.tile([1.0, 0, 0, 0], (len(JOINTS), 1)))
+    return rows
+
+
+def test_a_repair_rebuilds_pose_and_velocity_columns_as_the_features_do():
+    steady = 2.0 * np.arange(40)  # 2 degrees a frame: a neighbour's midpoint is the frame itself
+    popped = steady.copy()
+    popped[21] += 25.0  # feature row 20 (rows are the interior frames)
+    repaired = pinpoint._repaired(_rows(popped), "rhumerus", 20, 20)
+    np.testing.assert_allclose(repaired, _rows(steady), atol=1e-12)
+    assert pinpoint._repaired(_rows(popped), "rhumerus", 1, 1) is None  # needs rows beyond the segment
+
+
+def test_a_change_of_speed_is_not_a_jump_but_a_pose_out_of_line_is():
+    kink = np.r_[2.0 * np.arange(20), 38.0 + 6.0 * np.arange(1, 21)]  # 2 then 6 degrees a frame from frame 19
+    rows = _rows(kink)
+    seam = pinpoint._repaired(rows, "rhumerus", 18, 18)
+    assert not pinpoint._is_jump(rows, seam, "rhumerus", 18, 18)
+    popped = 2.0 * np.arange(40)
+    popped[21] += 25.0
+    rows = _rows(popped)
+    assert pinpoint._is_jump(rows, pinpoint._repaired(rows, "rhumerus", 20, 20), "rhumerus", 20, 20)
+
+
+@pytest.mark.parametrize("group, asked", [("rtibia.dynamics", True), ("rtibia", True), ("humerus.symmetry", True),
+                                          ("left_foot.contact", False), ("body.flight", False),
+                                          ("rtibia" + fgroups.FINE_SUFFIX, False)])
+def test_only_members_that_read_the_feature_rows_are_asked(group, asked):
+    class Member:
+        pass
+
+    member = Member()
+    member.group = group
+    assert pinpoint._repairable(member) is asked
