@@ -371,11 +371,12 @@ class Method:
         only = [i for i in active if self.members[i].windows_only]
         if only and win.shape[1]:
             clip[only] = win[only].min(axis=1)
-        # a check of single rows (a joint's range) also judges the segments too short for a window: a limb
-        # turned over for a second is such a segment, cut from the rest where its quaternion jumps
+        # a check of single rows (a joint's range) also judges the segments too short for a window, however
+        # short: a limb turned over for a second, or for a tenth of one (three rows), is such a segment, cut
+        # from the rest where its quaternion jumps
         rows = [j for j, i in enumerate(active) if getattr(models[j], "ROW_CHECK", False)]
-        for s in (usable if windowed and rows else []):
-            if s not in windowed:
+        for s in (range(len(features.segments)) if rows else []):
+            if s not in windowed and len(features.segments[s]):
                 for j in rows:
                     x = self.members[active[j]].inputs(features, s)
                     worst = float(models[j].window_log_density(x, np.zeros(1, dtype=np.intp), len(x))[0])

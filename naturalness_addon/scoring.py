@@ -8,6 +8,7 @@ Needs NumPy only (no scikit-learn, no hmmlearn).
 """
 from __future__ import annotations
 
+import math
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -17,12 +18,15 @@ import numpy as np
 from . import ensemble, pinpoint
 from .core.amc import CMU_FRAME_RATE
 from .core.errors import NaturalnessError
+from .core.runs import true_runs
 from .features import dynamics, holds
 from .features import groups as fgroups
 from .features.quaternion_features import check_cmu_motion, clip_features
 
 #: The best method on the accuracy suite (docs/accuracy-notes.md): ens-slds members + dynamics members.
 DEFAULT_METHOD = "hybrid"
+#: Runs of frames beyond a joint's range this many 30 Hz rows apart or closer are one run (``range_findings``).
+RUN_GAP_ROWS = 3
 #: Where the shipped model files live: <repository or extension root>/models, unless overridden.
 MODELS_ENV = "NATURALNESS_MODELS"
 
@@ -94,22 +98,25 @@ def _finite(x: float) -> float:
 
 
 def range_findings(method: ensemble.Method, features) -> list[tuple[ensemble.Member, float, int, int]]:
-    """(member, worst excess in degrees, first and last clip frame) for every range-of-motion member (hinge or
-    twist) whose joint goes beyond its natural range by more than the member's tolerance (what it scores)."""
+    """(member, worst excess in degrees, first and last clip frame) for every run of frames in which a
+    range-of-motion member's joint (hinge or twist) goes beyond its natural range by more than the member's
+    tolerance (what it scores), in frame order per member. Runs in consecutive segments (a turned-over limb
+    is cut into segments where its quaternion jumps) are one run when at most ``RUN_GAP_ROWS`` rows apart."""
     found = []
+    gap = math.ceil(RUN_GAP_ROWS * features.factor)
     for member in method.members:
         if not fgroups.is_range_of_motion(member.group):
             continue
-        model, worst, first, last = member.model, 0.0, None, None
+        model, runs = member.model, []
         for k, span in enumerate(features.spans):
             excess = model.excess(member.inputs(features, k))
-            beyond = np.flatnonzero(excess > model.tolerance)
-            if beyond.size:
-                worst = max(worst, float(excess.max()))
-                a, b = int(span[beyond[0], 0]), int(span[beyond[-1], 1])
-                first, last = (a, b) if first is None else (min(first, a), max(last, b))
-        if first is not None:
-            found.append((member, worst, first, last))
+            for a, b in true_runs(excess > model.tolerance):
+                first, last, worst = int(span[a, 0]), int(span[b - 1, 1]), float(excess[a:b].max())
+                if runs and first <= runs[-1][2] + 1 + gap:
+                    runs[-1] = [max(runs[-1][0], worst), runs[-1][1], max(runs[-1][2], last)]
+                else:
+                    runs.append([worst, first, last])
+        found += [(member, worst, first, last) for worst, first, last in runs]
     return found
 
 
@@ -128,6 +135,25 @@ def range_notes(method: ensemble.Method, features, findings=None) -> list[str]:
                          f"{model.high_:.0f} degrees of flexion; a knee or elbow bent backwards or folded too far), "
                          f"frames {first}-{last}")
     return notes
+
+
+def _narrowed_to_range_findings(windows: list[dict], findings, groups: list[str], z_windows: np.ndarray,
+                                spans: np.ndarray) -> list[dict]:
+    """The flagged ranges, each one whose worst window member is a range-of-motion member replaced by that
+    member's runs of frames beyond its range inside the windows (a limb turned over for 0.1 s is flagged by 2 s
+    windows, but its twist member knows the frames it is turned over)."""
+    out = []
+    for w in windows:
+        over = [i for i, (a, b) in enumerate(spans) if a <= w["end"] and b >= w["start"]]
+        runs = []
+        if over:
+            worst = groups[int(np.argmin(z_windows[:, over].min(axis=1)))]
+            lo, hi = min(spans[i][0] for i in over), max(spans[i][1] for i in over)
+            runs = [(first, last, member.group.split(".")[0]) for member, _, first, last in findings
+                    if member.group == worst and first <= hi and last >= lo]
+        out += [{"start": first, "end": last, "score": w["score"], "bones": [joint]} for first, last, joint in runs] \
+            if runs else [w]
+    return sorted(out, key=lambda w: w["start"])
 
 
 def _with_range_findings(windows: list[dict], findings, models: dict, threshold: float) -> list[dict]:
@@ -180,6 +206,7 @@ def score_motion(method: ensemble.Method | str, skeleton, motion, *, clip: str |
     if not raw.short:  # a range that jumps alone explain is their frames (``pinpoint``)
         windows, jump_notes = pinpoint.pinpointed(method, features, z_windows, windows)
         notes += jump_notes
+    windows = _narrowed_to_range_findings(windows, findings, groups, z_windows, raw.window_spans)
     windows = _with_range_findings(windows, findings, models, method.threshold)
     return ScoreResult(
         clip=clip or (motion.path or "<motion>"), method=method.name, score=score, threshold=method.threshold,

@@ -232,3 +232,37 @@ def test_a_range_member_judges_segments_too_short_for_a_window():
     assert raw.clip[0] == pytest.approx(expected)
     alone = method.raw_scores(ClipFeatures(segments=[long], spans=spans[:1], clip_frames=np.arange(1, 91)))
     assert alone.clip[0] == 0.0
+
+
+def test_a_femur_turned_over_for_a_tenth_of_a_second_is_flagged_at_its_frames(cmu_dir):
+    method = scoring.load_method("hybrid")
+    for trial, starts in (("02_01", (150,)), ("02_05", (600, 1200))):  # 02_01 has no segment left for a window
+        skeleton, motion = load_trial(trial)
+        flipped = motion.copy()
+        col = motion.dofs["lfemur"].index("ry")
+        for a in starts:
+            flipped.channels["lfemur"][a:a + 12, col] += 180.0  # 0.1 s at 120 Hz: three 30 Hz rows
+        result = scoring.score_motion(method, skeleton, flipped)
+        assert not result.natural and result.models["lfemur.twist"] < method.threshold
+        ranges = [(w["start"], w["end"]) for w in result.windows if "lfemur" in w["bones"]]
+        assert len(ranges) == len(starts) and len([n for n in result.notes if "lfemur twists" in n]) == len(starts)
+        for (first, last), a in zip(ranges, starts):
+            frames = motion.frame_numbers[[a, a + 11]]
+            assert frames[0] - 4 <= first <= frames[0] + 4 and frames[1] - 4 <= last <= frames[1] + 4
+
+
+def test_a_range_whose_worst_member_is_a_range_check_becomes_its_frames():
+    from types import SimpleNamespace
+
+    twist = SimpleNamespace(group="lfemur.twist")
+    spans = np.array([[1, 240], [61, 300], [121, 360]])
+    z = np.array([[-50.0, -60.0, -1.0],   # lfemur.twist
+                  [-12.0, -20.0, -1.0]])  # lfemur.dynamics
+    windows = [{"start": 100, "end": 240, "score": -60.0, "bones": ["lfemur"]}]
+    narrowed = scoring._narrowed_to_range_findings(windows, [(twist, 95.0, 150, 162)], ["lfemur.twist", "lfemur.dynamics"],
+                                                   z, spans)
+    assert narrowed == [{"start": 150, "end": 162, "score": -60.0, "bones": ["lfemur"]}]
+    z[1, 1] = -80.0  # the texture member fails worse: the range stays (the twist is not all that is wrong)
+    kept = scoring._narrowed_to_range_findings(windows, [(twist, 95.0, 150, 162)], ["lfemur.twist", "lfemur.dynamics"],
+                                               z, spans)
+    assert kept == windows
