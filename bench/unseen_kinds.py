@@ -12,7 +12,8 @@ frames shown twice (every 6th / 3rd / 2nd 30 Hz frame repeats the one before), a
 linearly on one limb (0.25 / 0.5 / 1 s), channels quantised to 0.5 / 1 / 2 degrees, a shoulder, hip or
 ankle turned 30 / 60 / 90 degrees further about its sideways axis (CMU's rz) for a second, and the whole body
 lowered through the floor (``sunk``) or raised off it (``floating``) by 5 / 10 / 20 cm for a second, ramped
-over 0.2 s (a body offset edited by hand, a bad retarget).
+over 0.2 s (a body offset edited by hand, a bad retarget), and a single pop of 15 / 30 / 60 degrees on one
+joint for one 30 Hz frame (``single_pop``; the suite's pops come three at a time).
 
 One kind is no longer unseen: a knee or elbow bent backwards (``bent_backwards``: for 1 s, ramped over
 0.2 s, the hinge turned back so that its straightest frame there lies 5 / 15 / 30 degrees beyond straight,
@@ -127,6 +128,22 @@ def _root_raised(motion, metres: float, rng):
     return out
 
 
+def single_pop(motion, degrees: float, rng):
+    """One joint pushed ``degrees`` off its path for one 30 Hz frame (4 capture frames), in a random direction
+    of its rotation channels: the single glitch a cleanup pass misses (the suite's pops come three at a time)."""
+    from naturalness_addon.core.cmu import JOINTS
+
+    out = motion.copy()
+    bones = [b for b in JOINTS if b in out.channels and motion.rotation_columns(b)]
+    bone = bones[int(rng.integers(len(bones)))]
+    cols = motion.rotation_columns(bone)
+    direction = rng.normal(size=len(cols))
+    per_row = int(round(motion.frame_rate / 30.0))
+    at = per_row * int(rng.integers(2, motion.n_frames // per_row - 2))
+    out.channels[bone][at:at + per_row, cols] += degrees * direction / np.linalg.norm(direction)
+    return out
+
+
 def sunk(motion, cm: float, rng):
     return _root_raised(motion, -cm / 100.0, rng)
 
@@ -139,7 +156,7 @@ KINDS = {"played_faster": (played_faster, (1.25, 1.5, 2.0)), "low_pass": (low_pa
          "frames_shown_twice": (frames_shown_twice, (6, 3, 2)), "gap_filled": (gap_filled, (0.25, 0.5, 1.0)),
          "quantised": (quantised, (0.5, 1.0, 2.0)), "bent_backwards": (bent_backwards, (5.0, 15.0, 30.0)),
          "limb_turned": (limb_turned, (30.0, 60.0, 90.0)), "sunk": (sunk, (5.0, 10.0, 20.0)),
-         "floating": (floating, (5.0, 10.0, 20.0))}
+         "floating": (floating, (5.0, 10.0, 20.0)), "single_pop": (single_pop, (15.0, 30.0, 60.0))}
 
 
 def main(argv) -> int:

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from bench import unseen_kinds as uk
 from naturalness_addon.core import resample
@@ -76,3 +77,22 @@ def test_limb_turned_adds_the_severity_to_one_sideways_channel_for_a_second(cmu_
     col = motion.dofs[changed[0]].index("rz")
     assert np.allclose(np.delete(delta, col, axis=1), 0.0)
     assert abs(np.abs(delta[:, col]).max() - 60.0) < 1e-9 and np.count_nonzero(delta[:, col]) <= motion.frame_rate
+
+
+def test_a_single_pop_moves_one_joint_by_its_size_for_one_30hz_frame(cmu_dir):
+    _, motion = load_trial("02_01")
+    popped = uk.single_pop(motion, 30.0, np.random.default_rng(5))
+    changed = [b for b in motion.channels if not np.array_equal(popped.channels[b], motion.channels[b])]
+    assert len(changed) == 1
+    bone = changed[0]
+    cols = motion.rotation_columns(bone)
+    delta = popped.channels[bone][:, cols] - motion.channels[bone][:, cols]
+    rows = np.flatnonzero(np.any(delta != 0, axis=1))
+    assert len(rows) == 4 and rows[-1] - rows[0] == 3 and rows[0] % 4 == 0  # one 30 Hz frame of a 120 Hz clip
+    np.testing.assert_allclose(np.linalg.norm(delta[rows], axis=1), 30.0)
+
+
+def test_kinds_can_be_run_alone_and_unknown_ones_are_refused(capsys):
+    with pytest.raises(SystemExit):
+        uk.main(["--kinds", "no_such_kind"])
+    assert "invalid choice" in capsys.readouterr().err and "single_pop" in uk.KINDS
