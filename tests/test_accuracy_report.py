@@ -179,6 +179,12 @@ def test_report_files(scored):
     for kind in d.NEGATIVE_KINDS:
         if any(c["kind"] == kind for c in manifest["clips"]):
             assert f"| {kind} |" in md
+    loc = summary["ens-hmm"]["localisation"]
+    per_kind = md.split("Per defect kind: bone hit / window IoU")[1].split("\n\n")[1]
+    assert loc["window_iou_by_kind"]
+    for kind, iou in loc["window_iou_by_kind"].items():  # the localisation by kind, as the JSON has it
+        hit = loc["bone_hit_rate_by_kind"].get(kind)
+        assert f"| {kind} | {f'{100 * hit:.0f}%' if hit is not None else '—'} / {iou:.2f} |" in per_kind
     data = json.loads(paths["json"].read_text())
     assert data["schema"] == report.REPORT_SCHEMA
     assert data["summary"]["ens-hmm"]["auc"] == pytest.approx(summary["ens-hmm"]["auc"])

@@ -321,6 +321,22 @@ def render_markdown(manifest: dict, summary: dict, meta: dict, figures: dict) ->
                          f"{_num(loc.get('window_iou_when_flagged'))} | "
                          f"{_pct(loc['window_overlap_rate'])} | {_pct(loc['natural_frames_flagged'])} |")
         lines.append("")
+        located = [m for m in scored if "@" not in m]
+        kinds = sorted({k for m in located for key in ("bone_hit_rate_by_kind", "window_iou_by_kind")
+                        for k in (scored[m]["localisation"].get(key) or {})})
+        if kinds:
+            lines += ["Per defect kind: bone hit / window IoU (— where the kind records no such truth).", "",
+                      "| Kind | " + " | ".join(method_label(m) for m in located) + " |",
+                      "|---|" + "---|" * len(located)]
+            for k in kinds:
+                cells = []
+                for m in located:
+                    loc = scored[m]["localisation"]
+                    hit = (loc.get("bone_hit_rate_by_kind") or {}).get(k)
+                    iou = (loc.get("window_iou_by_kind") or {}).get(k)
+                    cells.append(f"{_pct(hit) if hit is not None else '—'} / {_num(iou) if iou is not None else '—'}")
+                lines.append(f"| {k} | " + " | ".join(cells) + " |")
+            lines.append("")
         for m in (m for m in scored if "@" not in m):
             for key, caption in ((f"roc_members_{m}", "members' ROC curves (Fig. 3.3)"),
                                  (f"heatmap_{m}", "member scores on a sample of clips (Fig. 3.4: black natural, "
