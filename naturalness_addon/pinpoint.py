@@ -6,7 +6,7 @@ sessions 10 and 13). This asks the models a counterfactual instead. Within a fla
 whose texture member fails worst, find the feature row where its velocity turns most (the peak of its
 angular acceleration) and, if that row (or it and a neighbour) lies out of line with the rows about it
 (``_is_jump``: a pose off the joint's path, not a change of speed), replace it by the interpolation of its
-neighbours. If, after at most ``MAX_JUMPS`` such repairs, every member that flagged a window of the range
+neighbours. If, after at most ``MAX_JUMPS`` such repairs (more in a long range), every member that flagged a window of the range
 finds those windows natural again, the range *is* those jumps: it is reported as their frames (each a range
 of its own, the repaired joint its bone). Otherwise the range stays as it was: the defect is in the motion
 itself (a knee that never straightens, a limb pasted from another clip, a blend), not in a few frames of it.
@@ -23,8 +23,11 @@ from .core import rotations as rot
 from .core.cmu import JOINTS
 from .features import groups as fgroups
 
-#: The most jumps one range may be explained by (a clip with three pops in two seconds has three).
+#: The most jumps one range may be explained by: ``MAX_JUMPS``, or ``JUMPS_PER_WINDOW`` per window length
+#: of the range's windows if more (a clip with three pops in two seconds has three; a long stretch of
+#: pops a pop every second).
 MAX_JUMPS = 6
+JUMPS_PER_WINDOW = 3
 #: A jump lasts one or two 30 Hz rows (a pop of one 120 Hz frame lands in one row, an Euler flip of 8
 #: frames in two): longer repairs would also smooth away the 0.1 s cross-fade of a pasted limb, and report
 #: its seam as a jump.
@@ -138,26 +141,30 @@ def jump_frames(method, features, layout, z_windows: np.ndarray, window_range: d
     s = segments.pop()
     rows = np.asarray(features.segments[s], dtype=np.float64)
     jumps: list[tuple[str, int, int]] = []
-    for _ in range(MAX_JUMPS + 1):
-        z = {(i, w): _window_z(method.members[i], rows, layout[w][1], length) for i in flaggers for w in over}
+    # the scores before any repair are the method's own; after one, only the windows that read the repaired
+    # rows (and the velocities beside them) are scored again
+    z = {(i, w): float(z_windows[i, w]) for i in flaggers for w in over}
+    most = max(MAX_JUMPS, JUMPS_PER_WINDOW * len(over) * method.window_step // length)
+    while True:
         failing = [iw for iw, v in z.items() if v < threshold]
         if not failing:
             return [(joint, int(features.spans[s][a, 0]), int(features.spans[s][b, 1])) for joint, a, b in jumps]
         texture = [iw for iw in failing if _texture_joint(method.members[iw[0]])]
-        if not texture or len(jumps) == MAX_JUMPS:
+        if not texture or len(jumps) == most:
             return None  # what is left is not a texture member's jump
         i, w = min(texture, key=z.get)
-        member, start = method.members[i], layout[w][1]
-        joint = _texture_joint(member)
-        peak = _peak_row(rows, joint, start, length)
-        repair = _repair_at(rows, joint, peak)
+        start = layout[w][1]
+        joint = _texture_joint(method.members[i])
+        repair = _repair_at(rows, joint, _peak_row(rows, joint, start, length))
         if repair is None:
             return None  # the peak is no jump: what fails the window is not a few frames
         # kept even if the window scores no better yet: judged given its speed, a window with three pops
         # may look no more natural until all of them are gone (each pop also speeds the joint up)
         first, last, rows = repair
         jumps.append((joint, first, last))
-    return None
+        for i, w in z:
+            if layout[w][1] <= last + 1 and layout[w][1] + length > first - 1:
+                z[(i, w)] = _window_z(method.members[i], rows, layout[w][1], length)
 
 
 def pinpointed(method, features, z_windows: np.ndarray, windows: list[dict]) -> tuple[list[dict], list[str]]:
@@ -180,7 +187,10 @@ def pinpointed(method, features, z_windows: np.ndarray, windows: list[dict]) -> 
                 merged[-1][2] = max(merged[-1][2], b)
             else:
                 merged.append([joint, a, b])
-        out += [{"start": a, "end": b, "score": window_range["score"], "bones": [joint]} for joint, a, b in merged]
+        # two ranges that share windows may be explained by the same jump: it is reported once
+        seen = {(w["start"], w["end"], tuple(w["bones"])) for w in out}
+        out += [{"start": a, "end": b, "score": window_range["score"], "bones": [joint]} for joint, a, b in merged
+                if (a, b, (joint,)) not in seen]
         where = ", ".join(f"{joint} frames {a}-{b}" for joint, a, b in merged)
         notes.append(f"frames {window_range['start']}-{window_range['end']} are flagged for {len(merged)} "
                      f"jump{'s' if len(merged) > 1 else ''} alone ({where}): with those frames interpolated the "

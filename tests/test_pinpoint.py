@@ -43,6 +43,14 @@ def test_three_pops_in_one_range_are_three_ranges(hybrid, cmu_dir):
     assert all(w["bones"] == ["rhumerus"] for w in result.windows)
 
 
+def test_a_pop_every_second_of_a_long_walk_is_each_reported_once(hybrid, cmu_dir):
+    skeleton, motion = load_trial("02_05")  # 15 s: one stretch of flagged windows, more pops than MAX_JUMPS
+    frames = list(range(100, motion.n_frames - 10, 120))
+    assert len(frames) > pinpoint.MAX_JUMPS
+    result = scoring.score_motion(hybrid, skeleton, _popped(motion, "rhumerus", frames, 45.0))
+    assert [(w["start"], w["end"], w["bones"]) for w in result.windows] == [(f + 1, f + 4, ["rhumerus"]) for f in frames]
+
+
 def test_a_joint_held_still_keeps_its_range(hybrid, cmu_dir):
     skeleton, motion = load_trial("02_01")
     frozen = motion.copy()
