@@ -11,9 +11,10 @@ finds those windows natural again, the range *is* those jumps: it is reported as
 of its own, the repaired joint its bone). Otherwise the range stays as it was: the defect is in the motion
 itself (a knee that never straightens, a limb pasted from another clip, a blend), not in a few frames of it.
 
-Only members that read the clip's feature rows can be asked (pose, texture, symmetry and range members); a
-range that a foot-contact, flight or capture-rate member also flags is left whole, since repairing rows
-would not change what those members see. Pure NumPy, no bpy.
+Members that read the clip's feature rows or the capture-rate rows behind them can be asked (pose, texture
+at 30 and 120 Hz, symmetry, range and retiming members: a repair interpolates both); a range that a
+foot-contact or flight member also flags is left whole, since repairing rows would not change what those
+members see. Pure NumPy, no bpy.
 """
 from __future__ import annotations
 
@@ -28,37 +29,61 @@ from .features import groups as fgroups
 #: pops a pop every second).
 MAX_JUMPS = 6
 JUMPS_PER_WINDOW = 3
-#: A jump lasts one or two 30 Hz rows (a pop of one 120 Hz frame lands in one row, an Euler flip of 8
-#: frames in two): longer repairs would also smooth away the 0.1 s cross-fade of a pasted limb, and report
-#: its seam as a jump.
 #: A jump is a pose out of line with its neighbours, not a change of speed: the rows repaired must lie at
 #: least this far (degrees) from the interpolation that replaces them, and at least ``JUMP_RATIO`` times
 #: the joint's own motion per row about them. The seam of a pasted limb or a blend is a kink the
 #: interpolation also smooths away, but its rows lie on the way (1-2 rows' motion from it); a pop lies off it.
+#: A jump lasts one or two 30 Hz rows (a pop of one 120 Hz frame lands in one row, an Euler flip of 8
+#: frames in two): longer repairs would also smooth away the 0.1 s cross-fade of a pasted limb.
 JUMP_MIN_DEG = 5.0
 JUMP_RATIO = 3.0
 
 
-def _repairable(member) -> bool:
-    """Whether the member's inputs are the clip's feature rows (so a repair of rows changes what it sees)."""
+def _repairable(member, features) -> bool:
+    """Whether a repair of the clip's rows changes what the member sees: it reads the feature rows, or the
+    capture-rate rows behind them where the clip has them; not the feet's contact rows."""
     g = member.group
-    return not (fgroups.is_fine(g) or fgroups.is_contact(g) or fgroups.is_flight(g))
+    if fgroups.is_contact(g) or fgroups.is_flight(g):
+        return False
+    return not fgroups.is_fine(g) or len(features.fine) == len(features.segments)
 
 
 def _texture_joint(member) -> str | None:
-    """The joint of a 30 Hz texture member ("<joint>.dynamics"), else None."""
+    """The joint of a texture member ("<joint>.dynamics" at 30 Hz, "<joint>.dynamics120" at 120 Hz), else None."""
     g = member.group
-    if not g.endswith(fgroups.DYNAMICS_SUFFIX) or getattr(member.model, "statistic", "") != "joint":
-        return None
-    joint = g[: -len(fgroups.DYNAMICS_SUFFIX)]
-    return joint if joint in JOINTS else None
+    for suffix, statistic in ((fgroups.DYNAMICS_SUFFIX, "joint"), (fgroups.FINE_SUFFIX, "joint_fine")):
+        if g.endswith(suffix) and getattr(member.model, "statistic", "") == statistic:
+            joint = g[: -len(suffix)]
+            return joint if joint in JOINTS else None
+    return None
 
 
-def _window_z(member, rows: np.ndarray, start: int, length: int) -> float:
-    """The member's normalised score of the window rows[start:start+length] (as ``Method.normalise``)."""
-    x = member.project(rows)
+def _inputs(member, rows: np.ndarray, fine: np.ndarray | None) -> np.ndarray:
+    """The member's input rows from a segment's feature rows and capture-rate rows (``Member.inputs``)."""
+    g = member.group
+    if fgroups.is_fine(g):
+        return fine.reshape(len(fine), -1) if g == fgroups.RESAMPLING_GROUP else fine[:, fgroups.fine_joint(g)]
+    return member.project(rows)
+
+
+def _window_z(member, x: np.ndarray, start: int, length: int) -> float:
+    """The member's normalised score of the window x[start:start+length] of its inputs (``Method.normalise``)."""
     raw = member.model._window_log_likelihood(x, np.array([start], dtype=np.intp), length)[0] / length
     return float((raw - member.window_mean) / member.window_std)
+
+
+def _repaired_fine(fine: np.ndarray, joint: str, first: int, last: int) -> np.ndarray:
+    """A copy of a segment's capture-rate rows (rows, 18, 16) with the joint's capture frames behind rows
+    first..last interpolated between the capture frames either side (each row holds four)."""
+    j = JOINTS.index(joint)
+    out = np.array(fine, dtype=np.float64)
+    frames = out[:, j].reshape(-1, 4)  # the joint's capture frames in order
+    a, b = 4 * first - 1, 4 * (last + 1)
+    q0, q1 = frames[a], frames[b] if frames[a] @ frames[b] >= 0 else -frames[b]
+    t = (np.arange(a + 1, b) - a) / (b - a)
+    frames[a + 1:b] = rot.quat_normalize((1 - t)[:, None] * q0 + t[:, None] * q1)
+    out[:, j] = frames.reshape(len(out), 16)
+    return out
 
 
 def _peak_row(rows: np.ndarray, joint: str, start: int, length: int) -> int:
@@ -136,10 +161,12 @@ def jump_frames(method, features, layout, z_windows: np.ndarray, window_range: d
     segments = {layout[w][0] for w in over}
     if not flaggers or len(segments) != 1 or not any(_texture_joint(method.members[i]) for i in flaggers):
         return None
-    if not all(_repairable(method.members[i]) for i in flaggers):
+    if not all(_repairable(method.members[i], features) for i in flaggers):
         return None
     s = segments.pop()
     rows = np.asarray(features.segments[s], dtype=np.float64)
+    fine = np.asarray(features.fine[s], dtype=np.float64) if any(fgroups.is_fine(method.members[i].group)
+                                                                  for i in flaggers) else None
     jumps: list[tuple[str, int, int]] = []
     # the scores before any repair are the method's own; after one, only the windows that read the repaired
     # rows (and the velocities beside them) are scored again
@@ -161,10 +188,12 @@ def jump_frames(method, features, layout, z_windows: np.ndarray, window_range: d
         # kept even if the window scores no better yet: judged given its speed, a window with three pops
         # may look no more natural until all of them are gone (each pop also speeds the joint up)
         first, last, rows = repair
+        if fine is not None:
+            fine = _repaired_fine(fine, joint, first, last)
         jumps.append((joint, first, last))
         for i, w in z:
             if layout[w][1] <= last + 1 and layout[w][1] + length > first - 1:
-                z[(i, w)] = _window_z(method.members[i], rows, layout[w][1], length)
+                z[(i, w)] = _window_z(method.members[i], _inputs(method.members[i], rows, fine), layout[w][1], length)
 
 
 def pinpointed(method, features, z_windows: np.ndarray, windows: list[dict]) -> tuple[list[dict], list[str]]:

@@ -91,13 +91,28 @@ def test_a_change_of_speed_is_not_a_jump_but_a_pose_out_of_line_is():
     assert pinpoint._is_jump(rows, pinpoint._repaired(rows, "rhumerus", 20, 20), "rhumerus", 20, 20)
 
 
-@pytest.mark.parametrize("group, asked", [("rtibia.dynamics", True), ("rtibia", True), ("humerus.symmetry", True),
-                                          ("left_foot.contact", False), ("body.flight", False),
-                                          ("rtibia" + fgroups.FINE_SUFFIX, False)])
-def test_only_members_that_read_the_feature_rows_are_asked(group, asked):
-    class Member:
-        pass
+@pytest.mark.parametrize("group, asked, with_fine", [
+    ("rtibia.dynamics", True, False), ("rtibia", True, False), ("humerus.symmetry", True, False),
+    ("left_foot.contact", False, True), ("body.flight", False, True),
+    ("rtibia" + fgroups.FINE_SUFFIX, True, True), ("rtibia" + fgroups.FINE_SUFFIX, False, False),
+    (fgroups.RESAMPLING_GROUP, True, True)])
+def test_only_members_whose_rows_a_repair_changes_are_asked(group, asked, with_fine):
+    from types import SimpleNamespace
 
-    member = Member()
-    member.group = group
-    assert pinpoint._repairable(member) is asked
+    features = SimpleNamespace(segments=[np.zeros((3, 151))], fine=[np.zeros((3, 18, 16))] if with_fine else [])
+    assert pinpoint._repairable(SimpleNamespace(group=group), features) is asked
+
+
+def test_a_repair_at_the_capture_rate_interpolates_the_four_frames_behind_each_row():
+    angles = np.radians(0.5 * np.arange(4 * 30))  # 0.5 degrees a capture frame about x
+    fine_q = np.tile([1.0, 0.0, 0.0, 0.0], (len(angles), len(JOINTS), 1))
+    j = JOINTS.index("lfemur")
+    steady = np.c_[np.cos(angles / 2), np.sin(angles / 2), np.zeros_like(angles), np.zeros_like(angles)]
+    fine_q[:, j] = steady
+    popped = fine_q.copy()
+    popped[40:48, j] = rot.quat_mul(popped[40:48, j], [np.cos(0.2), 0.0, np.sin(0.2), 0.0])  # rows 10 and 11
+    fine = lambda q: q.reshape(30, 4, len(JOINTS), 4).transpose(0, 2, 1, 3).reshape(30, len(JOINTS), 16)
+    repaired = pinpoint._repaired_fine(fine(popped), "lfemur", 10, 11)
+    np.testing.assert_allclose(repaired, fine(fine_q), atol=1e-4)  # a chord of 4.5 degrees: lerp ~ slerp
+    others = [k for k in range(len(JOINTS)) if k != j]
+    np.testing.assert_array_equal(repaired[:, others], fine(popped)[:, others])
