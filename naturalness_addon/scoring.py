@@ -151,8 +151,11 @@ def _narrowed_to_range_findings(windows: list[dict], findings, groups: list[str]
             lo, hi = min(spans[i][0] for i in over), max(spans[i][1] for i in over)
             runs = [(first, last, member.group.split(".")[0]) for member, _, first, last in findings
                     if member.group == worst and first <= hi and last >= lo]
-        out += [{"start": first, "end": last, "score": w["score"], "bones": [joint]} for first, last, joint in runs] \
-            if runs else [w]
+        if not runs:
+            out.append(w)
+        for first, last, joint in runs:  # two ranges that share windows may name the same run: once
+            if not any((o["start"], o["end"], o["bones"]) == (first, last, [joint]) for o in out):
+                out.append({"start": first, "end": last, "score": w["score"], "bones": [joint]})
     return sorted(out, key=lambda w: w["start"])
 
 

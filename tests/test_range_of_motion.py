@@ -266,3 +266,7 @@ def test_a_range_whose_worst_member_is_a_range_check_becomes_its_frames():
     kept = scoring._narrowed_to_range_findings(windows, [(twist, 95.0, 150, 162)], ["lfemur.twist", "lfemur.dynamics"],
                                                z, spans)
     assert kept == windows
+    z[1, 1] = -20.0
+    twice = scoring._narrowed_to_range_findings(windows + [{"start": 241, "end": 300, "score": -50.0, "bones": ["lfemur"]}],
+                                                [(twist, 95.0, 150, 162)], ["lfemur.twist", "lfemur.dynamics"], z, spans)
+    assert twice == narrowed  # both ranges' windows name the same run: it is reported once
