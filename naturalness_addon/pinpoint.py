@@ -147,8 +147,8 @@ def _repair_at(rows: np.ndarray, joint: str, peak: int) -> tuple[int, int, np.nd
     return None
 
 
-def jump_frames(method, features, layout, z_windows: np.ndarray, window_range: dict) -> list[tuple[str, int, int]] | None:
-    """[(joint, first clip frame, last clip frame)] of the jumps that explain the flagged windows overlapping
+def jumps_in(method, features, layout, z_windows: np.ndarray, window_range: dict) -> list[tuple[str, int, int, int]] | None:
+    """[(joint, segment, first row, last row)] of the jumps that explain the flagged windows overlapping
     ``window_range`` (a ``flagged_ranges`` dict), or None when they do not (module docstring).
 
     ``layout`` is ``ensemble.window_layout`` of the clip's segments (window -> (segment, start row)), in the
@@ -175,7 +175,7 @@ def jump_frames(method, features, layout, z_windows: np.ndarray, window_range: d
     while True:
         failing = [iw for iw, v in z.items() if v < threshold]
         if not failing:
-            return [(joint, int(features.spans[s][a, 0]), int(features.spans[s][b, 1])) for joint, a, b in jumps]
+            return [(joint, s, a, b) for joint, a, b in jumps]
         texture = [iw for iw in failing if _texture_joint(method.members[iw[0]])]
         if not texture or len(jumps) == most:
             return None  # what is left is not a texture member's jump
@@ -196,22 +196,24 @@ def jump_frames(method, features, layout, z_windows: np.ndarray, window_range: d
                 z[(i, w)] = _window_z(method.members[i], _inputs(method.members[i], rows, fine), layout[w][1], length)
 
 
-def pinpointed(method, features, z_windows: np.ndarray, windows: list[dict]) -> tuple[list[dict], list[str]]:
-    """``windows`` (flagged ranges) with each range that jumps explain replaced by the jumps' frames, and a
-    note per such range saying so."""
+def pinpointed(method, features, z_windows: np.ndarray, windows: list[dict]):
+    """(``windows`` with each flagged range that jumps explain replaced by the jumps' frames, a note per such
+    range, every jump found as (joint, segment, first row, last row) for ``repaired_features``)."""
     from .ensemble import window_layout
 
     layout = window_layout([len(seg) for seg in features.segments], method.window_length, method.window_step)
     if not windows or len(layout) != z_windows.shape[1]:  # a short clip scored as one window: nothing to narrow
-        return windows, []
-    out, notes = [], []
+        return windows, [], []
+    out, notes, found = [], [], []
     for window_range in windows:
-        jumps = jump_frames(method, features, layout, z_windows, window_range)
+        jumps = jumps_in(method, features, layout, z_windows, window_range)
         if not jumps:
             out.append(window_range)
             continue
+        found += [j for j in jumps if j not in found]
         merged: list[list] = []
-        for joint, a, b in sorted(jumps, key=lambda j: j[1]):
+        frames = [(joint, int(features.spans[s][a, 0]), int(features.spans[s][b, 1])) for joint, s, a, b in jumps]
+        for joint, a, b in sorted(frames, key=lambda j: j[1]):
             if merged and merged[-1][0] == joint and a <= merged[-1][2] + 1:
                 merged[-1][2] = max(merged[-1][2], b)
             else:
@@ -224,4 +226,18 @@ def pinpointed(method, features, z_windows: np.ndarray, windows: list[dict]) -> 
         notes.append(f"frames {window_range['start']}-{window_range['end']} are flagged for {len(merged)} "
                      f"jump{'s' if len(merged) > 1 else ''} alone ({where}): with those frames interpolated the "
                      f"flagged windows are natural (a pop, a flipped key or a capture glitch)")
-    return sorted(out, key=lambda w: w["start"]), notes
+    return sorted(out, key=lambda w: w["start"]), notes, found
+
+
+def repaired_features(features, jumps):
+    """A copy of a clip's features with every jump ((joint, segment, first row, last row), ``pinpointed``)
+    interpolated away, in its feature rows and in the capture-rate rows behind them where there are any."""
+    from dataclasses import replace
+
+    segments = [np.array(seg, dtype=np.float64) for seg in features.segments]
+    fine = [np.array(f, dtype=np.float64) for f in features.fine]
+    for joint, s, first, last in jumps:
+        segments[s] = _repaired(segments[s], joint, first, last)
+        if fine:
+            fine[s] = _repaired_fine(fine[s], joint, first, last)
+    return replace(features, segments=segments, fine=fine)

@@ -207,8 +207,14 @@ def score_motion(method: ensemble.Method | str, skeleton, motion, *, clip: str |
     windows = ensemble.flagged_ranges(features.clip_frames, raw.window_spans, window_score,
                                       method.window_threshold, window_bones)
     if not raw.short:  # a range that jumps alone explain is their frames (``pinpoint``)
-        windows, jump_notes = pinpoint.pinpointed(method, features, z_windows, windows)
+        windows, jump_notes, jumps = pinpoint.pinpointed(method, features, z_windows, windows)
         notes += jump_notes
+        if jumps and score < method.threshold:  # is that all that is wrong with it?
+            repaired = method.raw_scores(pinpoint.repaired_features(features, jumps), allow_short=True)
+            without = float(np.min(method.combine(repaired)[0]))
+            if without >= method.threshold:
+                notes.append(f"with its {len(jumps)} jump{'s' if len(jumps) > 1 else ''} interpolated the clip scores "
+                             f"natural ({without:.2f}, threshold {method.threshold:.2f}): fix those frames and it passes")
     windows = _narrowed_to_range_findings(windows, findings, groups, z_windows, raw.window_spans)
     windows = _with_range_findings(windows, findings, models, method.threshold)
     return ScoreResult(

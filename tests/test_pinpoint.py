@@ -51,6 +51,21 @@ def test_a_pop_every_second_of_a_long_walk_is_each_reported_once(hybrid, cmu_dir
     assert [(w["start"], w["end"], w["bones"]) for w in result.windows] == [(f + 1, f + 4, ["rhumerus"]) for f in frames]
 
 
+def test_a_clip_failed_by_its_jumps_alone_says_it_passes_without_them(hybrid, cmu_dir):
+    skeleton, motion = load_trial("02_05")
+    popped = _popped(motion, "rhumerus", [100, 400, 900], 60.0)
+    result = scoring.score_motion(hybrid, skeleton, popped)
+    assert not result.natural
+    note, = [n for n in result.notes if "fix those frames and it passes" in n]
+    assert note.startswith("with its 3 jumps interpolated the clip scores natural")
+    assert float(note.split("natural (")[1].split(",")[0]) >= hybrid.threshold
+    frozen = popped.copy()  # and something else wrong besides: no such promise
+    frozen.channels["lhumerus"][1200:1500] = frozen.channels["lhumerus"][1200]
+    other = scoring.score_motion(hybrid, skeleton, frozen)
+    assert not other.natural and any("jumps alone" in n for n in other.notes)
+    assert not [n for n in other.notes if "it passes" in n]
+
+
 def test_a_joint_held_still_keeps_its_range(hybrid, cmu_dir):
     skeleton, motion = load_trial("02_01")
     frozen = motion.copy()
