@@ -68,6 +68,8 @@ def _inputs(member, rows: np.ndarray, fine: np.ndarray | None) -> np.ndarray:
 
 def _window_z(member, x: np.ndarray, start: int, length: int) -> float:
     """The member's normalised score of the window x[start:start+length] of its inputs (``Method.normalise``)."""
+    # the window given by its start in the whole segment, as ``models.forward`` scores it: members that judge
+    # a window on the rows about it (oscillation, retiming) see those rows
     raw = member.model._window_log_likelihood(x, np.array([start], dtype=np.intp), length)[0] / length
     return float((raw - member.window_mean) / member.window_std)
 
