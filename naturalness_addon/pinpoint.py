@@ -225,9 +225,10 @@ def pinpointed(method, features, z_windows: np.ndarray, windows: list[dict]):
         out += [{"start": a, "end": b, "score": window_range["score"], "bones": [joint]} for joint, a, b in merged
                 if (a, b, (joint,)) not in seen]
         where = ", ".join(f"{joint} frames {a}-{b}" for joint, a, b in merged)
-        notes.append(f"frames {window_range['start']}-{window_range['end']} are flagged for {len(merged)} "
-                     f"jump{'s' if len(merged) > 1 else ''} alone ({where}): with those frames interpolated the "
-                     f"flagged windows are natural (a pop, a flipped key or a capture glitch)")
+        one = len(merged) == 1
+        notes.append(f"{'a jump' if one else f'{len(merged)} jumps'} at {where} (a pop, a flipped key or a capture "
+                     f"glitch): with {'it' if one else 'them'} interpolated, the windows flagged about "
+                     f"{'it' if one else 'them'} (frames {window_range['start']}-{window_range['end']}) are natural")
     return sorted(out, key=lambda w: w["start"]), notes, found
 
 

@@ -33,7 +33,7 @@ def test_a_pop_is_reported_at_its_own_frames_and_bone(hybrid, cmu_dir):
     result = scoring.score_motion(hybrid, skeleton, _popped(motion, "rhumerus", [200]))
     # indices 200-203 are the clip's frames 201-204 (AMC frames count from 1)
     assert [(w["start"], w["end"], w["bones"]) for w in result.windows] == [(201, 204, ["rhumerus"])]
-    assert any("1 jump alone (rhumerus frames 201-204)" in n for n in result.notes)
+    assert any(n.startswith("a jump at rhumerus frames 201-204 (a pop") for n in result.notes)
 
 
 def test_three_pops_in_one_range_are_three_ranges(hybrid, cmu_dir):
@@ -62,7 +62,7 @@ def test_a_clip_failed_by_its_jumps_alone_says_it_passes_without_them(hybrid, cm
     frozen = popped.copy()  # and something else wrong besides: no such promise
     frozen.channels["lhumerus"][1200:1500] = frozen.channels["lhumerus"][1200]
     other = scoring.score_motion(hybrid, skeleton, frozen)
-    assert not other.natural and any("jumps alone" in n for n in other.notes)
+    assert not other.natural and any("jumps at rhumerus frames" in n for n in other.notes)
     assert not [n for n in other.notes if "it passes" in n]
 
 
