@@ -78,6 +78,9 @@ class ScoreResult:
     window_scores: dict[str, np.ndarray] = field(repr=False)  # group -> (n_windows,) normalised
     split_frames: list[int] = field(default_factory=list)  # frames where a hemisphere split begins a segment
     notes: list[str] = field(default_factory=list)  # what the user should know about this verdict
+    #: the clip's score with every jump found interpolated (``pinpoint``), for a clip that fails and has
+    #: jumps; None otherwise. At or above the threshold: the jumps are all that is wrong with it.
+    score_without_jumps: float | None = None
 
     def to_json(self) -> dict:
         """The CLI's JSON object (plain types only)."""
@@ -89,7 +92,8 @@ class ScoreResult:
                 "flagged_bones": [{"bone": b["bone"], "score": _finite(b["score"])} for b in self.flagged_bones],
                 "windows": [{"start": w["start"], "end": w["end"], "score": _finite(w["score"]),
                              "bones": list(w["bones"])} for w in self.windows],
-                "notes": list(self.notes)}
+                "notes": list(self.notes),
+                "score_without_jumps": None if self.score_without_jumps is None else _finite(self.score_without_jumps)}
 
 
 def _finite(x: float) -> float:
@@ -206,6 +210,7 @@ def score_motion(method: ensemble.Method | str, skeleton, motion, *, clip: str |
                     if flagged[w] else [] for w in range(z_windows.shape[1])]
     windows = ensemble.flagged_ranges(features.clip_frames, raw.window_spans, window_score,
                                       method.window_threshold, window_bones)
+    without = None
     if not raw.short:  # a range that jumps alone explain is their frames (``pinpoint``)
         windows, jump_notes, jumps = pinpoint.pinpointed(method, features, z_windows, windows)
         notes += jump_notes
@@ -224,7 +229,7 @@ def score_motion(method: ensemble.Method | str, skeleton, motion, *, clip: str |
         window_score=float(window_score.min()) if window_score.size else float("nan"), frame_numbers=np.asarray(features.clip_frames),
         curve=ensemble.frame_curve(features.clip_frames, raw.window_spans, window_score),
         window_spans=raw.window_spans, window_scores={g: z_windows[i] for i, g in enumerate(groups)},
-        split_frames=list(features.split_frames), notes=notes)
+        split_frames=list(features.split_frames), notes=notes, score_without_jumps=without)
 
 
 def find_asf(clip) -> Path:

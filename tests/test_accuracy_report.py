@@ -368,3 +368,16 @@ def test_windows_left_out_for_lost_markers_are_reported(scored):
     assert "14_10 frames 1501-2220: lhumerus held exactly still for 4.5 s (lost markers)" in md
     assert "not cut as natural clips" not in report.render_markdown(
         dict(manifest, left_out_sources=[]), summary, {"command": "x", "date": "d", "seconds": 1.0}, {})
+
+
+def test_clips_that_pass_without_their_jumps_are_counted_by_kind():
+    from naturalness_addon.evaluation import benchmark
+
+    truth = {"localised_bones": False, "localised_frames": False, "bones": [], "frames": []}
+    entries = {i: {"natural": False, "kind": kind, "truth": truth, "frames": 720}
+               for i, kind in (("a", "pops"), ("b", "pops"), ("c", "pops"), ("d", "jitter"))}
+    record = lambda i, score, without: {"id": i, "score": score, "threshold": -6.0, "windows": [],  # noqa: E731
+                                        "flagged_bones": [], "score_without_jumps": without}
+    loc = benchmark._localisation([record("a", -9.0, -2.0), record("b", -9.0, -7.0), record("c", -1.0, None),
+                                   record("d", -8.0, None)], entries)
+    assert loc["pass_without_jumps_by_kind"] == {"pops": [2, 1], "jitter": [1, 0]}

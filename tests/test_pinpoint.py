@@ -59,6 +59,9 @@ def test_a_clip_failed_by_its_jumps_alone_says_it_passes_without_them(hybrid, cm
     note, = [n for n in result.notes if "fix those frames and it passes" in n]
     assert note.startswith("with its 3 jumps interpolated the clip scores natural")
     assert float(note.split("natural (")[1].split(",")[0]) >= hybrid.threshold
+    assert result.score_without_jumps >= hybrid.threshold > result.score
+    assert result.to_json()["score_without_jumps"] == pytest.approx(result.score_without_jumps)
+    assert scoring.score_motion(hybrid, skeleton, motion).score_without_jumps is None  # natural: not asked
     frozen = popped.copy()  # and something else wrong besides: no such promise
     frozen.channels["lhumerus"][1200:1500] = frozen.channels["lhumerus"][1200]
     other = scoring.score_motion(hybrid, skeleton, frozen)

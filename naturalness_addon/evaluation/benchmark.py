@@ -92,6 +92,7 @@ def score_suite(manifest: dict, scorers: dict[str, Callable], progress=None,
                 "flagged_bones": [{"bone": b["bone"], "score": float(b["score"])} for b in r.flagged_bones],
                 "windows": [{"start": int(w["start"]), "end": int(w["end"]), "score": float(w["score"]),
                              "bones": list(w["bones"])} for w in r.windows],
+                "score_without_jumps": _float_or_none(getattr(r, "score_without_jumps", None)),
                 "seconds": time.perf_counter() - started})
         if progress:
             progress(done, total, "scoring the suite")
@@ -274,9 +275,14 @@ def _localisation(records: list[dict], entries: dict) -> dict:
     hits, recalls, precisions, hits_detected = [], [], [], []
     ious, ious_flagged, overlaps, kinds_bone, kinds_time = [], [], [], {}, {}
     false_frames, positive_frames = 0, 0
+    passes: dict[str, list[int]] = {}  # kind -> [called unnatural, of which pass with their jumps interpolated]
     for r in records:
         e = entries[r["id"]]
         truth = e["truth"]
+        if r["score"] < r["threshold"]:
+            count = passes.setdefault(e["kind"], [0, 0])
+            count[0] += 1
+            count[1] += int(r.get("score_without_jumps") is not None and r["score_without_jumps"] >= r["threshold"])
         if e["natural"]:
             flagged = mx.frame_set(r["windows"])
             false_frames += len(flagged)
@@ -310,6 +316,7 @@ def _localisation(records: list[dict], entries: dict) -> dict:
         "natural_frames_flagged": (false_frames / positive_frames) if positive_frames else None,
         "bone_hit_rate_by_kind": {k: mean(v) for k, v in sorted(kinds_bone.items())},
         "window_iou_by_kind": {k: mean(v) for k, v in sorted(kinds_time.items())},
+        "pass_without_jumps_by_kind": {k: v for k, v in sorted(passes.items())},
     }
 
 

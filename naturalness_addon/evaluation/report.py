@@ -337,6 +337,13 @@ def render_markdown(manifest: dict, summary: dict, meta: dict, figures: dict) ->
                     cells.append(f"{_pct(hit) if hit is not None else '—'} / {_num(iou) if iou is not None else '—'}")
                 lines.append(f"| {k} | " + " | ".join(cells) + " |")
             lines.append("")
+        for m in located:
+            passes = scored[m]["localisation"].get("pass_without_jumps_by_kind") or {}
+            named = ", ".join(f"{k} {n} of {total}" for k, (total, n) in passes.items() if n)
+            if passes:
+                lines += [f"{method_label(m)}: of the clips called unnatural at the shipped threshold, those that "
+                          f"pass with their jumps interpolated (`score_without_jumps`): {named or 'none'}"
+                          f"{'; no other kind' if named else ''}.", ""]
         for m in (m for m in scored if "@" not in m):
             for key, caption in ((f"roc_members_{m}", "members' ROC curves (Fig. 3.3)"),
                                  (f"heatmap_{m}", "member scores on a sample of clips (Fig. 3.4: black natural, "
