@@ -22,6 +22,7 @@ import numpy as np
 
 from .core import rotations as rot
 from .core.cmu import JOINTS
+from .evidence import JUMP
 from .features import groups as fgroups
 
 #: The most jumps one range may be explained by: ``MAX_JUMPS``, or ``JUMPS_PER_WINDOW`` per window length
@@ -222,7 +223,8 @@ def pinpointed(method, features, z_windows: np.ndarray, windows: list[dict]):
                 merged.append([joint, a, b])
         # two ranges that share windows may be explained by the same jump: it is reported once
         seen = {(w["start"], w["end"], tuple(w["bones"])) for w in out}
-        out += [{"start": a, "end": b, "score": window_range["score"], "bones": [joint]} for joint, a, b in merged
+        out += [{"start": a, "end": b, "score": window_range["score"], "bones": [joint], "member": JUMP}
+                for joint, a, b in merged
                 if (a, b, (joint,)) not in seen]
         where = ", ".join(f"{joint} frames {a}-{b}" for joint, a, b in merged)
         one = len(merged) == 1

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import ensemble, pinpoint
+from . import ensemble, evidence, pinpoint
 from .core.amc import CMU_FRAME_RATE
 from .core.errors import NaturalnessError
 from .core.runs import true_runs
@@ -69,7 +69,9 @@ class ScoreResult:
     natural: bool
     models: dict[str, float]  # group -> combined clip score (Method.combine)
     flagged_bones: list[dict]  # {bone, score}, ASF bone names, worst first
-    windows: list[dict]  # flagged frame ranges {start, end, score, bones} (flagged_ranges, pinpoint, _with_range_findings)
+    #: flagged frame ranges {start, end, score, bones, member, why} (flagged_ranges, pinpoint, _with_range_findings;
+    #: member and why: ``evidence``)
+    windows: list[dict]
     window_threshold: float
     window_score: float  # the worst window's score (NaN when the clip has no full window)
     frame_numbers: np.ndarray = field(repr=False)  # (n,) the clip's frames
@@ -82,6 +84,16 @@ class ScoreResult:
     #: jumps; None otherwise. At or above the threshold: the jumps are all that is wrong with it.
     score_without_jumps: float | None = None
 
+    def frames_text(self, limit: int = 6) -> str:
+        """The flagged ranges for a one-line report, each with what gives it away: "65-304 (the right foot
+        slides while planted)"; "-" without any. A natural clip's ranges are below the window threshold but
+        not enough to fail it, and the text says so."""
+        shown = [f"{w['start']}-{w['end']}" + (f" ({w['why']})" if w.get("why") else "") for w in self.windows[:limit]]
+        more = f" and {len(self.windows) - limit} more" if len(self.windows) > limit else ""
+        if not shown:
+            return "-"
+        return ("worth a look, the clip passes: " if self.natural else "") + ", ".join(shown) + more
+
     def to_json(self) -> dict:
         """The CLI's JSON object (plain types only)."""
         return {"clip": self.clip, "method": self.method, "score": _finite(self.score),
@@ -91,7 +103,8 @@ class ScoreResult:
                 "models": {g: _finite(s) for g, s in self.models.items()},
                 "flagged_bones": [{"bone": b["bone"], "score": _finite(b["score"])} for b in self.flagged_bones],
                 "windows": [{"start": w["start"], "end": w["end"], "score": _finite(w["score"]),
-                             "bones": list(w["bones"])} for w in self.windows],
+                             "bones": list(w["bones"]), "member": w.get("member"), "why": w.get("why", "")}
+                            for w in self.windows],
                 "notes": list(self.notes),
                 "score_without_jumps": None if self.score_without_jumps is None else _finite(self.score_without_jumps)}
 
@@ -148,25 +161,25 @@ def _narrowed_to_range_findings(windows: list[dict], findings, groups: list[str]
     windows, but its twist member knows the frames it is turned over)."""
     out = []
     for w in windows:
-        over = [i for i, (a, b) in enumerate(spans) if a <= w["end"] and b >= w["start"]]
-        runs = []
-        if over:
-            worst = groups[int(np.argmin(z_windows[:, over].min(axis=1)))]
-            lo, hi = min(spans[i][0] for i in over), max(spans[i][1] for i in over)
+        worst, runs = evidence.worst_member(w, groups, z_windows, spans), []
+        if worst is not None and fgroups.is_range_of_motion(worst):
+            over = [(a, b) for a, b in spans if a <= w["end"] and b >= w["start"]]
+            lo, hi = min(a for a, _ in over), max(b for _, b in over)
             runs = [(first, last, member.group.split(".")[0]) for member, _, first, last in findings
                     if member.group == worst and first <= hi and last >= lo]
         if not runs:
             out.append(w)
         for first, last, joint in runs:  # two ranges that share windows may name the same run: once
             if not any((o["start"], o["end"], o["bones"]) == (first, last, [joint]) for o in out):
-                out.append({"start": first, "end": last, "score": w["score"], "bones": [joint]})
+                out.append({"start": first, "end": last, "score": w["score"], "bones": [joint], "member": worst})
     return sorted(out, key=lambda w: w["start"])
 
 
 def _with_range_findings(windows: list[dict], findings, models: dict, threshold: float) -> list[dict]:
     """The flagged ranges plus, for a range member that fails the clip where no flagged range lies (a limb
     turned over for a second is a segment too short for any window), the frames beyond its range."""
-    extra = [{"start": first, "end": last, "score": models[member.group], "bones": [member.group.split(".")[0]]}
+    extra = [{"start": first, "end": last, "score": models[member.group], "bones": [member.group.split(".")[0]],
+              "member": member.group}
              for member, _, first, last in findings
              if models[member.group] < threshold and not any(w["start"] <= last and w["end"] >= first for w in windows)]
     return sorted(windows + extra, key=lambda w: w["start"]) if extra else windows
@@ -222,6 +235,7 @@ def score_motion(method: ensemble.Method | str, skeleton, motion, *, clip: str |
                              f"natural ({without:.2f}, threshold {method.threshold:.2f}): fix those frames and it passes")
     windows = _narrowed_to_range_findings(windows, findings, groups, z_windows, raw.window_spans)
     windows = _with_range_findings(windows, findings, models, method.threshold)
+    windows = evidence.explained(windows, groups, z_windows, raw.window_spans)
     return ScoreResult(
         clip=clip or (motion.path or "<motion>"), method=method.name, score=score, threshold=method.threshold,
         natural=bool(score >= method.threshold), models=models, flagged_bones=bones, windows=windows,

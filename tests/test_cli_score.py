@@ -84,7 +84,8 @@ def test_shaken_arm_exits_1_and_names_the_arm_and_the_frames(clips):
     assert scores == sorted(scores)  # worst first
     assert result["windows"], "no flagged frame range"
     for w in result["windows"]:
-        assert set(w) == {"start", "end", "score", "bones"} and 1 <= w["start"] <= w["end"]
+        assert set(w) == {"start", "end", "score", "bones", "member", "why"} and 1 <= w["start"] <= w["end"]
+        assert w["member"] in result["models"] and w["why"]  # what gives the range away
     # the shaken frames lie in a flagged window, and the flagged windows stay near them
     assert any(w["start"] <= 300 <= w["end"] for w in result["windows"])
     assert all(w["end"] >= 201 - 60 * 4 and w["start"] <= 440 + 60 * 4 for w in result["windows"])

@@ -261,7 +261,7 @@ def test_a_range_whose_worst_member_is_a_range_check_becomes_its_frames():
     windows = [{"start": 100, "end": 240, "score": -60.0, "bones": ["lfemur"]}]
     narrowed = scoring._narrowed_to_range_findings(windows, [(twist, 95.0, 150, 162)], ["lfemur.twist", "lfemur.dynamics"],
                                                    z, spans)
-    assert narrowed == [{"start": 150, "end": 162, "score": -60.0, "bones": ["lfemur"]}]
+    assert narrowed == [{"start": 150, "end": 162, "score": -60.0, "bones": ["lfemur"], "member": "lfemur.twist"}]
     z[1, 1] = -80.0  # the texture member fails worse: the range stays (the twist is not all that is wrong)
     kept = scoring._narrowed_to_range_findings(windows, [(twist, 95.0, 150, 162)], ["lfemur.twist", "lfemur.dynamics"],
                                                z, spans)

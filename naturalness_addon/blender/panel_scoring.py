@@ -43,7 +43,7 @@ class NATURALNESS_UL_ranges(bpy.types.UIList):
         row = layout.row(align=True)
         row.label(text=f"{item.start}-{item.end}", icon="MARKER_HLT")
         row.label(text=f"{item.score:.2f}")
-        row.label(text=item.bones or "-")
+        row.label(text=item.why or item.bones or "-")
 
 
 class NATURALNESS_PT_scoring(NaturalnessSubPanel, bpy.types.Panel):
@@ -112,7 +112,12 @@ class NATURALNESS_PT_frames(NaturalnessSubPanel, bpy.types.Panel):
         if not len(stored.ranges):
             layout.label(text="No frame range below the threshold")
             return
+        if stored.natural:  # below the window threshold, but not enough to fail the clip
+            layout.label(text="Worth a look: the clip as a whole passes", icon="INFO")
         layout.template_list("NATURALNESS_UL_ranges", "", stored, "ranges", stored, "range_index", rows=3)
+        if 0 <= stored.range_index < len(stored.ranges):
+            chosen = stored.ranges[stored.range_index]
+            layout.label(text=f"Bones: {chosen.bones or '-'}", icon="BONE_DATA")
         layout.operator("naturalness.next_flagged_range", icon="FRAME_NEXT")
         layout.label(text="Curve: Graph Editor, object property 'naturalness'", icon="GRAPH")
 

@@ -38,6 +38,8 @@ class NaturalnessRange(bpy.types.PropertyGroup):
     end: IntProperty(name="End", description="Last flagged Blender frame")
     score: FloatProperty(name="Score", description="Lowest window score in the range")
     bones: StringProperty(name="Bones", description="Bones named in the range, worst first (ASF names)")
+    why: StringProperty(name="Why", description="What gives the range away: the evidence of the member that "
+                                                "flags it worst (a jump, a sliding foot, a joint's texture, a pose...)")
 
 
 class NaturalnessResult(bpy.types.PropertyGroup):
@@ -104,6 +106,7 @@ def store(action, result, source, *, obj, models_dir: str, colours: dict, curve_
         item.start, item.end = int(window["start"]), int(window["end"])
         item.score = float(_finite(window["score"]))
         item.bones = ", ".join(source.blender_bone(b) or b for b in window["bones"])
+        item.why = window.get("why", "")
     stored.bone_index = -1
     stored.range_index = 0 if len(stored.ranges) else -1
 

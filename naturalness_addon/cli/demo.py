@@ -55,7 +55,7 @@ def run(args) -> int:
     for key in ("natural", "broken"):
         r = results[key]
         bones = ", ".join(b["bone"] for b in r.flagged_bones[:5]) or "-"
-        frames = ", ".join(f"{w['start']}-{w['end']}" for w in r.windows[:4]) or "-"
+        frames = r.frames_text(4)
         print(f"{clips[key].name:24s} score {r.score:8.2f} (threshold {r.threshold:.2f}) "
               f"{'natural' if r.natural else 'UNNATURAL':9s} bones: {bones}; frames: {frames}")
     print(f"truth: {truth['bones']} broken in frames {truth['frames'][0]}-{truth['frames'][1]}")

@@ -19,7 +19,7 @@ def add_arguments(parser) -> None:
 def _table_line(result) -> str:
     verdict = "natural" if result.natural else "UNNATURAL"
     bones = ", ".join(b["bone"] for b in result.flagged_bones[:6]) or "-"
-    frames = ", ".join(f"{w['start']}-{w['end']}" for w in result.windows[:6]) or "-"
+    frames = result.frames_text()
     notes = "".join(f" (note: {n})" for n in result.notes)
     return (f"{result.clip}: {verdict} score {result.score:.2f} (threshold {result.threshold:.2f}); bones: {bones}; "
             f"frames: {frames}{notes}")

@@ -91,7 +91,7 @@ def score_suite(manifest: dict, scorers: dict[str, Callable], progress=None,
                 "models": {g: float(v) for g, v in r.models.items()},
                 "flagged_bones": [{"bone": b["bone"], "score": float(b["score"])} for b in r.flagged_bones],
                 "windows": [{"start": int(w["start"]), "end": int(w["end"]), "score": float(w["score"]),
-                             "bones": list(w["bones"])} for w in r.windows],
+                             "bones": list(w["bones"]), "member": w.get("member")} for w in r.windows],
                 "score_without_jumps": _float_or_none(getattr(r, "score_without_jumps", None)),
                 "seconds": time.perf_counter() - started})
         if progress:
@@ -274,7 +274,7 @@ def _limiting_members(records: list[dict], entries: dict) -> dict[str, float]:
 def _localisation(records: list[dict], entries: dict) -> dict:
     hits, recalls, precisions, hits_detected = [], [], [], []
     ious, ious_flagged, overlaps, kinds_bone, kinds_time = [], [], [], {}, {}
-    false_frames, positive_frames = 0, 0
+    false_frames, positive_frames, false_by_member = 0, 0, {}
     passes: dict[str, list[int]] = {}  # kind -> [called unnatural, of which pass with their jumps interpolated]
     for r in records:
         e = entries[r["id"]]
@@ -287,6 +287,9 @@ def _localisation(records: list[dict], entries: dict) -> dict:
             flagged = mx.frame_set(r["windows"])
             false_frames += len(flagged)
             positive_frames += e["frames"]
+            for member in {w.get("member") or "?" for w in r["windows"]}:  # what the false alarms rest on
+                frames = mx.frame_set([w for w in r["windows"] if (w.get("member") or "?") == member])
+                false_by_member[member] = false_by_member.get(member, 0) + len(frames)
             continue
         if truth["localised_bones"]:
             observed = sorted(set(truth["bones"]) & OBSERVED_BONES)
@@ -314,6 +317,10 @@ def _localisation(records: list[dict], entries: dict) -> dict:
         "time_cases": len(ious), "window_iou": mean(ious), "window_iou_when_flagged": mean(ious_flagged),
         "window_overlap_rate": mean(overlaps),
         "natural_frames_flagged": (false_frames / positive_frames) if positive_frames else None,
+        # member ("?": a result that does not say) -> share of natural frames in ranges resting on it
+        "natural_frames_flagged_by_member": {g: n / positive_frames for g, n in
+                                             sorted(false_by_member.items(), key=lambda kv: -kv[1])}
+        if positive_frames else {},
         "bone_hit_rate_by_kind": {k: mean(v) for k, v in sorted(kinds_bone.items())},
         "window_iou_by_kind": {k: mean(v) for k, v in sorted(kinds_time.items())},
         "pass_without_jumps_by_kind": {k: v for k, v in sorted(passes.items())},

@@ -338,6 +338,12 @@ def render_markdown(manifest: dict, summary: dict, meta: dict, figures: dict) ->
                 lines.append(f"| {k} | " + " | ".join(cells) + " |")
             lines.append("")
         for m in located:
+            by_member = scored[m]["localisation"].get("natural_frames_flagged_by_member") or {}
+            if by_member:
+                named = ", ".join(f"{g} {100 * v:.1f}%" for g, v in list(by_member.items())[:8])
+                lines += [f"{method_label(m)}: natural frames flagged, by the member whose evidence the range rests "
+                          f"on (`windows[].member`; a frame in two ranges counts for both): {named}", ""]
+        for m in located:
             passes = scored[m]["localisation"].get("pass_without_jumps_by_kind") or {}
             named = ", ".join(f"{k} {n} of {total}" for k, (total, n) in passes.items() if n)
             if passes:

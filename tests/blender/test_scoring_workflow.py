@@ -102,6 +102,8 @@ def test_markers_and_curve_land_on_the_corrupted_frames(scored):
     assert all(b - a < 900 for a, b in ranges)  # localised: not the whole 1854-frame clip
     stored = results.get(obj.animation_data.action)
     assert [(r.start, r.end) for r in stored.ranges] == ranges
+    # each range says what gives it away: ens-hmm's members judge poses (evidence.what_fails)
+    assert all(r.why.endswith(" pose") for r in stored.ranges), [r.why for r in stored.ranges]
     inside, outside = markers.curve_values(obj, obj.animation_data.action, [1020, 200])
     assert inside < stored.window_threshold < outside
     # the curve is an F-curve of the action the Graph Editor shows
@@ -458,6 +460,18 @@ def test_panels_draw_with_real_properties_and_operators(scored):
     panel_scoring.NATURALNESS_UL_bones.draw_item(None, context, _Layout(rows), stored, stored.bones[0], 0, stored,
                                                  "bone_index")
     assert any(c[0] == "label" and c[2].get("text") == stored.bones[0].name for c in rows)
+    rows = []  # a flagged range's row says what gives it away; the chosen range's bones are listed below
+    panel_scoring.NATURALNESS_UL_ranges.draw_item(None, context, _Layout(rows), stored, stored.ranges[0], 0, stored,
+                                                  "range_index")
+    assert any(c[0] == "label" and c[2].get("text") == stored.ranges[0].why for c in rows)
+    assert f"Bones: {stored.ranges[stored.range_index].bones}" in labels
+    assert "Worth a look: the clip as a whole passes" not in labels  # the clip fails
+    stored.natural = True  # a clip that passes with a range below the window threshold says so
+    try:
+        frames = [c[2].get("text", "") for c in _draw(panel_scoring.NATURALNESS_PT_frames, context) if c[0] == "label"]
+    finally:
+        stored.natural = False
+    assert "Worth a look: the clip as a whole passes" in frames
 
 
 def test_a_cmu_bvh_through_blenders_own_bvh_importer_scores_like_the_asf(models, tmp_path):
