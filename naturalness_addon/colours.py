@@ -6,7 +6,10 @@ YELLOW = (1.0, 0.9, 0.0, 1.0)
 
 
 def flag_colour(score: float, threshold: float, worst: float) -> tuple[float, float, float, float]:
-    """RGBA for a flagged bone: red at ``threshold``, yellow at ``worst`` (the lowest score flagged)."""
+    """RGBA for a flagged bone: red at ``threshold`` (and above it: a range worth a look that no window
+    flags), yellow at ``worst`` (the lowest score flagged)."""
+    if score >= threshold:
+        return RED
     span = threshold - worst
     t = 1.0 if span <= 0 else min(max((threshold - score) / span, 0.0), 1.0)
     return tuple(r + (y - r) * t for r, y in zip(RED, YELLOW))

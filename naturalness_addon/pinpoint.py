@@ -14,7 +14,12 @@ itself (a knee that never straightens, a limb pasted from another clip, a blend)
 Members that read the clip's feature rows or the capture-rate rows behind them can be asked (pose, texture
 at 30 and 120 Hz, symmetry, range and retiming members: a repair interpolates both); a range that a
 foot-contact or flight member also flags is left whole, since repairing rows would not change what those
-members see. Pure NumPy, no bpy.
+members see.
+
+A jump can also be too small for any window to be flagged (a pop of 30 degrees on a walking hip) and still
+be plain to see: ``scan`` finds every row (or pair of rows) far off its joint's path, with a stricter test
+than a repair's, and ``unflagged_jumps`` reports those outside the flagged ranges as ranges worth a look.
+They do not change the verdict, which is the models'. Pure NumPy, no bpy.
 """
 from __future__ import annotations
 
@@ -38,6 +43,13 @@ JUMPS_PER_WINDOW = 3
 #: frames in two): longer repairs would also smooth away the 0.1 s cross-fade of a pasted limb.
 JUMP_MIN_DEG = 5.0
 JUMP_RATIO = 3.0
+#: A jump no window flags is still reported (``scan``, a range of its own; the verdict is not changed) when
+#: it lies at least this far off the joint's path and this many times its motion per row about it: a pop of
+#: 30 degrees on a walking hip, which moves its windows by z = -1 only. The natural capture holds such jumps
+#: of its own (capture glitches, which an animator wants to see too; feet and wrists most): 136 in 48 of the
+#: training subjects' 251 clips, 17 in 10 of the held-out subjects' 102 (docs/accuracy-notes.md, session 14).
+SCAN_MIN_DEG = 15.0
+SCAN_RATIO = 5.0
 
 
 def _repairable(member, features) -> bool:
@@ -246,3 +258,78 @@ def repaired_features(features, jumps):
         if fine:
             fine[s] = _repaired_fine(fine[s], joint, first, last)
     return replace(features, segments=segments, fine=fine)
+
+
+def _aligned(q: np.ndarray, to: np.ndarray) -> np.ndarray:
+    return q * np.where(np.sum(q * to, axis=-1) < 0, -1.0, 1.0)[:, None]
+
+
+def _off_path(q: np.ndarray, width: int) -> np.ndarray:
+    """Degrees every one of rows r..r + width - 1 of a joint's unit quaternions q (T, 4) lies, at least, from
+    the interpolation between rows r - 1 and r + width (nlerp: the rows about a jump are close); entry
+    r - 1. At least: a jump of two rows moves both (a flick of one row is a one-row jump or none)."""
+    a, b = q[:-width - 1], _aligned(q[width + 1:], q[:-width - 1])
+    off = np.full(len(a), np.inf)
+    for k in range(width):
+        t = (k + 1) / (width + 1)
+        off = np.minimum(off, _angles_deg(q[1 + k:len(q) - width + k], rot.quat_normalize((1 - t) * a + t * b)))
+    return off
+
+
+def scan(features, min_deg: float = SCAN_MIN_DEG, ratio: float = SCAN_RATIO) -> list[tuple[str, int, int, int, float]]:
+    """[(joint, segment, first row, last row, degrees off the path)] of every jump of one or two rows in the
+    clip's feature rows, in row order per segment: rows at least ``min_deg`` from the interpolation of the
+    rows either side of them and ``ratio`` times the joint's motion per row about them (the two rows beyond
+    them on either side, as ``_is_jump`` measures a repair). A row out of line alone is a one-row jump; two
+    rows out of line together (a two-row flip), where neither is alone, a two-row jump."""
+    found = []
+    for s, rows in enumerate(features.segments):
+        rows = np.asarray(rows, dtype=np.float64)
+        if len(rows) < 8:
+            continue  # two rows need three on either side
+        for joint in JOINTS:
+            q = rows[:, list(fgroups.joint_columns(joint, velocity=False))]
+            step = _angles_deg(q[:-1], q[1:])  # row k to k + 1
+            jumps = []
+            for width in (1, 2):
+                off = _off_path(q, width)
+                r = np.arange(3, len(q) - 2 - width)  # first rows with the rows about them inside the segment
+                around = (step[r - 3] + step[r - 2] + step[r + width] + step[r + width + 1]) / 4.0
+                for i in np.flatnonzero((off[r - 1] >= min_deg) & (off[r - 1] >= ratio * around)):
+                    a, b = int(r[i]), int(r[i]) + width - 1
+                    if not any(a <= y and b >= x for x, y, _ in jumps):  # a row out of line alone comes first
+                        jumps.append((a, b, float(off[r[i] - 1])))
+            merged: list[list] = []  # a two-row flip whose rows are each out of line alone is one jump
+            for a, b, d in sorted(jumps):
+                if merged and a <= merged[-1][1] + 1:
+                    merged[-1][1:] = [max(merged[-1][1], b), max(merged[-1][2], d)]
+                else:
+                    merged.append([a, b, d])
+            found += [(joint, s, a, b, d) for a, b, d in merged]
+    return sorted(found, key=lambda j: (j[1], j[2], JOINTS.index(j[0])))
+
+
+def unflagged_jumps(features, windows: list[dict], spans: np.ndarray, window_score: np.ndarray,
+                    threshold: float, margin: int = 0) -> tuple[list[dict], list[str]]:
+    """(ranges, notes) for the jumps ``scan`` finds outside every flagged range in ``windows`` and more than
+    ``margin`` frames from it (the rows either side of a limb turned over are part of it): each jump a
+    range of its own (member ``JUMP``; its score the lowest of the windows about it, at or above the window
+    ``threshold`` since none is flagged), one note for them all. ``spans`` and ``window_score`` are every
+    window's first and last clip frame and its score (the minimum over members)."""
+    spans, window_score = np.asarray(spans).reshape(-1, 2), np.asarray(window_score, dtype=np.float64)
+    ranges, said = [], []
+    for joint, s, a, b, degrees in scan(features):
+        first, last = int(features.spans[s][a, 0]), int(features.spans[s][b, 1])
+        if any(w["start"] - margin <= last and w["end"] + margin >= first for w in windows) or \
+                any(w["start"] <= last and w["end"] >= first for w in ranges):
+            continue
+        about = window_score[(spans[:, 0] <= last) & (spans[:, 1] >= first)]
+        score = max(float(about.min()), threshold) if about.size else threshold
+        ranges.append({"start": first, "end": last, "score": score, "bones": [joint], "member": JUMP})
+        said.append(f"{joint} frames {first}-{last} ({degrees:.0f} degrees)")
+    if not said:
+        return [], []
+    many = len(said) > 1
+    where = ", ".join(said[:4]) + (f" and {len(said) - 4} more" if len(said) > 4 else "")
+    return ranges, [f"{'jumps' if many else 'a jump'} off the path no window flags, worth a look (a pop, a flipped "
+                    f"key or a capture glitch): {where}"]

@@ -235,6 +235,12 @@ def score_motion(method: ensemble.Method | str, skeleton, motion, *, clip: str |
                              f"natural ({without:.2f}, threshold {method.threshold:.2f}): fix those frames and it passes")
     windows = _narrowed_to_range_findings(windows, findings, groups, z_windows, raw.window_spans)
     windows = _with_range_findings(windows, findings, models, method.threshold)
+    if not raw.short:  # a jump no window flags is still worth a look (the verdict is the models')
+        jumps_seen, seen_notes = pinpoint.unflagged_jumps(features, windows, raw.window_spans, window_score,
+                                                          method.window_threshold,
+                                                          math.ceil(RUN_GAP_ROWS * features.factor))
+        windows = sorted(windows + jumps_seen, key=lambda w: w["start"])
+        notes += seen_notes
     windows = evidence.explained(windows, groups, z_windows, raw.window_spans)
     return ScoreResult(
         clip=clip or (motion.path or "<motion>"), method=method.name, score=score, threshold=method.threshold,

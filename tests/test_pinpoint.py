@@ -134,3 +134,66 @@ def test_a_repair_at_the_capture_rate_interpolates_the_four_frames_behind_each_r
     np.testing.assert_allclose(repaired, fine(fine_q), atol=1e-4)  # a chord of 4.5 degrees: lerp ~ slerp
     others = [k for k in range(len(JOINTS)) if k != j]
     np.testing.assert_array_equal(repaired[:, others], fine(popped)[:, others])
+
+
+def _scanned(angles_deg):
+    from types import SimpleNamespace
+
+    rows = _rows(np.asarray(angles_deg, dtype=np.float64))
+    spans = np.c_[np.arange(len(rows)), np.arange(len(rows))] + 1
+    return pinpoint.scan(SimpleNamespace(segments=[rows], spans=[spans]))
+
+
+def test_a_scan_finds_a_pose_out_of_line_that_no_window_need_flag():
+    steady = 2.0 * np.arange(40)  # 2 degrees a frame
+    popped = steady.copy()
+    popped[21] += 20.0  # feature row 20
+    assert _scanned(steady) == []
+    (joint, segment, first, last, degrees), = _scanned(popped)
+    assert (joint, segment, first, last) == ("rhumerus", 0, 20, 20) and degrees == pytest.approx(20.0, abs=0.1)
+    popped[22] += 20.0  # two rows out of line: one jump of two rows (a two-row flip)
+    assert [j[:4] for j in _scanned(popped)] == [("rhumerus", 0, 20, 21)]
+    flipped = steady.copy()
+    flipped[21:23] += 150.0  # two rows turned far over: each out of line alone too, still one jump
+    assert [j[:4] for j in _scanned(flipped)] == [("rhumerus", 0, 20, 21)]
+    popped[23] += 20.0  # three: fast motion, no jump
+    assert _scanned(popped) == []
+    fast = 6.0 * np.arange(40)
+    fast[21] += 20.0  # out of line by less than five times the motion about it
+    assert _scanned(fast) == []
+    small = steady.copy()
+    small[21] += 12.0  # out of line by less than SCAN_MIN_DEG
+    assert _scanned(small) == []
+
+
+def test_a_jump_beside_a_flagged_range_is_not_reported_again_and_scores_no_lower_than_the_threshold():
+    from types import SimpleNamespace
+
+    popped = 2.0 * np.arange(40)
+    popped[21] += 20.0
+    rows = _rows(popped)
+    features = SimpleNamespace(segments=[rows], spans=[np.c_[np.arange(len(rows)), np.arange(len(rows))] + 1])
+    spans, scores = np.array([[1, 20], [15, 38]]), np.array([-3.0, -8.0])
+    ranges, notes = pinpoint.unflagged_jumps(features, [], spans, scores, threshold=-6.0)
+    assert [(w["start"], w["end"], w["bones"], w["member"], w["score"]) for w in ranges] == \
+        [(21, 21, ["rhumerus"], "jump", -6.0)]
+    assert notes == ["a jump off the path no window flags, worth a look (a pop, a flipped key or a capture "
+                     "glitch): rhumerus frames 21-21 (20 degrees)"]
+    assert pinpoint.unflagged_jumps(features, [], np.array([[1, 21]]), np.array([2.0]), -6.0)[0][0]["score"] == 2.0
+    flagged = [{"start": 5, "end": 18}]
+    assert pinpoint.unflagged_jumps(features, flagged, spans, scores, -6.0, margin=3) == ([], [])
+    assert len(pinpoint.unflagged_jumps(features, flagged, spans, scores, -6.0, margin=2)[0]) == 1
+
+
+def test_a_single_pop_on_a_walking_hip_is_worth_a_look_though_the_clip_passes(hybrid, cmu_dir):
+    skeleton, motion = load_trial("02_01")
+    result = scoring.score_motion(hybrid, skeleton, _popped(motion, "lfemur", [200], 30.0))
+    assert result.natural  # its windows move by z = -1: the models' verdict stands
+    assert [(w["start"], w["end"], w["bones"], w["member"]) for w in result.windows] == [(201, 204, ["lfemur"], "jump")]
+    assert result.windows[0]["score"] >= result.window_threshold
+    note, = [n for n in result.notes if "no window flags" in n]
+    assert note.endswith("lfemur frames 201-204 (31 degrees)")
+    assert result.frames_text() == "worth a look, the clip passes: 201-204 (a jump)"
+    from naturalness_addon import colours
+
+    assert colours.result_bone_colours(result) == {"lfemur": colours.RED}  # where to look, not how bad
