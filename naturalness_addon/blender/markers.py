@@ -1,6 +1,7 @@
 """Flagged frame ranges as timeline markers, and the per-frame naturalness curve as an animated property.
 
-Markers: ``NAT> start-end bones`` at the first frame of each flagged range and ``NAT< start-end`` at its last
+Markers: ``NAT> start-end why: bones`` at the first frame of each flagged range (what gives it away, then the
+bones it names; Blender cuts a marker's name at 63 characters) and ``NAT< start-end`` at its last
 (markers have no custom properties, so the prefix is what marks ours). The curve is the armature's custom
 property ``naturalness`` keyed on every scored frame in the scored action itself, so the Graph Editor
 shows it beside the bones' curves and it stays with the action.
@@ -30,13 +31,15 @@ def remove_markers(scene) -> int:
 
 
 def add_markers(scene, ranges) -> list:
-    """One start and one end marker per range ({start, end, bones}); earlier ones of ours are removed."""
+    """One start and one end marker per range ({start, end, bones} and, from a scoring result, why); earlier
+    ones of ours are removed."""
     remove_markers(scene)
     made = []
     for r in ranges:
         start, end = int(r["start"]), int(r["end"])
         bones = r["bones"] if isinstance(r["bones"], str) else ",".join(r["bones"])
-        made.append(scene.timeline_markers.new(f"{START}{start}-{end} {bones}"[:63], frame=start))
+        label = f"{r['why']}: {bones}" if r.get("why") else bones
+        made.append(scene.timeline_markers.new(f"{START}{start}-{end} {label}"[:63], frame=start))
         if end != start:
             made.append(scene.timeline_markers.new(f"{END}{start}-{end}", frame=end))
     return made

@@ -104,6 +104,9 @@ def test_markers_and_curve_land_on_the_corrupted_frames(scored):
     assert [(r.start, r.end) for r in stored.ranges] == ranges
     # each range says what gives it away: ens-hmm's members judge poses (evidence.what_fails)
     assert all(r.why.endswith(" pose") for r in stored.ranges), [r.why for r in stored.ranges]
+    starts = sorted((m.frame, m.name) for m in context.scene.timeline_markers if m.name.startswith(markers.START))
+    assert [name for _, name in starts] == [f"{markers.START}{r.start}-{r.end} {r.why}: {r.bones.replace(', ', ',')}"[:63]
+                                            for r in sorted(stored.ranges, key=lambda r: r.start)]
     inside, outside = markers.curve_values(obj, obj.animation_data.action, [1020, 200])
     assert inside < stored.window_threshold < outside
     # the curve is an F-curve of the action the Graph Editor shows
