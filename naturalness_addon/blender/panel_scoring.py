@@ -115,7 +115,7 @@ class NATURALNESS_PT_frames(NaturalnessSubPanel, bpy.types.Panel):
         if stored.natural:  # below the window threshold, but not enough to fail the clip
             layout.label(text="Worth a look: the clip as a whole passes", icon="INFO")
         layout.template_list("NATURALNESS_UL_ranges", "", stored, "ranges", stored, "range_index", rows=3)
-        if 0 <= stored.range_index < len(stored.ranges):
+        if 0 <= stored.range_index < len(stored.ranges):  # chosen by a click or Next Flagged Range
             chosen = stored.ranges[stored.range_index]
             layout.label(text=f"Bones: {chosen.bones or '-'}", icon="BONE_DATA")
         layout.operator("naturalness.next_flagged_range", icon="FRAME_NEXT")

@@ -25,6 +25,13 @@ def _select_bone(self, context):
     obj.data.bones.active = obj.data.bones[name]
 
 
+def _go_to_range(self, context):
+    """Clicking a row of the range list puts the playhead on that range's first frame."""
+    scene = getattr(context, "scene", None)
+    if scene is not None and 0 <= self.range_index < len(self.ranges):
+        scene.frame_set(self.ranges[self.range_index].start)
+
+
 class NaturalnessBoneScore(bpy.types.PropertyGroup):
     name: StringProperty(name="Bone", description="Blender bone")
     asf_bone: StringProperty(name="ASF Bone", description="CMU/ASF bone name the scorer used")
@@ -60,7 +67,7 @@ class NaturalnessResult(bpy.types.PropertyGroup):
     bones: CollectionProperty(type=NaturalnessBoneScore)
     bone_index: IntProperty(name="Bone", default=-1, update=_select_bone)
     ranges: CollectionProperty(type=NaturalnessRange)
-    range_index: IntProperty(name="Range", default=-1)
+    range_index: IntProperty(name="Range", default=-1, update=_go_to_range)
 
 
 def get(action):
@@ -107,8 +114,7 @@ def store(action, result, source, *, obj, models_dir: str, colours: dict, curve_
         item.score = float(_finite(window["score"]))
         item.bones = ", ".join(source.blender_bone(b) or b for b in window["bones"])
         item.why = window.get("why", "")
-    stored.bone_index = -1
-    stored.range_index = 0 if len(stored.ranges) else -1
+    stored.bone_index = stored.range_index = -1  # none chosen: scoring leaves the playhead where it is
 
 
 def clear(action) -> None:

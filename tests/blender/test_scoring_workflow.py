@@ -81,6 +81,7 @@ def test_the_corrupted_limb_is_coloured_and_the_rest_is_not(scored):
     context, obj = scored
     stored = results.get(obj.animation_data.action)
     assert not stored.natural and stored.score < stored.threshold and stored.method == "ens-hmm"
+    assert stored.range_index == -1  # no range chosen: scoring leaves the playhead where it was
     flagged = [b.name for b in stored.bones]
     assert flagged and set(flagged) <= set(LEFT_ARM)
     coloured = bone_colours.coloured_bones(obj)
@@ -467,7 +468,14 @@ def test_panels_draw_with_real_properties_and_operators(scored):
     panel_scoring.NATURALNESS_UL_ranges.draw_item(None, context, _Layout(rows), stored, stored.ranges[0], 0, stored,
                                                   "range_index")
     assert any(c[0] == "label" and c[2].get("text") == stored.ranges[0].why for c in rows)
-    assert f"Bones: {stored.ranges[stored.range_index].bones}" in labels
+    frames_panel = lambda: [c[2].get("text", "") for c in _draw(panel_scoring.NATURALNESS_PT_frames, context)  # noqa: E731
+                            if c[0] == "label"]
+    stored.range_index = -1  # none chosen: no bones listed, the playhead stays
+    context.scene.frame_set(1)
+    assert context.scene.frame_current == 1 and not any(t.startswith("Bones: ") for t in frames_panel())
+    stored.range_index = len(stored.ranges) - 1  # a click on the last row: the playhead goes there
+    assert context.scene.frame_current == stored.ranges[-1].start
+    assert f"Bones: {stored.ranges[-1].bones}" in frames_panel()
     assert "Worth a look: the clip as a whole passes" not in labels  # the clip fails
     stored.natural = True  # a clip that passes with a range below the window threshold says so
     try:
