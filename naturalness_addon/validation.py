@@ -148,7 +148,8 @@ def exit_status(report: dict) -> int:
 
 
 def format_table(report: dict, *, width: int = 28) -> str:
-    """A short table: one line per item (verdict, score, name, worst bones, flagged frames) and a total."""
+    """A short table: one line per item (verdict, score, name, worst bones, flagged frames with what gives
+    each away) and a total."""
     lines = [f"{'verdict':9s} {'score':>7s}  {'name':{width}s} {'bones':24s} frames"]
     for e in report["items"]:
         name = e["name"] if len(e["name"]) <= width else e["name"][: width - 3] + "..."
@@ -157,7 +158,8 @@ def format_table(report: dict, *, width: int = 28) -> str:
             continue
         verdict = "natural" if e["natural"] else "UNNATURAL"
         bones = ",".join(b["bone"] for b in e["flagged_bones"][:3]) or "-"
-        frames = ",".join(f"{w['start']}-{w['end']}" for w in e["windows"][:3]) or "-"
+        frames = ", ".join(f"{w['start']}-{w['end']}" + (f" ({w['why']})" if w.get("why") else "")
+                           for w in e["windows"][:3]) or "-"
         lines.append(f"{verdict:9s} {e['score']:7.2f}  {name:{width}s} {bones[:24]:24s} {frames}")
     s = report["summary"]
     threshold = report["threshold"]

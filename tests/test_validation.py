@@ -58,6 +58,8 @@ def test_folder_report_names_the_unnatural_clip_and_its_limb(clips, models):
     assert validation.exit_status(report) == 1
     table = validation.format_table(report).splitlines()
     assert table[1].startswith("natural") and table[2].startswith("UNNATURAL") and "02_91" in table[2]
+    first = bad["windows"][0]
+    assert f"{first['start']}-{first['end']} ({first['why']})" in table[2] and first["why"]
     assert table[-1].startswith("2 scored with ens-hmm") and "1 unnatural" in table[-1]
     json.dumps(report)  # plain types throughout
 
