@@ -305,7 +305,7 @@ def scan(features, min_deg: float = SCAN_MIN_DEG, ratio: float = SCAN_RATIO) -> 
                     merged[-1][1:] = [max(merged[-1][1], b), max(merged[-1][2], d)]
                 else:
                     merged.append([a, b, d])
-            found += [(joint, s, a, b, d) for a, b, d in merged]
+            found += [(joint, s, a, b, d) for a, b, d in merged if b - a <= 1]  # three rows and more: a shake
     return sorted(found, key=lambda j: (j[1], j[2], JOINTS.index(j[0])))
 
 

@@ -136,12 +136,12 @@ def test_a_repair_at_the_capture_rate_interpolates_the_four_frames_behind_each_r
     np.testing.assert_array_equal(repaired[:, others], fine(popped)[:, others])
 
 
-def _scanned(angles_deg):
+def _scanned(angles_deg, **kwargs):
     from types import SimpleNamespace
 
     rows = _rows(np.asarray(angles_deg, dtype=np.float64))
     spans = np.c_[np.arange(len(rows)), np.arange(len(rows))] + 1
-    return pinpoint.scan(SimpleNamespace(segments=[rows], spans=[spans]))
+    return pinpoint.scan(SimpleNamespace(segments=[rows], spans=[spans]), **kwargs)
 
 
 def test_a_scan_finds_a_pose_out_of_line_that_no_window_need_flag():
@@ -156,6 +156,11 @@ def test_a_scan_finds_a_pose_out_of_line_that_no_window_need_flag():
     flipped = steady.copy()
     flipped[21:23] += 150.0  # two rows turned far over: each out of line alone too, still one jump
     assert [j[:4] for j in _scanned(flipped)] == [("rhumerus", 0, 20, 21)]
+    zigzag = steady.copy()
+    zigzag[20:23] += [60.0, -60.0, 60.0]  # three rows each out of line alone: a shake, not a jump
+    q = _rows(zigzag)[:, list(fgroups.joint_columns("rhumerus", velocity=False))]
+    assert (pinpoint._off_path(q, 1)[18:21] > 60.0).all()  # rows 19-21 each far off its neighbours' midpoint
+    assert _scanned(zigzag, ratio=0.0) == []
     popped[23] += 20.0  # three: fast motion, no jump
     assert _scanned(popped) == []
     fast = 6.0 * np.arange(40)
