@@ -381,3 +381,24 @@ def test_clips_that_pass_without_their_jumps_are_counted_by_kind():
     loc = benchmark._localisation([record("a", -9.0, -2.0), record("b", -9.0, -7.0), record("c", -1.0, None),
                                    record("d", -8.0, None)], entries)
     assert loc["pass_without_jumps_by_kind"] == {"pops": [2, 1], "jitter": [1, 0]}
+
+
+def test_the_bones_an_animator_sees_coloured_are_counted_too():
+    """A clip that passes names no flagged bones, but Blender colours its worst range's bones: the report
+    counts a hit where those are the altered ones (``colours.result_bone_colours``)."""
+    from naturalness_addon.evaluation import benchmark
+
+    truth = {"localised_bones": True, "localised_frames": False, "bones": ["rfoot"], "frames": []}
+    entries = {i: {"natural": False, "kind": "pops", "truth": truth, "frames": 720} for i in "abcd"}
+    record = lambda i, flagged, windows: {"id": i, "score": -1.0, "threshold": -6.0, "windows": windows,  # noqa: E731
+                                          "flagged_bones": [{"bone": b, "score": -7.0} for b in flagged],
+                                          "score_without_jumps": None}
+    loc = benchmark._localisation([
+        record("a", [], [{"start": 1, "end": 4, "score": -9.0, "bones": ["rfoot"]},
+                         {"start": 9, "end": 12, "score": -8.0, "bones": ["head"]}]),   # the worst range: a hit
+        record("b", [], [{"start": 1, "end": 4, "score": -8.0, "bones": ["rfoot"]},
+                         {"start": 9, "end": 12, "score": -9.0, "bones": ["head"]}]),   # the worst range elsewhere
+        record("c", ["rfoot"], []),                                                   # flagged: a hit either way
+        record("d", ["head"], [{"start": 1, "end": 4, "score": -9.0, "bones": ["rfoot"]}])], entries)
+    assert loc["bone_hit_rate"] == pytest.approx(0.25) and loc["coloured_bone_hit_rate"] == pytest.approx(0.5)
+    assert loc["coloured_bone_hit_rate_by_kind"] == {"pops": pytest.approx(0.5)}

@@ -271,8 +271,18 @@ def _limiting_members(records: list[dict], entries: dict) -> dict[str, float]:
     return {g: c / len(natural) for g, c in sorted(counts.items(), key=lambda kv: -kv[1])}
 
 
+def _coloured_bones(record: dict) -> list[str]:
+    """The bones a result colours (``colours.result_bone_colours``): its flagged bones, or else those of its
+    worst flagged range (none without either)."""
+    if record["flagged_bones"]:
+        return [b["bone"] for b in record["flagged_bones"]]
+    if not record["windows"]:
+        return []
+    return list(min(record["windows"], key=lambda w: w["score"])["bones"])
+
+
 def _localisation(records: list[dict], entries: dict) -> dict:
-    hits, recalls, precisions, hits_detected = [], [], [], []
+    hits, recalls, precisions, hits_detected, coloured_hits, kinds_coloured = [], [], [], [], [], {}
     ious, ious_flagged, overlaps, kinds_bone, kinds_time = [], [], [], {}, {}
     false_frames, positive_frames, false_by_member = 0, 0, {}
     passes: dict[str, list[int]] = {}  # kind -> [called unnatural, of which pass with their jumps interpolated]
@@ -303,6 +313,9 @@ def _localisation(records: list[dict], entries: dict) -> dict:
                 if r["flagged_bones"]:
                     hits_detected.append(hit)
                 kinds_bone.setdefault(e["kind"], []).append(hit)
+                coloured = _coloured_bones(r)
+                coloured_hits.append(bool(set(coloured) & set(observed)))
+                kinds_coloured.setdefault(e["kind"], []).append(coloured_hits[-1])
         if truth["localised_frames"] and truth["frames"]:
             iou = mx.frames_iou(r["windows"], truth["frames"])
             ious.append(iou)
@@ -321,6 +334,9 @@ def _localisation(records: list[dict], entries: dict) -> dict:
         "natural_frames_flagged_by_member": {g: n / positive_frames for g, n in
                                              sorted(false_by_member.items(), key=lambda kv: -kv[1])}
         if positive_frames else {},
+        # what an animator sees coloured: the flagged bones, or else the worst range's (``colours``)
+        "coloured_bone_hit_rate": mean(coloured_hits),
+        "coloured_bone_hit_rate_by_kind": {k: mean(v) for k, v in sorted(kinds_coloured.items())},
         "bone_hit_rate_by_kind": {k: mean(v) for k, v in sorted(kinds_bone.items())},
         "window_iou_by_kind": {k: mean(v) for k, v in sorted(kinds_time.items())},
         "pass_without_jumps_by_kind": {k: v for k, v in sorted(passes.items())},

@@ -302,21 +302,24 @@ def render_markdown(manifest: dict, summary: dict, meta: dict, figures: dict) ->
                          f"| {_pct(pos)} | {_pct(neg)} | {s['seconds_per_clip']:.3f} |")
         lines += ["", "## Localisation: which bones, and when", "",
                   "Over the unnatural clips whose defect touches a few bones: the share where at least one altered "
-                  "bone is among the flagged bones (hit), the mean share of altered bones flagged (recall) and of "
+                  "bone is among the flagged bones (hit), or among the bones an animator sees coloured (the flagged "
+                  "bones, or else the worst flagged range's, as Blender colours them), "
+                  "the mean share of altered bones flagged (recall) and of "
                   "flagged bones that were altered (precision). Over those whose defect covers part of the clip: "
                   "the mean IoU of the flagged frame ranges with the altered frames (over all of them, and over those "
                   "with a range flagged at all), and the share with any overlap. "
                   "Natural frames flagged: the share of natural clips' frames inside a flagged range (false alarms). "
                   "Bones and windows are those each method reports at its shipped thresholds.", "",
-                  "| Method | Bone cases | Hit | Hit when anything flagged | Recall | Precision | Time cases | Window IoU | "
-                  "IoU when anything flagged | Overlap | Natural frames flagged |",
-                  "|---|---|---|---|---|---|---|---|---|---|---|"]
+                  "| Method | Bone cases | Hit | Hit when anything flagged | Hit by the coloured bones | Recall | Precision | "
+                  "Time cases | Window IoU | IoU when anything flagged | Overlap | Natural frames flagged |",
+                  "|---|---|---|---|---|---|---|---|---|---|---|---|"]
         for m, s in scored.items():
             if "@" in m:
                 continue  # a variant flags the same bones and windows as its method
             loc = s["localisation"]
             lines.append(f"| {method_label(m)} | {loc['bone_cases']} | {_pct(loc['bone_hit_rate'])} | "
-                         f"{_pct(loc['bone_hit_rate_when_flagged'])} | {_pct(loc['bone_recall'])} | "
+                         f"{_pct(loc['bone_hit_rate_when_flagged'])} | {_pct(loc.get('coloured_bone_hit_rate'))} | "
+                         f"{_pct(loc['bone_recall'])} | "
                          f"{_pct(loc['bone_precision'])} | {loc['time_cases']} | {_num(loc['window_iou'])} | "
                          f"{_num(loc.get('window_iou_when_flagged'))} | "
                          f"{_pct(loc['window_overlap_rate'])} | {_pct(loc['natural_frames_flagged'])} |")
