@@ -119,6 +119,10 @@ class NATURALNESS_PT_frames(NaturalnessSubPanel, bpy.types.Panel):
             chosen = stored.ranges[stored.range_index]
             layout.label(text=f"Bones: {chosen.bones or '-'}", icon="BONE_DATA")
         layout.operator("naturalness.next_flagged_range", icon="FRAME_NEXT")
+        from .smooth_jumps import jump_ranges
+
+        if jump_ranges(stored):  # a pop, a flipped key or a glitch: bridged in the keys, then scored again
+            layout.operator("naturalness.smooth_jumps", icon="SMOOTHCURVE")
         layout.label(text="Curve: Graph Editor, object property 'naturalness'", icon="GRAPH")
 
 

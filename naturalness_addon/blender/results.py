@@ -45,6 +45,8 @@ class NaturalnessRange(bpy.types.PropertyGroup):
     end: IntProperty(name="End", description="Last flagged Blender frame")
     score: FloatProperty(name="Score", description="Lowest window score in the range")
     bones: StringProperty(name="Bones", description="Bones named in the range, worst first (ASF names)")
+    member: StringProperty(name="Member", description="The model member whose evidence the range rests on "
+                                                      "('jump': a jump the Smooth Jumps operator can bridge)")
     why: StringProperty(name="Why", description="What gives the range away: the evidence of the member that "
                                                 "flags it worst (a jump, a sliding foot, a joint's texture, a pose...)")
 
@@ -114,6 +116,7 @@ def store(action, result, source, *, obj, models_dir: str, colours: dict, curve_
         item.score = float(_finite(window["score"]))
         item.bones = ", ".join(source.blender_bone(b) or b for b in window["bones"])
         item.why = window.get("why", "")
+        item.member = window.get("member") or ""
     stored.bone_index = stored.range_index = -1  # none chosen: scoring leaves the playhead where it is
 
 
