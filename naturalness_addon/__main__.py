@@ -9,7 +9,7 @@ import argparse
 import importlib
 import sys
 
-COMMANDS = ("demo", "train", "score", "validate", "stats", "bench")
+COMMANDS = ("demo", "train", "score", "smooth", "validate", "stats", "bench")
 
 
 def _load(name):

@@ -22,9 +22,25 @@ def test_quaternion_keys_follow_scipys_slerp_the_short_way():
     np.testing.assert_allclose(np.linalg.norm(got, axis=1), 1.0)
 
 
-def test_euler_keys_are_bridged_channel_by_channel():
-    got = bridged([11, 12], 11, 12, [0.0, 0.3, -0.3], [0.3, 0.0, 0.3], "XYZ")
-    np.testing.assert_allclose(got, [[0.1, 0.2, -0.1], [0.2, 0.1, 0.1]])
+def test_euler_keys_are_bridged_in_rotation_space_and_stay_continuous():
+    before, after = np.radians([10.0, 20.0, 30.0]), np.radians([30.0, -5.0, 50.0])
+    frames = np.array([12.0, 11.0, 13.0])  # any order: each row continues from the one before it in time
+    got = bridged(frames, 11, 13, before, after, "XYZ")
+    ends = Rotation.from_euler("xyz", np.stack([before, after]))  # extrinsic xyz: X applied first, as "XYZ"
+    want = Slerp([10.0, 14.0], ends)(frames)
+    np.testing.assert_allclose((Rotation.from_euler("xyz", got) * want.inv()).magnitude(), 0.0, atol=1e-9)
+    assert np.abs(np.diff(np.vstack([before, got[np.argsort(frames)], after]), axis=0)).max() < np.radians(10)
+
+
+def test_an_euler_flip_is_bridged_without_whirling_through_other_poses():
+    """Across an Euler flip the frame after holds (almost) the same rotation in the other triple: the bridge
+    stays on that rotation and in the triple of the frame before, where a line between the triples whirls."""
+    before = np.radians([20.0, 30.0, -40.0])
+    twin = np.array([before[0] + np.pi, np.pi - before[1], before[2] + np.pi]) + np.radians([1.0, 0.0, 0.0])
+    got = bridged([1, 2, 3], 1, 3, before, twin, "ZYX")
+    turned = (Rotation.from_euler("zyx", got) * Rotation.from_euler("zyx", before).inv()).magnitude()
+    assert np.degrees(turned).max() < 1.5  # the rotation barely moves
+    np.testing.assert_allclose(got, np.tile(before, (3, 1)), atol=np.radians(1.5))  # nor do the channels
 
 
 @pytest.mark.parametrize("args, message", [

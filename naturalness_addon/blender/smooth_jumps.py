@@ -1,7 +1,8 @@
 """Smooth Jumps: the flagged jumps of the active action bridged in its keys, then the action scored again.
 
 A range that rests on a jump (``evidence.JUMP``: a pop, a flipped key, a capture glitch) names one bone and a
-few frames. The bone's rotation keys inside those frames are replaced by the way from its rotation just
+few frames. The bone's rotation keys inside those frames (and half a 30 Hz row either side:
+``key_repair.repair_margin``) are replaced by the way from its rotation just
 before to the one just after (``key_repair.bridged``), their handles moved with them; nothing else in the
 action changes, and the operator is undoable like any edit. The verdict is then scored again, so the panel
 shows whether the jumps were all that was wrong (the CLI's ``score_without_jumps``).
@@ -13,7 +14,7 @@ import numpy as np
 from bpy_extras import anim_utils
 
 from ..evidence import JUMP
-from ..key_repair import bridged
+from ..key_repair import bridged, repair_margin
 
 
 def jump_ranges(stored) -> list:
@@ -27,23 +28,24 @@ def _rotation_curves(bag, bone: str, mode: str):
     return curves if all(c is not None for c in curves) else None
 
 
-def smooth(obj, action, ranges) -> list[str]:
-    """Bridge each range's bone's rotation keys over the range's frames; [what was done, one line per range]."""
+def smooth(obj, action, ranges, margin: int = 0) -> list[str]:
+    """Bridge each range's bone's rotation keys over the range's frames and ``margin`` frames either side
+    (``key_repair.repair_margin``); [what was done, one line per range]."""
     bag = anim_utils.action_get_channelbag_for_slot(action, obj.animation_data.action_slot)
     done = []
     for r in ranges:
-        bone = r.bones.split(", ")[0]
+        bone, start, end = r.bones.split(", ")[0], r.start - margin, r.end + margin
         pose_bone = obj.pose.bones.get(bone)
         if bag is None or pose_bone is None:
-            done.append(f"{bone} {r.start}-{r.end}: no such bone keyed in {action.name}")
+            done.append(f"{bone} {start}-{end}: no such bone keyed in {action.name}")
             continue
         mode = pose_bone.rotation_mode
         curves = _rotation_curves(bag, bone, mode) if mode != "AXIS_ANGLE" else None
         if curves is None:
-            done.append(f"{bone} {r.start}-{r.end}: no {mode.lower()} rotation keys to smooth")
+            done.append(f"{bone} {start}-{end}: no {mode.lower()} rotation keys to smooth")
             continue
-        before = [c.evaluate(r.start - 1) for c in curves]
-        after = [c.evaluate(r.end + 1) for c in curves]
+        before = [c.evaluate(start - 1) for c in curves]
+        after = [c.evaluate(end + 1) for c in curves]
         moved = 0
         for i, curve in enumerate(curves):
             keys = curve.keyframe_points
@@ -52,10 +54,10 @@ def smooth(obj, action, ranges) -> list[str]:
             keys.foreach_get("handle_left", left)
             keys.foreach_get("handle_right", right)
             co, left, right = co.reshape(-1, 2), left.reshape(-1, 2), right.reshape(-1, 2)
-            inside = (co[:, 0] >= r.start) & (co[:, 0] <= r.end)
+            inside = (co[:, 0] >= start) & (co[:, 0] <= end)
             if not inside.any():
                 continue
-            delta = bridged(co[inside, 0], r.start, r.end, before, after, mode)[:, i] - co[inside, 1]
+            delta = bridged(co[inside, 0], start, end, before, after, mode)[:, i] - co[inside, 1]
             for values in (co, left, right):  # the handles keep their shape about the key
                 values[inside, 1] += delta
             keys.foreach_set("co", co.ravel())
@@ -63,8 +65,8 @@ def smooth(obj, action, ranges) -> list[str]:
             keys.foreach_set("handle_right", right.ravel())
             curve.update()
             moved = max(moved, int(inside.sum()))
-        done.append(f"{bone} {r.start}-{r.end}: {moved} key(s) bridged" if moved else
-                    f"{bone} {r.start}-{r.end}: no keys inside the jump's frames")
+        done.append(f"{bone} {start}-{end}: {moved} key(s) bridged" if moved else
+                    f"{bone} {start}-{end}: no keys inside the jump's frames")
     return done
 
 
@@ -98,7 +100,9 @@ class NATURALNESS_OT_smooth_jumps(bpy.types.Operator):
             method = stored.method or settings(context).method
             folder = stored.models_dir or None  # "" when scored with the shipped models
             load_method(method, folder)  # a missing model fails here, before any key is changed
-            done = smooth(obj, action, jump_ranges(stored))
+            render = context.scene.render
+            margin = repair_margin(render.fps / render.fps_base)  # Blender frames are the clip's frames
+            done = smooth(obj, action, jump_ranges(stored), margin)
             result = score_action(context, obj, action, method_name=method, models_folder=folder)
         except Exception as exc:  # noqa: BLE001 - reported, never raised into Blender
             return _fail(self, exc)

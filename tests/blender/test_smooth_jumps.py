@@ -6,6 +6,7 @@ import math
 
 import bpy
 import numpy as np
+from mathutils import Euler
 
 from naturalness_addon.blender import results, smooth_jumps
 from tests.blender.test_scoring_workflow import channelbag, fresh, import_clip
@@ -49,10 +50,20 @@ def test_a_pop_is_bridged_in_its_keys_and_the_action_scored_again():
     assert smooth_jumps.NATURALNESS_OT_smooth_jumps.poll(context)
 
     assert bpy.ops.naturalness.smooth_jumps() == {"FINISHED"}
-    for curve in curves:  # the keys inside the jump lie on the way from frame 200 to 205 again
+    # the jump's frames and half a 30 Hz row either side (2 frames at 120 fps) lie on the way from frame 198
+    # to frame 207 again, in rotation space (Blender's own slerp), within the capture's noise of its keys
+    bridge = (co[:, 0] >= POP[0] - 2) & (co[:, 0] <= POP[1] + 2)
+    assert bridge.sum() == 8
+    order = obj.pose.bones["lfemur"].rotation_mode
+    value = lambda f: Euler([c.evaluate(f) for c in sorted(curves, key=lambda c: c.array_index)], order)  # noqa: E731
+    q0, q1 = value(POP[0] - 3).to_quaternion(), value(POP[1] + 3).to_quaternion()
+    for f in range(POP[0] - 2, POP[1] + 3):
+        want = q0.slerp(q1, (f - (POP[0] - 3)) / (POP[1] - POP[0] + 6))
+        assert math.degrees(value(f).to_quaternion().rotation_difference(want).angle) < 1e-3
+    for curve in curves:
         now, was = _keys(curve), original[curve.array_index]
-        np.testing.assert_array_equal(now[~inside], was[~inside])
-        assert np.degrees(np.abs(now[inside, 1] - was[inside, 1])).max() < 1.0
+        np.testing.assert_array_equal(now[~bridge], was[~bridge])
+        assert np.degrees(np.abs(now[bridge, 1] - was[bridge, 1])).max() < 1.5
     for curve in others:  # nothing else in the action moved
         np.testing.assert_array_equal(_keys(curve), untouched[(curve.data_path, curve.array_index)])
     stored = results.get(obj.animation_data.action)  # scored again: the jump is gone
