@@ -4,8 +4,8 @@ Each clip is scored; the jumps its score finds (pops, flipped keys, capture glit
 on ``evidence.JUMP``) are bridged (``key_repair.smoothed_motion``, half a 30 Hz row either side:
 ``key_repair.repair_margin``) and the clip is written to DIR under its
 own name, then scored again. A clip without jumps is not written. Inputs are never overwritten.
-Exit status: 0 when every written clip is natural, 1 when any is not, 2 when any clip could not be read,
-scored or written (each error on stderr; the other clips are still done).
+Exit status: 0 when every clip is natural (smoothed, or without jumps to smooth), 1 when any is not, 2 when
+any clip could not be read, scored or written (each error on stderr; the other clips are still done).
 """
 from __future__ import annotations
 
