@@ -97,6 +97,14 @@ def _armature_with_action(context):
     return obj, (adt.action if adt is not None else None)
 
 
+def stored_result(context):
+    """(armature, action, its stored result) of the active armature; the result None where it is not scored."""
+    from . import results
+
+    obj, action = _armature_with_action(context)
+    return obj, action, (results.get(action) if obj is not None else None)
+
+
 # --------------------------------------------------------------------------------------------- work
 class _Progress:
     """The window manager's progress bar (silent without a window)."""
@@ -369,10 +377,7 @@ class NATURALNESS_OT_clear(bpy.types.Operator):
 
     @classmethod
     def poll(cls, context):
-        from . import results
-
-        obj, action = _armature_with_action(context)
-        if obj is None or results.get(action) is None:
+        if stored_result(context)[2] is None:
             cls.poll_message_set("The active armature's action has no score")
             return False
         return True
@@ -395,10 +400,7 @@ class NATURALNESS_OT_next_flagged_range(bpy.types.Operator):
 
     @classmethod
     def poll(cls, context):
-        from . import results
-
-        obj, action = _armature_with_action(context)
-        stored = results.get(action) if obj is not None else None
+        stored = stored_result(context)[2]
         if stored is None or not len(stored.ranges):
             cls.poll_message_set("No flagged frame ranges on the active action")
             return False

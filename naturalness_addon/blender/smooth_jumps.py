@@ -79,11 +79,9 @@ class NATURALNESS_OT_smooth_jumps(bpy.types.Operator):
 
     @classmethod
     def poll(cls, context):
-        from . import results
-        from .scoring_ops import _armature_with_action
+        from .scoring_ops import stored_result
 
-        obj, action = _armature_with_action(context)
-        stored = results.get(action) if obj is not None else None
+        stored = stored_result(context)[2]
         if stored is None or not jump_ranges(stored):
             cls.poll_message_set("No flagged jumps on the active action (score it first)")
             return False
@@ -91,11 +89,9 @@ class NATURALNESS_OT_smooth_jumps(bpy.types.Operator):
 
     def execute(self, context):
         from ..scoring import load_method
-        from . import results
-        from .scoring_ops import _armature_with_action, _fail, score_action, settings
+        from .scoring_ops import _fail, score_action, settings, stored_result
 
-        obj, action = _armature_with_action(context)
-        stored = results.get(action)
+        obj, action, stored = stored_result(context)
         try:
             method = stored.method or settings(context).method
             folder = stored.models_dir or None  # "" when scored with the shipped models

@@ -30,3 +30,18 @@ def add_method_arguments(parser) -> None:
     parser.add_argument("--frame-rate", type=positive_rate, default=CMU_FRAME_RATE, metavar="HZ",
                         help="frame rate of the AMC clips, which do not record it (default 120, CMU's; e.g. 24 for "
                              "clips exported from a 24 fps scene)")
+
+
+def method_or_error(args):
+    """The method ``--method``/``--models`` name, or None after saying on stderr why it cannot be loaded (the
+    command then exits 2)."""
+    import sys
+
+    from ..core.errors import NaturalnessError
+    from ..scoring import load_method
+
+    try:
+        return load_method(args.method, args.models)
+    except NaturalnessError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return None

@@ -5,7 +5,7 @@ scored (each error on stderr; the other clips are still scored and reported).
 """
 from __future__ import annotations
 
-from . import add_method_arguments
+from . import add_method_arguments, method_or_error
 
 HELP = "score clips (.amc, .amc.gz, .amc.xz) for naturalness: which bones and which frames look wrong"
 
@@ -30,12 +30,10 @@ def run(args) -> int:
     import sys
 
     from ..core.errors import NaturalnessError
-    from ..scoring import load_method, score_file
+    from ..scoring import score_file
 
-    try:
-        method = load_method(args.method, args.models)
-    except NaturalnessError as exc:
-        print(f"error: {exc}", file=sys.stderr)
+    method = method_or_error(args)
+    if method is None:
         return 2
     status = 0
     for clip in args.clips:

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from . import add_method_arguments
+from . import add_method_arguments, method_or_error
 
 HELP = "bridge the jumps a clip's score finds (pops, flipped keys, capture glitches) and write it to a folder"
 
@@ -38,12 +38,10 @@ def run(args) -> int:
     from ..core.errors import NaturalnessError
     from ..evidence import JUMP
     from ..key_repair import repair_margin, smoothed_motion
-    from ..scoring import find_asf, load_method, score_motion
+    from ..scoring import find_asf, score_motion
 
-    try:
-        method = load_method(args.method, args.models)
-    except NaturalnessError as exc:
-        print(f"error: {exc}", file=sys.stderr)
+    method = method_or_error(args)
+    if method is None:
         return 2
     status = 0
     for clip in map(Path, args.clips):
