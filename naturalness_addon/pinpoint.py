@@ -16,10 +16,12 @@ at 30 and 120 Hz, symmetry, range and retiming members: a repair interpolates bo
 foot-contact or flight member also flags is left whole, since repairing rows would not change what those
 members see.
 
-A jump can also be too small for any window to be flagged (a pop of 30 degrees on a walking hip) and still
-be plain to see: ``scan`` finds every row (or pair of rows) far off its joint's path, with a stricter test
-than a repair's, and ``unflagged_jumps`` reports those outside the flagged ranges as ranges worth a look.
-They do not change the verdict, which is the models'. Pure NumPy, no bpy.
+A jump can also be too small for any window to be flagged (a pop of 30 degrees on a walking hip), or fall
+between the rows (a glitch of one to three capture frames: the rows keep every fourth frame of a 120 Hz
+clip), and still be plain to see: ``scan`` finds every row (or pair of rows) far off its joint's path, with
+a stricter test than a repair's, ``scan_capture`` every one to three frames at the clip's own rate, and
+``unflagged_jumps`` reports those outside the flagged ranges as ranges worth a look. They do not change the
+verdict, which is the models'. Pure NumPy, no bpy.
 """
 from __future__ import annotations
 
@@ -261,75 +263,122 @@ def repaired_features(features, jumps):
 
 
 def _aligned(q: np.ndarray, to: np.ndarray) -> np.ndarray:
-    return q * np.where(np.sum(q * to, axis=-1) < 0, -1.0, 1.0)[:, None]
+    return q * np.where(np.sum(q * to, axis=-1) < 0, -1.0, 1.0)[..., None]
 
 
 def _off_path(q: np.ndarray, width: int) -> np.ndarray:
     """Degrees every one of rows r..r + width - 1 of a joint's unit quaternions q (T, 4) lies, at least, from
     the interpolation between rows r - 1 and r + width (nlerp: the rows about a jump are close); entry
-    r - 1. At least: a jump of two rows moves both (a flick of one row is a one-row jump or none)."""
+    r - 1. At least: a jump of two rows moves both (a flick of one row is a one-row jump or none). ``q`` may
+    hold several joints (T, J, 4)."""
     a, b = q[:-width - 1], _aligned(q[width + 1:], q[:-width - 1])
-    off = np.full(len(a), np.inf)
+    off = np.full(a.shape[:-1], np.inf)
     for k in range(width):
         t = (k + 1) / (width + 1)
         off = np.minimum(off, _angles_deg(q[1 + k:len(q) - width + k], rot.quat_normalize((1 - t) * a + t * b)))
     return off
 
 
+def _hits(q: np.ndarray, step: np.ndarray, width: int, min_deg: float, ratio: float):
+    """(first rows r, their runs' degrees off, whether each is a jump) for runs of ``width`` rows of q (T, 4)
+    or (T, J, 4) (then per joint: (len(r), J)); ``step`` the angle from each row to the next."""
+    if len(q) < width + 6:  # a run needs three rows on either side
+        return np.zeros(0, dtype=np.intp), np.zeros((0,) + q.shape[1:-1]), np.zeros((0,) + q.shape[1:-1], dtype=bool)
+    r = np.arange(3, len(q) - 2 - width)  # first rows with the rows about them inside
+    off = _off_path(q, width)[r - 1]
+    around = (step[r - 3] + step[r - 2] + step[r + width] + step[r + width + 1]) / 4.0
+    return r, off, (off >= min_deg) & (off >= ratio * around)
+
+
+def _jumps_in(q: np.ndarray, min_deg: float, ratio: float, widths=(1, 2)) -> list[tuple[int, int, float]]:
+    """[(first, last, degrees off)] of the jumps in one joint's unit quaternions q (T, 4): runs of ``widths``
+    rows, every one at least ``min_deg`` off the interpolation of the rows either side and ``ratio`` times the
+    joint's motion per row about them (the two rows beyond the run on either side, as ``_is_jump`` measures a
+    repair). Narrower runs come first (a row out of line alone is not also part of a wider run); jumps that
+    touch are one, if no wider than the widest width (wider: a shake, not a jump)."""
+    step = _angles_deg(q[:-1], q[1:])  # row k to k + 1
+    jumps: list[tuple[int, int, float]] = []
+    for width in widths:
+        r, off, hit = _hits(q, step, width, min_deg, ratio)
+        for i in np.flatnonzero(hit):
+            a, b = int(r[i]), int(r[i]) + width - 1
+            if not any(a <= y and b >= x for x, y, _ in jumps):
+                jumps.append((a, b, float(off[i])))
+    merged: list[list] = []  # a two-row flip whose rows are each out of line alone is one jump
+    for a, b, d in sorted(jumps):
+        if merged and a <= merged[-1][1] + 1:
+            merged[-1][1:] = [max(merged[-1][1], b), max(merged[-1][2], d)]
+        else:
+            merged.append([a, b, d])
+    return [(a, b, d) for a, b, d in merged if b - a < max(widths)]
+
+
 def scan(features, min_deg: float = SCAN_MIN_DEG, ratio: float = SCAN_RATIO) -> list[tuple[str, int, int, int, float]]:
     """[(joint, segment, first row, last row, degrees off the path)] of every jump of one or two rows in the
-    clip's feature rows, in row order per segment: rows at least ``min_deg`` from the interpolation of the
-    rows either side of them and ``ratio`` times the joint's motion per row about them (the two rows beyond
-    them on either side, as ``_is_jump`` measures a repair). A row out of line alone is a one-row jump; two
-    rows out of line together (a two-row flip), where neither is alone, a two-row jump."""
+    clip's feature rows (``_jumps_in``), in row order per segment. A row out of line alone is a one-row jump;
+    two rows out of line together (a two-row flip), where neither is alone, a two-row jump."""
     found = []
     for s, rows in enumerate(features.segments):
         rows = np.asarray(rows, dtype=np.float64)
-        if len(rows) < 8:
-            continue  # two rows need three on either side
         for joint in JOINTS:
             q = rows[:, list(fgroups.joint_columns(joint, velocity=False))]
-            step = _angles_deg(q[:-1], q[1:])  # row k to k + 1
-            jumps = []
-            for width in (1, 2):
-                off = _off_path(q, width)
-                r = np.arange(3, len(q) - 2 - width)  # first rows with the rows about them inside the segment
-                around = (step[r - 3] + step[r - 2] + step[r + width] + step[r + width + 1]) / 4.0
-                for i in np.flatnonzero((off[r - 1] >= min_deg) & (off[r - 1] >= ratio * around)):
-                    a, b = int(r[i]), int(r[i]) + width - 1
-                    if not any(a <= y and b >= x for x, y, _ in jumps):  # a row out of line alone comes first
-                        jumps.append((a, b, float(off[r[i] - 1])))
-            merged: list[list] = []  # a two-row flip whose rows are each out of line alone is one jump
-            for a, b, d in sorted(jumps):
-                if merged and a <= merged[-1][1] + 1:
-                    merged[-1][1:] = [max(merged[-1][1], b), max(merged[-1][2], d)]
-                else:
-                    merged.append([a, b, d])
-            found += [(joint, s, a, b, d) for a, b, d in merged if b - a <= 1]  # three rows and more: a shake
+            found += [(joint, s, a, b, d) for a, b, d in _jumps_in(q, min_deg, ratio)]
     return sorted(found, key=lambda j: (j[1], j[2], JOINTS.index(j[0])))
 
 
+def scan_capture(joint_q: np.ndarray, frame_numbers, min_deg: float = SCAN_MIN_DEG, ratio: float = SCAN_RATIO):
+    """[(joint, first frame, last frame, degrees off the path)] of the jumps of one to three frames in a clip's
+    joint orientations at its own rate (``joint_q`` (F, 18, 4), ``frame_numbers`` (F,)): the feature rows
+    keep every fourth frame of a 120 Hz clip, so a glitch of one to three capture frames can fall between
+    them and be seen by no 30 Hz member at all."""
+    q, frames = np.asarray(joint_q, dtype=np.float64), np.asarray(frame_numbers)
+    widths = (1, 2, 3)
+    step = _angles_deg(q[:-1], q[1:])
+    seen = np.zeros(q.shape[1], dtype=bool)  # every joint at once first: most have nothing to look at
+    for width in widths:
+        seen |= _hits(q, step, width, min_deg, ratio)[2].any(axis=0)
+    found = [(JOINTS[j], int(frames[a]), int(frames[b]), d) for j in np.flatnonzero(seen)
+             for a, b, d in _jumps_in(q[:, j], min_deg, ratio, widths)]
+    return sorted(found, key=lambda x: (x[1], JOINTS.index(x[0])))
+
+
 def unflagged_jumps(features, windows: list[dict], spans: np.ndarray, window_score: np.ndarray,
-                    threshold: float, margin: int = 0) -> tuple[list[dict], list[str]]:
-    """(ranges, notes) for the jumps ``scan`` finds outside every flagged range in ``windows`` and more than
-    ``margin`` frames from it (the rows either side of a limb turned over are part of it): each jump a
-    range of its own (member ``JUMP``; its score the lowest of the windows about it, at or above the window
-    ``threshold`` since none is flagged), one note for them all. ``spans`` and ``window_score`` are every
-    window's first and last clip frame and its score (the minimum over members)."""
+                    threshold: float, margin: int = 0, capture=None) -> tuple[list[dict], list[str]]:
+    """(ranges, notes) for the jumps ``scan`` finds in the feature rows, and ``scan_capture`` in ``capture``
+    ((joint orientations, frame numbers) at the clip's own rate, or None), outside every flagged range in
+    ``windows`` and more than ``margin`` frames from it (the rows either side of a limb turned over are part
+    of it): each jump a range of its own (member ``JUMP``; its score the lowest of the windows about it, at or
+    above the window ``threshold`` since none is flagged), one note for them all. ``spans`` and
+    ``window_score`` are every window's first and last clip frame and its score (the minimum over members)."""
     spans, window_score = np.asarray(spans).reshape(-1, 2), np.asarray(window_score, dtype=np.float64)
-    ranges, said = [], []
-    for joint, s, a, b, degrees in scan(features):
-        first, last = int(features.spans[s][a, 0]), int(features.spans[s][b, 1])
-        if any(w["start"] - margin <= last and w["end"] + margin >= first for w in windows) or \
-                any(w["start"] <= last and w["end"] >= first for w in ranges):
+    found = [(joint, int(features.spans[s][a, 0]), int(features.spans[s][b, 1]), degrees)
+             for joint, s, a, b, degrees in scan(features)]
+    if capture is not None:  # after the rows' jumps: a longer pop's edges look like short jumps at 120 Hz
+        found += scan_capture(*capture)
+    ranges, degrees_of = [], []
+    for joint, first, last, degrees in found:
+        if any(w["start"] - margin <= last and w["end"] + margin >= first for w in windows):
             continue
-        about = window_score[(spans[:, 0] <= last) & (spans[:, 1] >= first)]
-        score = max(float(about.min()), threshold) if about.size else threshold
-        ranges.append({"start": first, "end": last, "score": score, "bones": [joint], "member": JUMP})
-        said.append(f"{joint} frames {first}-{last} ({degrees:.0f} degrees)")
-    if not said:
+        near = [i for i, w in enumerate(ranges) if w["bones"] == [joint] and w["start"] - margin <= last
+                and w["end"] + margin >= first]
+        if near:  # the same glitch seen in the rows and between them (a pop's edge): one range
+            w = ranges[near[0]]
+            w["start"], w["end"] = min(w["start"], first), max(w["end"], last)
+            degrees_of[near[0]] = max(degrees_of[near[0]], degrees)
+            continue
+        if any(w["start"] <= last and w["end"] >= first for w in ranges):
+            continue
+        ranges.append({"start": first, "end": last, "score": 0.0, "bones": [joint], "member": JUMP})
+        degrees_of.append(degrees)
+    if not ranges:
         return [], []
+    for w in ranges:
+        about = window_score[(spans[:, 0] <= w["end"]) & (spans[:, 1] >= w["start"])]
+        w["score"] = max(float(about.min()), threshold) if about.size else threshold
+    said = [f"{w['bones'][0]} frames {w['start']}-{w['end']} ({d:.0f} degrees)"
+            for w, d in sorted(zip(ranges, degrees_of), key=lambda wd: wd[0]["start"])]
     many = len(said) > 1
     where = ", ".join(said[:4]) + (f" and {len(said) - 4} more" if len(said) > 4 else "")
-    return ranges, [f"{'jumps' if many else 'a jump'} off the path no window flags, worth a look (a pop, a flipped "
-                    f"key or a capture glitch): {where}"]
+    return sorted(ranges, key=lambda w: w["start"]), [
+        f"{'jumps' if many else 'a jump'} off the path no window flags, worth a look (a pop, a flipped key or a "
+        f"capture glitch): {where}"]

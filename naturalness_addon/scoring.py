@@ -21,7 +21,7 @@ from .core.errors import NaturalnessError
 from .core.runs import true_runs
 from .features import dynamics, holds
 from .features import groups as fgroups
-from .features.quaternion_features import check_cmu_motion, clip_features
+from .features.quaternion_features import check_cmu_motion, clip_features, joint_quaternions
 
 #: The best method on the accuracy suite (docs/accuracy-notes.md): ens-slds members + dynamics members.
 DEFAULT_METHOD = "hybrid"
@@ -236,9 +236,12 @@ def score_motion(method: ensemble.Method | str, skeleton, motion, *, clip: str |
     windows = _narrowed_to_range_findings(windows, findings, groups, z_windows, raw.window_spans)
     windows = _with_range_findings(windows, findings, models, method.threshold)
     if not raw.short:  # a jump no window flags is still worth a look (the verdict is the models')
+        # at a multiple of 30 Hz the rows keep every k-th frame: the frames between are scanned too
+        capture = ((joint_quaternions(skeleton, motion), motion.frame_numbers)
+                   if isinstance(features.factor, int) and features.factor > 1 else None)
         jumps_seen, seen_notes = pinpoint.unflagged_jumps(features, windows, raw.window_spans, window_score,
                                                           method.window_threshold,
-                                                          math.ceil(RUN_GAP_ROWS * features.factor))
+                                                          math.ceil(RUN_GAP_ROWS * features.factor), capture)
         windows = sorted(windows + jumps_seen, key=lambda w: w["start"])
         notes += seen_notes
     windows = evidence.explained(windows, groups, z_windows, raw.window_spans)

@@ -202,3 +202,38 @@ def test_a_single_pop_on_a_walking_hip_is_worth_a_look_though_the_clip_passes(hy
     from naturalness_addon import colours
 
     assert colours.result_bone_colours(result) == {"lfemur": colours.RED}  # where to look, not how bad
+
+
+def test_a_capture_rate_scan_finds_glitches_of_one_to_three_frames():
+    angles = np.radians(0.5 * np.arange(60))  # 0.5 degrees a capture frame about x
+    q = np.tile([1.0, 0.0, 0.0, 0.0], (60, len(JOINTS), 1))
+    j = JOINTS.index("lradius")
+    frames = np.arange(1, 61)
+
+    def glitched(start, n, degrees):
+        out = q.copy()
+        a = angles.copy()
+        a[start:start + n] += np.radians(degrees)
+        out[:, j] = np.c_[np.cos(a / 2), np.sin(a / 2), np.zeros(60), np.zeros(60)]
+        return out
+
+    assert pinpoint.scan_capture(glitched(30, 0, 0.0), frames) == []
+    for n in (1, 2, 3):
+        (joint, first, last, degrees), = pinpoint.scan_capture(glitched(30, n, 20.0), frames)
+        assert (joint, first, last) == ("lradius", 31, 30 + n) and degrees == pytest.approx(20.0, abs=0.5)
+    assert pinpoint.scan_capture(glitched(30, 4, 20.0), frames) == []  # a row's worth: the rows' scan's
+
+
+def test_a_glitch_between_the_rows_is_reported_though_no_30_hz_member_can_see_it(hybrid, cmu_dir):
+    skeleton, motion = load_trial("02_01")
+    natural = scoring.score_motion(hybrid, skeleton, motion)
+    between = motion.copy()  # one capture frame (index 201) that the 30 Hz rows skip: they keep every fourth
+    between.channels["lfemur"][201, between.rotation_columns("lfemur")[0]] += 30.0
+    result = scoring.score_motion(hybrid, skeleton, between)
+    assert result.score == pytest.approx(natural.score, abs=1e-9)  # the rows do not hold it
+    assert [(w["start"], w["end"], w["bones"], w["member"]) for w in result.windows] == [(202, 202, ["lfemur"], "jump")]
+    assert any(n.endswith("lfemur frames 202-202 (30 degrees)") for n in result.notes)
+    straddling = motion.copy()  # four frames across two rows: seen in one row and between the rows, one range
+    straddling.channels["lfemur"][203:207, straddling.rotation_columns("lfemur")[0]] += 30.0
+    result = scoring.score_motion(hybrid, skeleton, straddling)
+    assert [(w["start"], w["end"]) for w in result.windows] == [(204, 208)]
