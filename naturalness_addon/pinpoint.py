@@ -279,18 +279,23 @@ def _off_path(q: np.ndarray, width: int) -> np.ndarray:
     return off
 
 
-def _hits(q: np.ndarray, step: np.ndarray, width: int, min_deg: float, ratio: float):
+def _hits(q: np.ndarray, step: np.ndarray, width: int, min_deg: float, ratio: float, edges: bool = False):
     """(first rows r, their runs' degrees off, whether each is a jump) for runs of ``width`` rows of q (T, 4)
-    or (T, J, 4) (then per joint: (len(r), J)); ``step`` the angle from each row to the next."""
+    or (T, J, 4) (then per joint: (len(r), J)); ``step`` the angle from each row to the next. With ``edges``
+    the run must also step ``min_deg`` into it and out of it (the frame beside a longer pop lies off the path
+    too, by half the pop, but steps in or out of it by the joint's own motion only)."""
     if len(q) < width + 6:  # a run needs three rows on either side
         return np.zeros(0, dtype=np.intp), np.zeros((0,) + q.shape[1:-1]), np.zeros((0,) + q.shape[1:-1], dtype=bool)
     r = np.arange(3, len(q) - 2 - width)  # first rows with the rows about them inside
     off = _off_path(q, width)[r - 1]
     around = (step[r - 3] + step[r - 2] + step[r + width] + step[r + width + 1]) / 4.0
-    return r, off, (off >= min_deg) & (off >= ratio * around)
+    hit = (off >= min_deg) & (off >= ratio * around)
+    if edges:
+        hit &= (step[r - 1] >= min_deg) & (step[r + width - 1] >= min_deg)
+    return r, off, hit
 
 
-def _jumps_in(q: np.ndarray, min_deg: float, ratio: float, widths=(1, 2)) -> list[tuple[int, int, float]]:
+def _jumps_in(q: np.ndarray, min_deg: float, ratio: float, widths=(1, 2), edges: bool = False) -> list[tuple[int, int, float]]:
     """[(first, last, degrees off)] of the jumps in one joint's unit quaternions q (T, 4): runs of ``widths``
     rows, every one at least ``min_deg`` off the interpolation of the rows either side and ``ratio`` times the
     joint's motion per row about them (the two rows beyond the run on either side, as ``_is_jump`` measures a
@@ -299,7 +304,7 @@ def _jumps_in(q: np.ndarray, min_deg: float, ratio: float, widths=(1, 2)) -> lis
     step = _angles_deg(q[:-1], q[1:])  # row k to k + 1
     jumps: list[tuple[int, int, float]] = []
     for width in widths:
-        r, off, hit = _hits(q, step, width, min_deg, ratio)
+        r, off, hit = _hits(q, step, width, min_deg, ratio, edges)
         for i in np.flatnonzero(hit):
             a, b = int(r[i]), int(r[i]) + width - 1
             if not any(a <= y and b >= x for x, y, _ in jumps):
@@ -327,18 +332,19 @@ def scan(features, min_deg: float = SCAN_MIN_DEG, ratio: float = SCAN_RATIO) -> 
 
 
 def scan_capture(joint_q: np.ndarray, frame_numbers, min_deg: float = SCAN_MIN_DEG, ratio: float = SCAN_RATIO):
-    """[(joint, first frame, last frame, degrees off the path)] of the jumps of one to three frames in a clip's
+    """[(joint, first frame, last frame, degrees off the path)] of the jumps of one to four frames in a clip's
     joint orientations at its own rate (``joint_q`` (F, 18, 4), ``frame_numbers`` (F,)): the feature rows
     keep every fourth frame of a 120 Hz clip, so a glitch of one to three capture frames can fall between
-    them and be seen by no 30 Hz member at all."""
+    them and be seen by no 30 Hz member at all, and one of four be split between two rows. A run must step into and out of its jump (``_hits``' edges): at
+    this rate a longer pop's neighbours lie off the path too."""
     q, frames = np.asarray(joint_q, dtype=np.float64), np.asarray(frame_numbers)
-    widths = (1, 2, 3)
+    widths = (1, 2, 3, 4)  # up to a row's worth: a pop of four frames straddling two rows is found to the frame
     step = _angles_deg(q[:-1], q[1:])
     seen = np.zeros(q.shape[1], dtype=bool)  # every joint at once first: most have nothing to look at
     for width in widths:
-        seen |= _hits(q, step, width, min_deg, ratio)[2].any(axis=0)
+        seen |= _hits(q, step, width, min_deg, ratio, edges=True)[2].any(axis=0)
     found = [(JOINTS[j], int(frames[a]), int(frames[b]), d) for j in np.flatnonzero(seen)
-             for a, b, d in _jumps_in(q[:, j], min_deg, ratio, widths)]
+             for a, b, d in _jumps_in(q[:, j], min_deg, ratio, widths, edges=True)]
     return sorted(found, key=lambda x: (x[1], JOINTS.index(x[0])))
 
 
@@ -353,7 +359,7 @@ def unflagged_jumps(features, windows: list[dict], spans: np.ndarray, window_sco
     spans, window_score = np.asarray(spans).reshape(-1, 2), np.asarray(window_score, dtype=np.float64)
     found = [(joint, int(features.spans[s][a, 0]), int(features.spans[s][b, 1]), degrees)
              for joint, s, a, b, degrees in scan(features)]
-    if capture is not None:  # after the rows' jumps: a longer pop's edges look like short jumps at 120 Hz
+    if capture is not None:  # after the rows' jumps, which they join or complete to the frame
         found += scan_capture(*capture)
     ranges, degrees_of = [], []
     for joint, first, last, degrees in found:

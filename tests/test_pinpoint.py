@@ -204,7 +204,7 @@ def test_a_single_pop_on_a_walking_hip_is_worth_a_look_though_the_clip_passes(hy
     assert colours.result_bone_colours(result) == {"lfemur": colours.RED}  # where to look, not how bad
 
 
-def test_a_capture_rate_scan_finds_glitches_of_one_to_three_frames():
+def test_a_capture_rate_scan_finds_glitches_of_one_to_four_frames():
     angles = np.radians(0.5 * np.arange(60))  # 0.5 degrees a capture frame about x
     q = np.tile([1.0, 0.0, 0.0, 0.0], (60, len(JOINTS), 1))
     j = JOINTS.index("lradius")
@@ -221,7 +221,9 @@ def test_a_capture_rate_scan_finds_glitches_of_one_to_three_frames():
     for n in (1, 2, 3):
         (joint, first, last, degrees), = pinpoint.scan_capture(glitched(30, n, 20.0), frames)
         assert (joint, first, last) == ("lradius", 31, 30 + n) and degrees == pytest.approx(20.0, abs=0.5)
-    assert pinpoint.scan_capture(glitched(30, 4, 20.0), frames) == []  # a row's worth: the rows' scan's
+    (joint, first, last, _), = pinpoint.scan_capture(glitched(30, 4, 20.0), frames)  # up to a row's worth
+    assert (first, last) == (31, 34)
+    assert pinpoint.scan_capture(glitched(30, 5, 20.0), frames) == []  # longer: the rows' scan's
 
 
 def test_a_glitch_between_the_rows_is_reported_though_no_30_hz_member_can_see_it(hybrid, cmu_dir):
