@@ -339,11 +339,10 @@ def scan_capture(joint_q: np.ndarray, frame_numbers, min_deg: float = SCAN_MIN_D
     this rate a longer pop's neighbours lie off the path too."""
     q, frames = np.asarray(joint_q, dtype=np.float64), np.asarray(frame_numbers)
     widths = (1, 2, 3, 4)  # up to a row's worth: a pop of four frames straddling two rows is found to the frame
-    step = _angles_deg(q[:-1], q[1:])
-    seen = np.zeros(q.shape[1], dtype=bool)  # every joint at once first: most have nothing to look at
-    for width in widths:
-        seen |= _hits(q, step, width, min_deg, ratio, edges=True)[2].any(axis=0)
-    found = [(JOINTS[j], int(frames[a]), int(frames[b]), d) for j in np.flatnonzero(seen)
+    # a jump steps min_deg into it (the edges' test), which captured motion almost never does in one frame
+    # (1800 degrees a second at 120 Hz): only the joints that do are looked at
+    steps = (_angles_deg(q[:-1], q[1:]) >= min_deg).any(axis=0)
+    found = [(JOINTS[j], int(frames[a]), int(frames[b]), d) for j in np.flatnonzero(steps)
              for a, b, d in _jumps_in(q[:, j], min_deg, ratio, widths, edges=True)]
     return sorted(found, key=lambda x: (x[1], JOINTS.index(x[0])))
 

@@ -239,3 +239,18 @@ def test_a_glitch_between_the_rows_is_reported_though_no_30_hz_member_can_see_it
     straddling.channels["lfemur"][203:207, straddling.rotation_columns("lfemur")[0]] += 30.0
     result = scoring.score_motion(hybrid, skeleton, straddling)
     assert [(w["start"], w["end"]) for w in result.windows] == [(204, 208)]
+
+
+def test_the_capture_scan_looks_only_where_a_joint_steps_far_and_finds_what_looking_everywhere_finds(cmu_dir):
+    skeleton, motion = load_trial("02_05")
+    glitched = motion.copy()
+    for bone, index, n in (("lfemur", 201, 1), ("rwrist", 803, 3), ("head", 1200, 4)):
+        glitched.channels[bone][index:index + n, glitched.rotation_columns(bone)[0]] += 25.0
+    q, frames = qf.joint_quaternions(skeleton, glitched), glitched.frame_numbers
+    everywhere = sorted([(JOINTS[j], int(frames[a]), int(frames[b]), d) for j in range(len(JOINTS))
+                         for a, b, d in pinpoint._jumps_in(q[:, j], pinpoint.SCAN_MIN_DEG, pinpoint.SCAN_RATIO,
+                                                           (1, 2, 3, 4), edges=True)],
+                        key=lambda x: (x[1], JOINTS.index(x[0])))
+    found = pinpoint.scan_capture(q, frames)
+    assert found == everywhere
+    assert [(j, a, b) for j, a, b, _ in found] == [("lfemur", 202, 202), ("rwrist", 804, 806), ("head", 1201, 1204)]
