@@ -18,6 +18,7 @@ import numpy as np
 from . import ensemble, evidence, pinpoint
 from .core.amc import CMU_FRAME_RATE
 from .core.errors import NaturalnessError
+from .core.fileio import without_compression
 from .core.runs import true_runs
 from .features import dynamics, holds
 from .features import groups as fgroups
@@ -258,10 +259,7 @@ def score_motion(method: ensemble.Method | str, skeleton, motion, *, clip: str |
 def find_asf(clip) -> Path:
     """The skeleton beside a clip: ``NN.asf`` for ``NN_TT.amc[.gz|.xz]``, else the only ``.asf`` there."""
     clip = Path(clip)
-    name = clip.name
-    for suffix in (".gz", ".xz"):
-        if name.lower().endswith(suffix):
-            name = name[: -len(suffix)]
+    name = without_compression(clip.name)
     stem = name[:-4] if name.lower().endswith(".amc") else name
     subject = stem.split("_")[0]
     candidate = clip.parent / f"{subject}.asf"

@@ -23,10 +23,9 @@ def add_arguments(parser) -> None:
 
 
 def _out_path(clip: Path, out: Path) -> Path:
-    name = clip.name
-    for suffix in (".gz", ".xz"):
-        if name.lower().endswith(suffix):
-            name = name[: -len(suffix)]
+    from ..core.fileio import without_compression
+
+    name = without_compression(clip.name)
     return out / (name if name.lower().endswith(".amc") else name + ".amc")
 
 

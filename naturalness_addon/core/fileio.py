@@ -93,6 +93,14 @@ def atomic_write_text(path, text: str) -> None:
     atomic_write_bytes(path, compress_for(path, text.encode("utf-8")))
 
 
+def without_compression(name: str) -> str:
+    """A file name without the ``.gz``/``.xz`` suffix it is read through (``02_01.amc.xz`` -> ``02_01.amc``)."""
+    for suffix in (".gz", ".xz"):
+        if name.lower().endswith(suffix):
+            name = name[: -len(suffix)]
+    return name
+
+
 def compress_for(path, data: bytes) -> bytes:
     """``data`` compressed as ``path``'s suffix asks (``.gz``, ``.xz``), unchanged otherwise."""
     suffix = Path(path).suffix.lower()
