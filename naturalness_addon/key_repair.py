@@ -87,11 +87,11 @@ def bridged(frames, first: float, last: float, before, after, mode: str) -> np.n
     return out
 
 
-def smoothed_motion(motion, jumps):
+def smoothed_motion(motion, jumps, margin: int = 0):
     """A copy of ``motion`` (a ``core.amc.Motion``) with each jump (bone, first frame, last frame; the clip's
-    own frame numbers) bridged from the frame before to the frame after: three rotation dofs in rotation
-    space (their dof order is the Euler order), fewer channel by channel the short way round. Translations
-    are left as they are."""
+    own frame numbers), widened by ``margin`` frames either side within the clip (``repair_margin``), bridged
+    from the frame before to the frame after: three rotation dofs in rotation space (their dof order is the
+    Euler order), fewer channel by channel the short way round. Translations are left as they are."""
     if motion.angle_unit not in ("deg", "rad"):
         raise KeyRepairError(f"expected motion angles in 'deg' or 'rad', found {motion.angle_unit!r}")
     scale = np.pi / 180.0 if motion.angle_unit == "deg" else 1.0
@@ -100,6 +100,8 @@ def smoothed_motion(motion, jumps):
     frames = np.asarray(motion.frame_numbers)
     row = {int(f): i for i, f in enumerate(frames)}
     for bone, first, last in jumps:
+        if margin and len(frames) > 2:  # the frames either side stay the clip's
+            first, last = max(int(first) - margin, int(frames[1])), min(int(last) + margin, int(frames[-2]))
         if bone not in motion.channels:
             raise KeyRepairError(f"expected a jump on a bone of the clip ({', '.join(motion.channels)}), found {bone!r}")
         a, b = row.get(int(first) - 1), row.get(int(last) + 1)

@@ -58,9 +58,7 @@ def run(args) -> int:
                       f"{before.score:.2f}); not written", flush=True)
                 status = max(status, 0 if before.natural else 1)
                 continue
-            m, frames = repair_margin(motion.frame_rate), motion.frame_numbers
-            smoothed = smoothed_motion(motion, [(bone, max(a - m, int(frames[1])), min(b + m, int(frames[-2])))
-                                                for bone, a, b in jumps])
+            smoothed = smoothed_motion(motion, jumps, repair_margin(motion.frame_rate))
             args.out.mkdir(parents=True, exist_ok=True)
             write_amc(target, smoothed)
             after = score_motion(method, skeleton, smoothed, clip=str(target))
