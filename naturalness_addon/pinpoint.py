@@ -19,7 +19,7 @@ members see.
 A jump can also be too small for any window to be flagged (a pop of 30 degrees on a walking hip), or fall
 between the rows (a glitch of one to three capture frames: the rows keep every fourth frame of a 120 Hz
 clip), and still be plain to see: ``scan`` finds every row (or pair of rows) far off its joint's path, with
-a stricter test than a repair's, ``scan_capture`` every one to three frames at the clip's own rate, and
+a stricter test than a repair's, ``scan_capture`` every one to four frames at the clip's own rate, and
 ``unflagged_jumps`` reports those outside the flagged ranges as ranges worth a look. They do not change the
 verdict, which is the models'. Pure NumPy, no bpy.
 """
@@ -48,8 +48,9 @@ JUMP_RATIO = 3.0
 #: A jump no window flags is still reported (``scan``, a range of its own; the verdict is not changed) when
 #: it lies at least this far off the joint's path and this many times its motion per row about it: a pop of
 #: 30 degrees on a walking hip, which moves its windows by z = -1 only. The natural capture holds such jumps
-#: of its own (capture glitches, which an animator wants to see too; feet and wrists most): 136 in 48 of the
-#: training subjects' 251 clips, 17 in 10 of the held-out subjects' 102 (docs/accuracy-notes.md, session 14).
+#: of its own (capture glitches, which an animator wants to see too; feet and wrists most): in the rows 136 in
+#: 48 of the training subjects' 251 clips, 17 in 10 of the held-out subjects' 102 (docs/accuracy-notes.md,
+#: session 14).
 SCAN_MIN_DEG = 15.0
 SCAN_RATIO = 5.0
 
@@ -269,8 +270,7 @@ def _aligned(q: np.ndarray, to: np.ndarray) -> np.ndarray:
 def _off_path(q: np.ndarray, width: int) -> np.ndarray:
     """Degrees every one of rows r..r + width - 1 of a joint's unit quaternions q (T, 4) lies, at least, from
     the interpolation between rows r - 1 and r + width (nlerp: the rows about a jump are close); entry
-    r - 1. At least: a jump of two rows moves both (a flick of one row is a one-row jump or none). ``q`` may
-    hold several joints (T, J, 4)."""
+    r - 1. At least: a jump of two rows moves both (a flick of one row is a one-row jump or none)."""
     a, b = q[:-width - 1], _aligned(q[width + 1:], q[:-width - 1])
     off = np.full(a.shape[:-1], np.inf)
     for k in range(width):
@@ -280,12 +280,12 @@ def _off_path(q: np.ndarray, width: int) -> np.ndarray:
 
 
 def _hits(q: np.ndarray, step: np.ndarray, width: int, min_deg: float, ratio: float, edges: bool = False):
-    """(first rows r, their runs' degrees off, whether each is a jump) for runs of ``width`` rows of q (T, 4)
-    or (T, J, 4) (then per joint: (len(r), J)); ``step`` the angle from each row to the next. With ``edges``
+    """(first rows r, their runs' degrees off, whether each is a jump) for runs of ``width`` rows of one
+    joint's unit quaternions q (T, 4); ``step`` the angle from each row to the next. With ``edges``
     the run must also step ``min_deg`` into it and out of it (the frame beside a longer pop lies off the path
     too, by half the pop, but steps in or out of it by the joint's own motion only)."""
     if len(q) < width + 6:  # a run needs three rows on either side
-        return np.zeros(0, dtype=np.intp), np.zeros((0,) + q.shape[1:-1]), np.zeros((0,) + q.shape[1:-1], dtype=bool)
+        return np.zeros(0, dtype=np.intp), np.zeros(0), np.zeros(0, dtype=bool)
     r = np.arange(3, len(q) - 2 - width)  # first rows with the rows about them inside
     off = _off_path(q, width)[r - 1]
     around = (step[r - 3] + step[r - 2] + step[r + width] + step[r + width + 1]) / 4.0
@@ -335,8 +335,8 @@ def scan_capture(joint_q: np.ndarray, frame_numbers, min_deg: float = SCAN_MIN_D
     """[(joint, first frame, last frame, degrees off the path)] of the jumps of one to four frames in a clip's
     joint orientations at its own rate (``joint_q`` (F, 18, 4), ``frame_numbers`` (F,)): the feature rows
     keep every fourth frame of a 120 Hz clip, so a glitch of one to three capture frames can fall between
-    them and be seen by no 30 Hz member at all, and one of four be split between two rows. A run must step into and out of its jump (``_hits``' edges): at
-    this rate a longer pop's neighbours lie off the path too."""
+    them and be seen by no 30 Hz member at all, and one of four be split between two rows. A run must step
+    into and out of its jump (``_hits``' edges): at this rate a longer pop's neighbours lie off the path too."""
     q, frames = np.asarray(joint_q, dtype=np.float64), np.asarray(frame_numbers)
     widths = (1, 2, 3, 4)  # up to a row's worth: a pop of four frames straddling two rows is found to the frame
     # a jump steps min_deg into it (the edges' test), which captured motion almost never does in one frame
