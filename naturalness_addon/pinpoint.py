@@ -136,13 +136,23 @@ def _angles_deg(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return np.degrees(2 * np.arccos(np.clip(np.abs(np.sum(a * b, axis=-1)), 0.0, 1.0)))
 
 
+def _motion_about(step: np.ndarray, first, last) -> np.ndarray:
+    """The joint's mean motion per row about runs of rows first..last (arrays or ints): the two steps before
+    the row ahead of a run and the two after the row behind it (``step[k]`` is the angle from row k to k + 1),
+    those that exist (0 where none does). The steps into and out of the run are left out: a jump's own."""
+    idx = np.stack(np.broadcast_arrays(np.asarray(first) - 3, np.asarray(first) - 2,
+                                       np.asarray(last) + 1, np.asarray(last) + 2))
+    inside = (idx >= 0) & (idx < len(step))
+    taken = np.where(inside, step[np.clip(idx, 0, max(len(step) - 1, 0))] if len(step) else 0.0, 0.0)
+    return taken.sum(axis=0) / np.maximum(inside.sum(axis=0), 1)
+
+
 def _is_jump(rows: np.ndarray, repaired: np.ndarray, joint: str, first: int, last: int) -> bool:
     """Whether the repaired rows were out of line (``JUMP_MIN_DEG``, ``JUMP_RATIO``), not on the way."""
     cols = list(fgroups.joint_columns(joint, velocity=False))
     off = float(_angles_deg(rows[first:last + 1][:, cols], repaired[first:last + 1][:, cols]).max())
-    around = np.r_[np.arange(max(first - 3, 0), first - 1), np.arange(last + 1, min(last + 3, len(rows) - 1))]
     q = rows[:, cols]
-    step = float(np.mean(_angles_deg(q[around], q[around + 1]))) if around.size else 0.0
+    step = float(_motion_about(_angles_deg(q[:-1], q[1:]), first, last))
     return off >= JUMP_MIN_DEG and off >= JUMP_RATIO * step
 
 
@@ -288,7 +298,7 @@ def _hits(q: np.ndarray, step: np.ndarray, width: int, min_deg: float, ratio: fl
         return np.zeros(0, dtype=np.intp), np.zeros(0), np.zeros(0, dtype=bool)
     r = np.arange(3, len(q) - 2 - width)  # first rows with the rows about them inside
     off = _off_path(q, width)[r - 1]
-    around = (step[r - 3] + step[r - 2] + step[r + width] + step[r + width + 1]) / 4.0
+    around = _motion_about(step, r, r + width - 1)  # all four steps exist for these rows
     hit = (off >= min_deg) & (off >= ratio * around)
     if edges:
         hit &= (step[r - 1] >= min_deg) & (step[r + width - 1] >= min_deg)

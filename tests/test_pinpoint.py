@@ -254,3 +254,16 @@ def test_the_capture_scan_looks_only_where_a_joint_steps_far_and_finds_what_look
     found = pinpoint.scan_capture(q, frames)
     assert found == everywhere
     assert [(j, a, b) for j, a, b, _ in found] == [("lfemur", 202, 202), ("rwrist", 804, 806), ("head", 1201, 1204)]
+
+
+def test_a_repair_and_a_scan_measure_the_motion_about_a_run_alike():
+    # the two steps before the row ahead of a run and the two after the row behind it, those that exist
+    step = np.random.default_rng(3).uniform(0.0, 10.0, size=12)  # 13 rows
+    for first in range(2, 11):
+        for last in range(first, 11):
+            around = [k for k in (first - 3, first - 2, last + 1, last + 2) if 0 <= k < len(step)]
+            assert pinpoint._motion_about(step, first, last) == pytest.approx(np.mean(step[around]))
+    r = np.arange(3, 9)  # a scan's first rows of two-row runs, every step about them inside
+    np.testing.assert_allclose(pinpoint._motion_about(step, r, r + 1),
+                               (step[r - 3] + step[r - 2] + step[r + 2] + step[r + 3]) / 4.0)
+    assert pinpoint._motion_about(np.zeros(0), 0, 0) == 0.0
