@@ -277,15 +277,17 @@ def _aligned(q: np.ndarray, to: np.ndarray) -> np.ndarray:
     return q * np.where(np.sum(q * to, axis=-1) < 0, -1.0, 1.0)[..., None]
 
 
-def _off_path(q: np.ndarray, width: int) -> np.ndarray:
+def _off_path(q: np.ndarray, width: int, first=None) -> np.ndarray:
     """Degrees every one of rows r..r + width - 1 of a joint's unit quaternions q (T, 4) lies, at least, from
-    the interpolation between rows r - 1 and r + width (nlerp: the rows about a jump are close); entry
-    r - 1. At least: a jump of two rows moves both (a flick of one row is a one-row jump or none)."""
-    a, b = q[:-width - 1], _aligned(q[width + 1:], q[:-width - 1])
-    off = np.full(a.shape[:-1], np.inf)
+    the interpolation between rows r - 1 and r + width (nlerp: the rows about a jump are close), for the
+    first rows r in ``first`` (default every one, 1 to T - width - 1: entry r - 1). At least: a jump of two
+    rows moves both (a flick of one row is a one-row jump or none)."""
+    r = np.arange(1, len(q) - width) if first is None else np.asarray(first, dtype=np.intp)
+    a, b = q[r - 1], _aligned(q[r + width], q[r - 1])
+    off = np.full(len(r), np.inf)
     for k in range(width):
         t = (k + 1) / (width + 1)
-        off = np.minimum(off, _angles_deg(q[1 + k:len(q) - width + k], rot.quat_normalize((1 - t) * a + t * b)))
+        off = np.minimum(off, _angles_deg(q[r + k], rot.quat_normalize((1 - t) * a + t * b)))
     return off
 
 
@@ -293,16 +295,16 @@ def _hits(q: np.ndarray, step: np.ndarray, width: int, min_deg: float, ratio: fl
     """(first rows r, their runs' degrees off, whether each is a jump) for runs of ``width`` rows of one
     joint's unit quaternions q (T, 4); ``step`` the angle from each row to the next. With ``edges``
     the run must also step ``min_deg`` into it and out of it (the frame beside a longer pop lies off the path
-    too, by half the pop, but steps in or out of it by the joint's own motion only)."""
+    too, by half the pop, but steps in or out of it by the joint's own motion only), and only the runs that
+    do are measured and returned (a capture-rate scan: captured motion almost never steps that far)."""
     if len(q) < width + 6:  # a run needs three rows on either side
         return np.zeros(0, dtype=np.intp), np.zeros(0), np.zeros(0, dtype=bool)
     r = np.arange(3, len(q) - 2 - width)  # first rows with the rows about them inside
-    off = _off_path(q, width)[r - 1]
-    around = _motion_about(step, r, r + width - 1)  # all four steps exist for these rows
-    hit = (off >= min_deg) & (off >= ratio * around)
     if edges:
-        hit &= (step[r - 1] >= min_deg) & (step[r + width - 1] >= min_deg)
-    return r, off, hit
+        r = r[(step[r - 1] >= min_deg) & (step[r + width - 1] >= min_deg)]
+    off = _off_path(q, width, r)
+    around = _motion_about(step, r, r + width - 1)  # all four steps exist for these rows
+    return r, off, (off >= min_deg) & (off >= ratio * around)
 
 
 def _jumps_in(q: np.ndarray, min_deg: float, ratio: float, widths=(1, 2), edges: bool = False) -> list[tuple[int, int, float]]:

@@ -267,3 +267,25 @@ def test_a_repair_and_a_scan_measure_the_motion_about_a_run_alike():
     np.testing.assert_allclose(pinpoint._motion_about(step, r, r + 1),
                                (step[r - 3] + step[r - 2] + step[r + 2] + step[r + 3]) / 4.0)
     assert pinpoint._motion_about(np.zeros(0), 0, 0) == 0.0
+
+
+def test_a_capture_rate_scan_measures_only_runs_that_step_in_and_out_and_finds_what_measuring_all_finds():
+    rng = np.random.default_rng(11)
+    q = rot.quat_normalize(np.cumsum(rng.normal(scale=0.05, size=(400, 4)), axis=0) + [4.0, 0, 0, 0])
+    for at, width in ((50, 1), (120, 2), (200, 3), (300, 4)):  # glitches of one to four frames
+        q[at:at + width] = rot.quat_normalize(q[at:at + width] + [0.0, 0.6, 0.0, 0.0])
+    q = pinpoint._aligned(q, q[:1])
+    step = pinpoint._angles_deg(q[:-1], q[1:])
+    everywhere = pinpoint._off_path(q, 2)
+    np.testing.assert_allclose(pinpoint._off_path(q, 2, [5, 17, 300]), everywhere[[4, 16, 299]])
+    for width in (1, 2, 3, 4):
+        r = np.arange(3, len(q) - 2 - width)
+        off = pinpoint._off_path(q, width)[r - 1]
+        around = (step[r - 3] + step[r - 2] + step[r + width] + step[r + width + 1]) / 4.0
+        dense = ((off >= 15.0) & (off >= 5.0 * around) & (step[r - 1] >= 15.0) & (step[r + width - 1] >= 15.0))
+        first, measured, hit = pinpoint._hits(q, step, width, 15.0, 5.0, edges=True)
+        assert len(first) < len(r) // 10  # only the runs that step far into and out of them are measured
+        assert first[hit].tolist() == r[dense].tolist()
+        np.testing.assert_allclose(measured[hit], off[dense])
+    assert [(a, b) for a, b, _ in pinpoint._jumps_in(q, 15.0, 5.0, (1, 2, 3, 4), edges=True)] == [
+        (50, 50), (120, 121), (200, 202), (300, 303)]
