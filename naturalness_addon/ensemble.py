@@ -286,6 +286,9 @@ class Method:
     window_step: int = DEFAULT_WINDOW_STEP
     info: dict = field(default_factory=dict)  # training split, sizes, configuration, validation results
     combination: str = "thesis"  # the score rule, one of COMBINATIONS (module docstring)
+    #: None: the thresholds are the file's (the validation equal error rate); else the share of natural
+    #: validation clips they fail (``operating_point.at_false_alarms``; not saved)
+    false_alarms: float | None = None
 
     @property
     def groups(self) -> list[str]:
@@ -476,6 +479,9 @@ class Method:
         return buffer.getvalue()
 
     def save(self, path) -> Path:
+        if self.false_alarms is not None:  # the file's thresholds are its validation's equal error rate
+            raise NaturalnessError(f"refusing to save method {self.name} with its thresholds moved to "
+                                   f"{self.false_alarms:.1%} false alarms: save the method as loaded")
         path = Path(path)
         atomic_write_bytes(path, self.to_bytes())
         return path

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import ensemble, evidence, pinpoint
+from . import ensemble, evidence, operating_point, pinpoint
 from .core.amc import CMU_FRAME_RATE
 from .core.errors import NaturalnessError
 from .core.fileio import without_compression
@@ -84,6 +84,9 @@ class ScoreResult:
     #: the clip's score with every jump found interpolated (``pinpoint``), for a clip that fails and has
     #: jumps; None otherwise. At or above the threshold: the jumps are all that is wrong with it.
     score_without_jumps: float | None = None
+    #: None: the method file's thresholds; else the share of its natural validation clips they fail
+    #: (``operating_point.at_false_alarms``)
+    false_alarms: float | None = None
 
     def frames_text(self, limit: int = 6) -> str:
         """The flagged ranges for a one-line report, each with what gives it away: "65-304 (the right foot
@@ -107,7 +110,8 @@ class ScoreResult:
                              "bones": list(w["bones"]), "member": w.get("member"), "why": w.get("why", "")}
                             for w in self.windows],
                 "notes": list(self.notes),
-                "score_without_jumps": None if self.score_without_jumps is None else _finite(self.score_without_jumps)}
+                "score_without_jumps": None if self.score_without_jumps is None else _finite(self.score_without_jumps),
+                "false_alarms": self.false_alarms}
 
 
 def _finite(x: float) -> float:
@@ -186,10 +190,14 @@ def _with_range_findings(windows: list[dict], findings, models: dict, threshold:
     return sorted(windows + extra, key=lambda w: w["start"]) if extra else windows
 
 
-def score_motion(method: ensemble.Method | str, skeleton, motion, *, clip: str | None = None) -> ScoreResult:
-    """Score ``motion`` (a ``core.amc.Motion`` on ``skeleton``) with ``method`` (a Method or its name)."""
+def score_motion(method: ensemble.Method | str, skeleton, motion, *, clip: str | None = None,
+                 false_alarms: float | None = None) -> ScoreResult:
+    """Score ``motion`` (a ``core.amc.Motion`` on ``skeleton``) with ``method`` (a Method or its name), at its
+    thresholds or, with ``false_alarms`` (0.01 for 1%), at those that fail that share of its natural
+    validation clips (``operating_point``)."""
     if isinstance(method, str):
         method = load_method(method)
+    method = operating_point.at_false_alarms(method, false_alarms)
     check_cmu_motion(skeleton, motion)
     features = clip_features(skeleton, motion, method.reference, capture_rate=method.uses_capture_rate)
     raw = method.raw_scores(features, allow_short=True)
@@ -253,7 +261,8 @@ def score_motion(method: ensemble.Method | str, skeleton, motion, *, clip: str |
         window_score=float(window_score.min()) if window_score.size else float("nan"), frame_numbers=np.asarray(features.clip_frames),
         curve=ensemble.frame_curve(features.clip_frames, raw.window_spans, window_score),
         window_spans=raw.window_spans, window_scores={g: z_windows[i] for i, g in enumerate(groups)},
-        split_frames=list(features.split_frames), notes=notes, score_without_jumps=without)
+        split_frames=list(features.split_frames), notes=notes, score_without_jumps=without,
+        false_alarms=method.false_alarms)
 
 
 def find_asf(clip) -> Path:
@@ -272,11 +281,12 @@ def find_asf(clip) -> Path:
                            f"found {len(others)} other .asf files there")
 
 
-def score_file(method: ensemble.Method, clip, asf=None, *, frame_rate: float = CMU_FRAME_RATE) -> ScoreResult:
+def score_file(method: ensemble.Method, clip, asf=None, *, frame_rate: float = CMU_FRAME_RATE,
+               false_alarms: float | None = None) -> ScoreResult:
     """Parse ``clip`` (``.amc``, ``.amc.gz``, ``.amc.xz``; at ``frame_rate`` Hz) with its skeleton and score it."""
     from .core.amc import parse_amc
     from .core.asf import parse_asf
 
     skeleton = parse_asf(Path(asf) if asf else find_asf(clip))
     motion = parse_amc(Path(clip), skeleton, frame_rate=frame_rate)
-    return score_motion(method, skeleton, motion, clip=str(clip))
+    return score_motion(method, skeleton, motion, clip=str(clip), false_alarms=false_alarms)

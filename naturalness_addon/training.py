@@ -25,7 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import ensemble
+from . import ensemble, operating_point
 from .core.cmu import LIMBS
 from .core.errors import NaturalnessError
 from .features import dynamics, oscillation, resampling
@@ -386,7 +386,8 @@ def set_combination(method: ensemble.Method, items: list[ValidationItem], combin
 
 
 def set_thresholds(method: ensemble.Method, items: list[ValidationItem], progress=None) -> dict:
-    """Set ``method.threshold`` and ``window_threshold`` at the equal error rate on ``items``; return results.
+    """Set ``method.threshold`` and ``window_threshold`` at the equal error rate on ``items``; return results,
+    with the scores behind them (``operating_point.recorded``), so a user may choose fewer false alarms.
 
     Clip level: natural items against every corrupted item. Window level: every window of the natural items
     against the windows of corrupted items that lie at least half inside the altered frames.
@@ -433,6 +434,7 @@ def set_thresholds(method: ensemble.Method, items: list[ValidationItem], progres
         "windows": {"natural": len(natural_windows), "corrupted": len(bad_windows)},
     }
     results["combination"] = method.combination
+    results["operating"] = operating_point.recorded(natural, unnatural, natural_windows)
     method.info["validation"] = results
     return results
 
@@ -521,9 +523,10 @@ def _reusable(out_dir, name: str, reference, split, profile: str, log) -> ensemb
 def rethreshold(models_dir, data_dir, methods, *, seed: int | None = None, log=None,
                 combination: str | None = None) -> dict[str, dict]:
     """Recompute the thresholds of trained method files on their own validation subjects (same split as at
-    training, read from the file), e.g. after the corruptions changed; rewrites the files atomically.
-    Also sets the score rule (``combination``, default ``default_combination``) and its validation
-    statistics first, so the thresholds are on its scale. No model is refitted."""
+    training, read from the file), e.g. after the corruptions changed; rewrites the files atomically, with
+    the validation scores behind the thresholds (``operating_point.recorded``). The score rule is the file's
+    own unless ``combination`` names another; its validation statistics are recomputed first, so the
+    thresholds are on its scale. No model is refitted."""
     log = log or (lambda message: print(message, file=sys.stderr, flush=True))
     out = {}
     clips = discover(data_dir)
@@ -539,7 +542,7 @@ def rethreshold(models_dir, data_dir, methods, *, seed: int | None = None, log=N
         if key not in cache:
             loaded = load_clips([c for c in clips if c.subject in subjects])
             cache[key] = validation_items(loaded, method.reference, use_seed, capture_rate=method.uses_capture_rate)
-        set_combination(method, cache[key], combination or default_combination(name))
+        set_combination(method, cache[key], combination or method.combination)
         out[name] = set_thresholds(method, cache[key])
         method.save(path)
         log(f"{name} ({method.combination} rule): threshold {method.threshold:.3f} (AUC {out[name]['auc']:.3f}), window threshold "
@@ -665,7 +668,10 @@ def model_card(models_dir) -> str:
         "with one simple corruption each (`training.corrupt`, 1.5-3 s long: 8-15 degree white noise on one",
         "limb; one limb stuck at its pose from a second or more away; the whole body fast-forwarded 2-3x).",
         "These are NOT the accuracy benchmark (issue 4 builds the defect suite); the thresholds can be",
-        "recomputed on other data with `train --thresholds-only` (`training.rethreshold`).",
+        "recomputed on other data with `train --thresholds-only` (`training.rethreshold`). Each file also records",
+        "the validation scores behind its thresholds (the excerpts' clip scores and the natural windows' quantiles),",
+        "so a user may move both to fail another share of natural clips (`--false-alarms PCT`; in Blender, False",
+        "Alarms); `bench accuracy` reports what each share does on the test subjects.",
         "Flagged bones: a member below the threshold names its joint (joint and root models), its joints when",
         "none of its own joint models is below (limbs), or all joints when no smaller model is below (full",
         "body, single models); flagged frames: where the windows below the window threshold overlap most",

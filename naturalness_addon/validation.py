@@ -2,7 +2,7 @@
 
 The report (schema ``naturalness.validation`` version 1)::
 
-    {"schema", "version", "method", "threshold", "inputs": [...],
+    {"schema", "version", "method", "threshold", "false_alarms", "inputs": [...],   # false_alarms: null, or --false-alarms / 100
      "items": [{"name", "source", "kind": "clip" | "action", "natural", "score", "threshold", "models",
                 "flagged_bones", "windows", "notes", "error"}],   # error: null, or the message (then no score)
      "summary": {"items", "natural", "unnatural", "errors"}}
@@ -128,15 +128,15 @@ def score_items(method, items: Iterable[Item], *, progress=None, errors=(), inpu
             entries.append(_error_entry(item.name, item.source, item.kind, exc))
     if progress:
         progress(len(items), len(items), "done")
-    return make_report(method.name, method.threshold, entries, inputs)
+    return make_report(method.name, method.threshold, entries, inputs, false_alarms=method.false_alarms)
 
 
-def make_report(method_name: str, threshold, entries: list[dict], inputs=()) -> dict:
+def make_report(method_name: str, threshold, entries: list[dict], inputs=(), *, false_alarms=None) -> dict:
     summary = {"items": len(entries), "natural": sum(e["natural"] is True for e in entries),
                "unnatural": sum(e["natural"] is False for e in entries),
                "errors": sum(e["error"] is not None for e in entries)}
     return {"schema": SCHEMA, "version": SCHEMA_VERSION, "method": method_name, "threshold": threshold,
-            "inputs": [str(p) for p in inputs], "items": entries, "summary": summary}
+            "false_alarms": false_alarms, "inputs": [str(p) for p in inputs], "items": entries, "summary": summary}
 
 
 def exit_status(report: dict) -> int:
@@ -164,7 +164,8 @@ def format_table(report: dict, *, width: int = 28) -> str:
     s = report["summary"]
     threshold = report["threshold"]
     shown = f"{threshold:.3f}" if isinstance(threshold, (int, float)) else str(threshold)
-    lines.append(f"{s['items']} scored with {report['method']} (threshold {shown}): "
+    at = f" at {report['false_alarms']:.0%} false alarms" if report.get("false_alarms") is not None else ""
+    lines.append(f"{s['items']} scored with {report['method']} (threshold {shown}{at}): "
                  f"{s['natural']} natural, {s['unnatural']} unnatural, {s['errors']} errors")
     return "\n".join(lines)
 
@@ -182,15 +183,18 @@ def stderr_progress(done: int, total: int, label: str = "") -> None:
 
 
 def run(paths, *, method_name: str, models_dir=None, asf=None, report_path=None, as_json: bool = False,
-        blend_items=None, out=None, progress=stderr_progress, frame_rate: float = CMU_FRAME_RATE) -> int:
+        blend_items=None, out=None, progress=stderr_progress, frame_rate: float = CMU_FRAME_RATE,
+        false_alarms: float | None = None) -> int:
     """The ``validate`` command shared by ``python -m naturalness_addon`` and Blender's ``-c naturalness``:
     score, print the table on stdout (or the JSON report with ``as_json``), write the report to
-    ``report_path`` if given, return the exit status. ``frame_rate``: the AMC clips' (they do not record it)."""
+    ``report_path`` if given, return the exit status. ``frame_rate``: the AMC clips' (they do not record it);
+    ``false_alarms``: thresholds that fail that share of the method's natural validation clips (0.01 for 1%)."""
+    from .operating_point import at_false_alarms
     from .scoring import load_method
 
     out = out or sys.stdout
     try:
-        method = load_method(method_name, models_dir)
+        method = at_false_alarms(load_method(method_name, models_dir), false_alarms)
     except NaturalnessError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2

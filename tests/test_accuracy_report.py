@@ -402,3 +402,25 @@ def test_the_bones_an_animator_sees_coloured_are_counted_too():
         record("d", ["head"], [{"start": 1, "end": 4, "score": -9.0, "bones": ["rfoot"]}])], entries)
     assert loc["bone_hit_rate"] == pytest.approx(0.25) and loc["coloured_bone_hit_rate"] == pytest.approx(0.5)
     assert loc["coloured_bone_hit_rate_by_kind"] == {"pops": pytest.approx(0.5)}
+
+
+def test_other_shares_of_false_alarms_are_measured_on_the_suite(scored):
+    out, manifest, results, _, _ = scored
+    points = [{"false_alarms": None, "threshold": -2.0, "validation_natural_failed": 0.05, "validation_caught": 0.9},
+              {"false_alarms": 0.01, "threshold": -6.0, "validation_natural_failed": 0.01, "validation_caught": 0.5}]
+    summary = benchmark.summarise(manifest, {"ens-hmm": results["ens-hmm"]},
+                                  infos={"ens-hmm": {"operating_points": points}}, bootstrap=0)
+    natural = {c["id"]: c["natural"] for c in manifest["clips"]}
+    ok = [r for r in results["ens-hmm"] if r.get("error") is None]
+    pos = np.array([r["score"] for r in ok if natural[r["id"]]])
+    neg = np.array([r["score"] for r in ok if not natural[r["id"]]])
+    got = summary["ens-hmm"]["operating_points"]
+    for p, want in zip(got, points):
+        assert p["threshold"] == want["threshold"]
+        assert p["natural_failed"] == pytest.approx(np.mean(pos < want["threshold"]))
+        assert p["caught"] == pytest.approx(np.mean(neg < want["threshold"]))
+    assert got[0]["caught"] >= got[1]["caught"]  # a lower bar catches no more
+    md = report.render_markdown(manifest, summary, {"command": "test"}, {})
+    table = md.split("## At other shares of false alarms")[1].split("\n\n")[2]
+    assert "| Ensemble HMM | the file's (EER) | -2.00 | 5.0% | 90.0% |" in table
+    assert f"| Ensemble HMM | 1% | -6.00 | 1.0% | 50.0% | {100 * got[1]['natural_failed']:.1f}% |" in table

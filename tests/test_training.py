@@ -61,7 +61,7 @@ def test_corruptions_are_seeded_and_alter_only_what_they_report(cmu_dir, kind):
         assert tuple(bones) in LIMBS.values()
 
 
-def test_quick_training_is_reproducible_and_thresholds_can_be_rerun(user_folder, tmp_path):
+def test_quick_training_is_reproducible_and_thresholds_can_be_rerun(user_folder, tmp_path, monkeypatch):
     kwargs = dict(jobs=1, profile="quick", seed=11, progress=None, log=lambda m: None)
     first = training.train(user_folder, ["naive_bayes", "hmm"], tmp_path / "a", **kwargs)
     second = training.train(user_folder, ["naive_bayes", "hmm"], tmp_path / "b", **kwargs)
@@ -86,6 +86,13 @@ def test_quick_training_is_reproducible_and_thresholds_can_be_rerun(user_folder,
     reloaded = ensemble.load(first["hmm"])
     assert reloaded.threshold == pytest.approx(ensemble.load(second["hmm"]).threshold)
     assert again["hmm"]["auc"] == pytest.approx(reloaded.info["validation"]["auc"])
+    recorded = reloaded.info["validation"]["operating"]  # the scores a share of false alarms is chosen on
+    assert ensemble.equal_error_threshold(recorded["natural_clip_scores"],
+                                          recorded["defect_clip_scores"])[0] == pytest.approx(reloaded.threshold)
+    # the file's score rule is kept, whatever the method's default has become since it was made
+    monkeypatch.setattr(training, "default_combination", lambda name: "selfref")
+    training.rethreshold(tmp_path / "a", user_folder, ["hmm"], log=lambda m: None)
+    assert ensemble.load(first["hmm"]).combination == "thesis"
 
 
 def test_excerpts_keep_the_clips_frame_numbers(cmu_dir):

@@ -130,20 +130,18 @@ def execute(argv) -> int:
         return _run_items(items, args, [opened])
     return validation.run(args.inputs, method_name=args.method, models_dir=args.models, asf=args.asf,
                           report_path=args.report, as_json=args.json, blend_items=blend_items,
-                          frame_rate=args.frame_rate)
+                          frame_rate=args.frame_rate,
+                          false_alarms=None if args.false_alarms is None else args.false_alarms / 100.0)
 
 
 def _run_items(items, args, inputs) -> int:
     import json
 
     from .. import validation
-    from ..core.errors import NaturalnessError
-    from ..scoring import load_method
+    from ..cli import method_or_error
 
-    try:
-        method = load_method(args.method, args.models)
-    except NaturalnessError as exc:
-        print(f"error: {exc}", file=sys.stderr)
+    method = method_or_error(args)  # at --false-alarms, if given
+    if method is None:
         return 2
     report = validation.score_items(method, items, progress=validation.stderr_progress, inputs=inputs)
     for e in report["items"]:
@@ -173,13 +171,14 @@ class NATURALNESS_OT_validate_file(bpy.types.Operator):
 
     def execute(self, context):
         from .. import validation
-        from .scoring_ops import _fail, models_dir, settings
+        from .scoring_ops import _fail, false_alarm_share, models_dir, settings
 
         try:
+            from ..operating_point import at_false_alarms
             from ..scoring import load_method
 
             s = settings(context)
-            method = load_method(s.method, models_dir(s) or None)
+            method = at_false_alarms(load_method(s.method, models_dir(s) or None), false_alarm_share(s))
             report = validation.score_items(method, current_file_items())
             path = validation.write_report(bpy.path.abspath(self.filepath), report)
         except Exception as exc:  # noqa: BLE001

@@ -55,6 +55,7 @@ class NATURALNESS_PT_scoring(NaturalnessSubPanel, bpy.types.Panel):
         layout = self.layout
         col = layout.column(align=True)
         col.prop(s, "method")
+        col.prop(s, "false_alarms", text="")
         col.prop(s, "model_source", expand=True)
         if s.model_source == "USER":
             col.prop(s, "user_models_dir", text="")
@@ -71,7 +72,8 @@ class NATURALNESS_PT_scoring(NaturalnessSubPanel, bpy.types.Panel):
         verdict.alert = not stored.natural
         verdict.label(text="Natural" if stored.natural else "Unnatural",
                       icon="CHECKMARK" if stored.natural else "ERROR")
-        box.label(text=f"Score {stored.score:.2f}  (threshold {stored.threshold:.2f})")
+        at = f" at {stored.false_alarms:.0%} false alarms" if stored.false_alarms > 0 else ""
+        box.label(text=f"Score {stored.score:.2f}  (threshold {stored.threshold:.2f}{at})")
         box.label(text=f"{stored.method}, frames {stored.first_frame}-{stored.last_frame}")
         from . import results
 

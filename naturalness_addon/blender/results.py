@@ -60,6 +60,9 @@ class NaturalnessResult(bpy.types.PropertyGroup):
     score: FloatProperty(name="Score")
     threshold: FloatProperty(name="Threshold")
     window_threshold: FloatProperty(name="Window Threshold")
+    false_alarms: FloatProperty(name="False Alarms", default=0.0, subtype="FACTOR",
+                                description="Share of the method's natural validation clips its thresholds fail "
+                                            "(0: the method file's own thresholds)")
     natural: BoolProperty(name="Natural")
     group_scores: StringProperty(name="Group Scores", description="JSON: feature group -> normalised score")
     first_frame: IntProperty(name="First Frame")
@@ -92,6 +95,7 @@ def store(action, result, source, *, obj, models_dir: str, colours: dict, curve_
     stored.score = float(_finite(result.score))
     stored.threshold = float(result.threshold)
     stored.window_threshold = float(result.window_threshold)
+    stored.false_alarms = float(result.false_alarms or 0.0)
     stored.natural = bool(result.natural)
     stored.group_scores = json.dumps({g: _finite(s) for g, s in result.models.items()})
     frames = result.frame_numbers

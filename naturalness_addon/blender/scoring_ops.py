@@ -39,8 +39,23 @@ PROFILE_ITEMS = (
     ("default", "Default", "The shipped models' sizes (minutes to hours)"),
     ("thesis", "Thesis", "Thesis §3.2 sizes (slow)"),
 )
+FALSE_ALARM_ITEMS = (  # operating_point.PRESETS
+    ("DEFAULT", "Default", "The method file's thresholds, at its validation subjects' equal error rate (about 5% of "
+     "their natural clips fail)"),
+    ("FEW", "Few False Alarms (1%)", "Thresholds that fail 1% of the validation subjects' natural clips: a gate "
+     "for a pipeline; subtler defects pass"),
+    ("MORE", "Catch More (20%)", "Thresholds that fail 20% of the validation subjects' natural clips: more "
+     "defects caught, more natural motion flagged"),
+)
 WIDGET_TAG = "naturalness_widget"
 LIMIT_NAME = "Naturalness Limit"
+
+
+def false_alarm_share(s) -> float | None:
+    """The share of natural validation clips the chosen thresholds fail (None: the method file's own)."""
+    from ..operating_point import PRESETS
+
+    return PRESETS[s.false_alarms]
 
 
 def _fail(operator, exc: Exception) -> set:
@@ -54,6 +69,8 @@ def _fail(operator, exc: Exception) -> set:
 class NaturalnessScoringSettings(bpy.types.PropertyGroup):
     method: EnumProperty(name="Method", items=METHOD_ITEMS, default="hybrid")
     model_source: EnumProperty(name="Models", items=MODEL_SOURCE_ITEMS, default="SHIPPED")
+    false_alarms: EnumProperty(name="False Alarms", items=FALSE_ALARM_ITEMS, default="DEFAULT",
+                               description="How many natural clips may fail: where the thresholds sit")
     user_models_dir: StringProperty(name="Model Folder", subtype="DIR_PATH",
                                     description="Folder of trained model files (<method>.npz)")
     train_data_dir: StringProperty(name="Clips", subtype="DIR_PATH",
@@ -123,9 +140,11 @@ class _Progress:
             self.wm.progress_end()
 
 
-def score_action(context, obj, action=None, *, method_name: str = "hybrid", models_folder=None, progress=None):
+def score_action(context, obj, action=None, *, method_name: str = "hybrid", models_folder=None, progress=None,
+                 false_alarms: float | None = None):
     """Score ``action`` (default: the active one) of armature ``obj`` and show the result: stored on the
-    action, bones coloured, markers and the per-frame curve. Returns the ``scoring.ScoreResult``."""
+    action, bones coloured, markers and the per-frame curve. ``false_alarms``: thresholds that fail that
+    share of the method's natural validation clips (None: the file's). Returns the ``scoring.ScoreResult``."""
     from .. import scoring
     from .action_source import action_source
 
@@ -139,7 +158,7 @@ def score_action(context, obj, action=None, *, method_name: str = "hybrid", mode
         raise NaturalnessError("expected a model folder for 'My Models', found none set (choose one, or train)")
     method = scoring.load_method(method_name, models_folder or None)
     progress(2)
-    result = scoring.score_motion(method, source.skeleton, source.motion, clip=action.name)
+    result = scoring.score_motion(method, source.skeleton, source.motion, clip=action.name, false_alarms=false_alarms)
     progress(3)
     show_result(context, obj, action, result, source, models_folder=models_folder)
     progress(4)
@@ -354,7 +373,7 @@ class NATURALNESS_OT_score(bpy.types.Operator):
         progress = _Progress(context, 4)
         try:
             result = score_action(context, obj, action, method_name=s.method, models_folder=models_dir(s),
-                                  progress=progress)
+                                  progress=progress, false_alarms=false_alarm_share(s))
         except Exception as exc:  # noqa: BLE001 - reported, never raised into Blender
             return _fail(self, exc)
         finally:

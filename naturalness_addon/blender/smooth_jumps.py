@@ -99,7 +99,8 @@ class NATURALNESS_OT_smooth_jumps(bpy.types.Operator):
             render = context.scene.render
             margin = repair_margin(render.fps / render.fps_base)  # Blender frames are the clip's frames
             done = smooth(obj, action, jump_ranges(stored), margin)
-            result = score_action(context, obj, action, method_name=method, models_folder=folder)
+            result = score_action(context, obj, action, method_name=method, models_folder=folder,
+                                  false_alarms=stored.false_alarms or None)  # the thresholds it was scored at
         except Exception as exc:  # noqa: BLE001 - reported, never raised into Blender
             return _fail(self, exc)
         verdict = "natural" if result.natural else "UNNATURAL"

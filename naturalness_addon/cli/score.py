@@ -21,7 +21,8 @@ def _table_line(result) -> str:
     bones = ", ".join(b["bone"] for b in result.flagged_bones[:6]) or "-"
     frames = result.frames_text()
     notes = "".join(f" (note: {n})" for n in result.notes)
-    return (f"{result.clip}: {verdict} score {result.score:.2f} (threshold {result.threshold:.2f}); bones: {bones}; "
+    at = "" if result.false_alarms is None else f" at {result.false_alarms:.0%} false alarms"
+    return (f"{result.clip}: {verdict} score {result.score:.2f} (threshold {result.threshold:.2f}{at}); bones: {bones}; "
             f"frames: {frames}{notes}")
 
 

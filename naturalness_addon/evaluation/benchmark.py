@@ -47,8 +47,30 @@ def available_methods(models_dir=None) -> list[str]:
     return [m for m in METHOD_ORDER if m in ensemble.METHODS and ensemble.method_path(folder, m).is_file()]
 
 
+#: The shares of natural validation clips failed at which the report also measures each method (None: the
+#: file's own thresholds, at the validation's equal error rate); ``operating_point``.
+REPORTED_FALSE_ALARMS = (None, 0.01, 0.02, 0.05, 0.1, 0.2)
+
+
+def operating_points(method) -> list[dict]:
+    """The method's clip thresholds at ``REPORTED_FALSE_ALARMS`` with what they do on its validation clips
+    (natural ones failed, defective ones caught); [] for a file without the recorded scores."""
+    from .. import operating_point as op
+
+    points = []
+    for share in REPORTED_FALSE_ALARMS:
+        try:
+            moved = op.at_false_alarms(method, share)
+        except op.OperatingPointError:
+            return []
+        points.append({"false_alarms": share, "threshold": moved.threshold,
+                       "validation_natural_failed": op.natural_failed(moved), "validation_caught": op.caught(moved)})
+    return points
+
+
 def method_scorers(names, models_dir=None) -> dict[str, tuple[Callable, dict]]:
-    """name -> (scorer, info) for trained methods; info has ``n_parameters`` and ``threshold``."""
+    """name -> (scorer, info) for trained methods; info has ``n_parameters``, ``threshold`` and
+    ``operating_points``."""
     from .. import scoring
 
     out = {}
@@ -59,7 +81,8 @@ def method_scorers(names, models_dir=None) -> dict[str, tuple[Callable, dict]]:
             return scoring.score_motion(_method, skeleton, motion)
 
         out[name] = (scorer, {"n_parameters": getattr(method, "n_parameters", None),
-                              "threshold": float(method.threshold), "groups": list(method.groups)})
+                              "threshold": float(method.threshold), "groups": list(method.groups),
+                              "operating_points": operating_points(method)})
     return out
 
 
@@ -214,6 +237,11 @@ def summarise(manifest: dict, results: dict[str, list[dict]], *, infos: dict | N
                    "natural_median_score": float(np.median(scores[(subjects == subj) & (labels == 1)]))
                    if ((subjects == subj) & (labels == 1)).any() else None}
             for subj in sorted(set(subjects.tolist()))}
+        if "@" not in name:  # a windowed variant's scores are its worst window's, not on the clip thresholds' scale
+            summary["operating_points"] = [
+                dict(p, natural_failed=float(np.mean(positives < p["threshold"])),
+                     caught=float(np.mean(scores[labels == 0] < p["threshold"])))
+                for p in summary["info"].get("operating_points", [])]
         summary["paired"] = _paired(ok, entries)
         summary["limiting_members_natural"] = _limiting_members(ok, entries)
         summary["localisation"] = _localisation(ok, entries)

@@ -65,6 +65,10 @@ def _pct(x) -> str:
     return "—" if x is None or (isinstance(x, float) and math.isnan(x)) else f"{100 * x:.0f}%"
 
 
+def _pct1(x) -> str:
+    return "—" if x is None or (isinstance(x, float) and math.isnan(x)) else f"{100 * x:.1f}%"
+
+
 def _num(x, digits=2) -> str:
     return "—" if x is None or (isinstance(x, float) and math.isnan(x)) else f"{x:.{digits}f}"
 
@@ -300,6 +304,20 @@ def render_markdown(manifest: dict, summary: dict, meta: dict, figures: dict) ->
                        if c != dfx.CATEGORY_POSITIVE) / neg_n) if neg_n else None
             lines.append(f"| {method_label(m)} | {_num(s['shipped_threshold'])} | {_pct(s['accuracy_at_shipped'])} "
                          f"| {_pct(pos)} | {_pct(neg)} | {s['seconds_per_clip']:.3f} |")
+        chosen = {m: s["operating_points"] for m, s in scored.items() if s.get("operating_points")}
+        if chosen:
+            lines += ["", "## At other shares of false alarms", "",
+                      "Thresholds moved to fail a chosen share of the natural clips of each method's validation "
+                      "subjects (`--false-alarms PCT`; in Blender, False Alarms), from the scores its file records: "
+                      "what they do there, and on this suite (natural: its positives; caught: its defects).", "",
+                      "| Method | Chosen on validation | Threshold | Validation: natural failed | caught | "
+                      "This suite: natural failed | caught |", "|---|---|---|---|---|---|---|"]
+            for m, points in chosen.items():
+                for p in points:
+                    which = "the file's (EER)" if p["false_alarms"] is None else f"{100 * p['false_alarms']:g}%"
+                    lines.append(f"| {method_label(m)} | {which} | {_num(p['threshold'])} | "
+                                 f"{_pct1(p['validation_natural_failed'])} | {_pct1(p['validation_caught'])} | "
+                                 f"{_pct1(p['natural_failed'])} | {_pct1(p['caught'])} |")
         lines += ["", "## Localisation: which bones, and when", "",
                   "Over the unnatural clips whose defect touches a few bones: the share where at least one altered "
                   "bone is among the flagged bones (hit), or among the bones an animator sees coloured (the flagged "

@@ -680,3 +680,24 @@ def test_a_rig_whose_arms_hang_at_rest_is_scored_where_blender_shows_it(scored):
         change = bone_angle(fk, k, "lclavicle", "lhumerus") - bone_angle(fk_before, k, "lclavicle", "lhumerus")
         moved = max(moved, abs(change))
     assert moved > 20.0  # the hanging rest is in the scored motion, not taken for CMU's arms-out rest
+
+
+def test_the_false_alarm_setting_moves_the_thresholds_and_the_result_says_which():
+    from naturalness_addon import operating_point, scoring
+
+    context = fresh()
+    obj = import_clip(context, models=None)
+    s = context.scene.naturalness_scoring
+    s.model_source, s.method = "SHIPPED", "hybrid"
+    hybrid = scoring.load_method("hybrid")
+    assert [item[0] for item in scoring_ops.FALSE_ALARM_ITEMS] == list(operating_point.PRESETS)
+    for key, share in operating_point.PRESETS.items():
+        s.false_alarms = key
+        assert bpy.ops.naturalness.score() == {"FINISHED"}
+        stored = results.get(obj.animation_data.action)
+        expected = operating_point.at_false_alarms(hybrid, share)
+        assert stored.threshold == pytest.approx(expected.threshold, abs=1e-5)
+        assert stored.window_threshold == pytest.approx(expected.window_threshold, abs=1e-5)
+        assert stored.false_alarms == pytest.approx(share or 0.0)
+    assert stored.threshold > hybrid.threshold  # "Catch More" last: a higher bar than the file's
+    fresh()

@@ -1,0 +1,87 @@
+"""Thresholds at a chosen share of false alarms, from the validation scores a method file records.
+
+A method's shipped thresholds sit at the equal error rate on its validation subjects (thesis §3.3): as
+many natural clips fail as defective ones pass, about one in five on this suite (docs/accuracy-notes.md).
+That suits an animator looking for anything worth a second look; a batch check in a pipeline, which
+stops a build for every clip it fails, wants far fewer natural clips failed and accepts missing subtler
+defects. ``at_false_alarms(method, 0.05)`` is the same method with both thresholds moved: the clip threshold
+where 5% of the natural validation clips score lower, the window threshold where 5% of their 2 s windows
+do (fewer flagged ranges on natural motion too). What it costs is said with it: the share of the
+validation defects still caught (``caught``). Pure NumPy, no bpy.
+"""
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from .core.errors import NaturalnessError
+
+#: The quantiles of the natural validation windows' scores a method file records (thousands of windows).
+WINDOW_QUANTILES = np.linspace(0.0, 1.0, 1001)
+#: The shares the Blender panel offers: None is the method file's own thresholds (its validation's equal
+#: error rate, where about 5% of the natural validation clips fail).
+PRESETS = {"DEFAULT": None, "FEW": 0.01, "MORE": 0.2}
+
+
+class OperatingPointError(NaturalnessError, ValueError):
+    """A share of false alarms out of range, or a method file without the scores to choose one."""
+
+
+def recorded(natural, defects, natural_windows) -> dict:
+    """What ``at_false_alarms`` needs, for a method file's header: the validation clips' scores, natural and
+    defective, sorted, and the natural windows' scores at every ``WINDOW_QUANTILES`` quantile."""
+    windows = np.asarray(natural_windows, dtype=np.float64).ravel()
+    return {"natural_clip_scores": sorted(map(float, natural)), "defect_clip_scores": sorted(map(float, defects)),
+            "natural_window_quantiles": np.quantile(windows, WINDOW_QUANTILES).tolist() if windows.size else []}
+
+
+def _scores(method) -> dict:
+    scores = (method.info.get("validation") or {}).get("operating") or {}
+    if len(scores.get("natural_clip_scores", ())) < 2 or not scores.get("natural_window_quantiles"):
+        raise OperatingPointError(
+            f"expected method {method.name}'s file to record the validation scores behind its thresholds, found "
+            f"none (a file trained before they were recorded: `python -m naturalness_addon train --thresholds-only "
+            f"--methods {method.name} --out DIR` records them)")
+    return scores
+
+
+def clip_threshold(natural_scores, share: float) -> float:
+    """The threshold below which ``share`` of ``natural_scores`` lie (rounded to whole clips), halfway between
+    two of them so that it does not sit on a validation clip."""
+    s = np.sort(np.asarray(natural_scores, dtype=np.float64))
+    k = int(round(share * s.size))
+    if k == 0:
+        return float(s[0] - (s[1] - s[0]) / 2.0)
+    return float((s[k - 1] + s[k]) / 2.0) if k < s.size else float(s[-1] + 1.0)
+
+
+def at_false_alarms(method, share: float | None):
+    """``method`` (an ``ensemble.Method``) with its thresholds at ``share`` of false alarms on its validation
+    subjects (0 < share < 0.5, e.g. 0.05), or itself for None; the copy's ``false_alarms`` says which."""
+    if share is None:
+        return method
+    if not (isinstance(share, (int, float)) and 0.0 < float(share) < 0.5):
+        raise OperatingPointError(f"expected a share of natural clips to fail between 0 and 0.5 (0.05 for 5%), "
+                                  f"found {share!r}")
+    scores = _scores(method)
+    share = float(share)
+    threshold = clip_threshold(scores["natural_clip_scores"], share)
+    window_threshold = float(np.interp(share, WINDOW_QUANTILES, scores["natural_window_quantiles"]))
+    return dataclasses.replace(method, threshold=threshold, window_threshold=window_threshold, false_alarms=share)
+
+
+def caught(method) -> float | None:
+    """The share of ``method``'s validation defects its clip threshold fails (None without recorded scores)."""
+    defects = ((method.info.get("validation") or {}).get("operating") or {}).get("defect_clip_scores")
+    if not defects:
+        return None
+    return float(np.mean(np.asarray(defects, dtype=np.float64) < method.threshold))
+
+
+def natural_failed(method) -> float | None:
+    """The share of ``method``'s natural validation clips its clip threshold fails (None without scores)."""
+    natural = ((method.info.get("validation") or {}).get("operating") or {}).get("natural_clip_scores")
+    if not natural:
+        return None
+    return float(np.mean(np.asarray(natural, dtype=np.float64) < method.threshold))
