@@ -81,6 +81,20 @@ def test_callback_errors_and_help(blend, capsys):
     assert "expected a trained model file" in capsys.readouterr().err
 
 
+def test_callback_takes_a_share_of_false_alarms(blend, tmp_path, capsys):
+    path, models = blend
+    bpy.ops.wm.open_mainfile(filepath=str(path))
+    report_path = tmp_path / "report.json"
+    status = cli_command.execute(["validate", "--method", "hybrid", "--false-alarms", "1", "--report", str(report_path)])
+    report = json.loads(report_path.read_text())
+    assert status == 1 and report["false_alarms"] == 0.01 and "at 1% false alarms" in capsys.readouterr().out
+    by_name = {e["name"]: e for e in report["items"]}
+    assert by_name[f"02/{NATURAL}"]["natural"] is True and by_name["02/02_91"]["natural"] is False
+    # a file that does not record its validation scores cannot move its thresholds, and says how to record them
+    assert cli_command.execute(["validate", "--method", "ens-hmm", "--models", str(models), "--false-alarms", "1"]) == 2
+    assert "--thresholds-only --methods ens-hmm" in capsys.readouterr().err
+
+
 def _run(args, cwd):
     env = dict(os.environ, PYTHONPATH=str(REPO))
     return subprocess.run([sys.executable, *args], capture_output=True, text=True, cwd=cwd, env=env, timeout=600)
