@@ -659,9 +659,10 @@ def model_card(models_dir) -> str:
         "with fewer than two windows uses the clip term alone). docs/accuracy-notes.md (\"Integrated\") measures it: ensemble",
         "AUC on the accuracy suite 0.567 -> 0.647 (ens-slds), 0.523 -> 0.577 (ens-hmm). Thresholds are on the",
         "scale of each method's rule. A file without a score rule in its header uses the thesis rule.",
-        "The shipped ens-hmm (the add-on's default method) keeps the thesis rule for now: under selfref it calls",
+        "The shipped ens-hmm (the demo's method) keeps the thesis rule for now: under selfref it calls",
         "the natural held-out trial 02_05 unnatural (its last second, on the lfoot member), which the Blender",
-        "workflow test relies on; `train --thresholds-only --methods ens-hmm` would switch it to selfref.",
+        "workflow test relies on; training it again would switch it to selfref (`train --thresholds-only` keeps",
+        "a file's own rule).",
         f"Windows: {methods[0].window_length} frames at 30 Hz ({methods[0].window_length / 30:g} s), every "
         f"{methods[0].window_step}, normalised with training windows of the same length.",
         "Thresholds: equal error rate on the validation subjects, natural 8 s excerpts against the same excerpts",
