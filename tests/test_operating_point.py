@@ -130,3 +130,23 @@ def test_the_accuracy_report_measures_each_method_at_the_reported_shares(hybrid)
         assert p["threshold"] == moved.threshold
         assert p["validation_natural_failed"] == operating_point.natural_failed(moved)
     assert benchmark.operating_points(dataclasses.replace(hybrid, info={})) == []
+
+
+def test_the_accuracy_bench_can_score_at_a_share_of_false_alarms(hybrid, cmu_dir, tmp_path, capsys):
+    from naturalness_addon.__main__ import main
+    from naturalness_addon.evaluation import benchmark
+
+    from .tiny_method import save_tiny_method
+
+    (scorer, info), = benchmark.method_scorers(["hybrid"], REPO / "models", false_alarms=0.01).values()
+    skeleton, motion = load_trial("02_01")
+    result = scorer(skeleton, motion)
+    assert result.threshold == info["threshold"] == operating_point.at_false_alarms(hybrid, 0.01).threshold
+    assert result.false_alarms == 0.01
+    assert [p["threshold"] for p in info["operating_points"]] == [p["threshold"] for p in
+                                                                  benchmark.operating_points(hybrid)]
+    models = tmp_path / "models"
+    save_tiny_method(models)  # a file without recorded validation scores
+    status = main(["bench", "accuracy", "--quick", "--out", str(tmp_path / "out"), "--models-dir", str(models),
+                   "--false-alarms", "1", "--data", str(cmu_dir)])
+    assert status == 2 and "--thresholds-only --methods ens-hmm" in capsys.readouterr().err

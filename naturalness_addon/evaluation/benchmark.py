@@ -68,20 +68,21 @@ def operating_points(method) -> list[dict]:
     return points
 
 
-def method_scorers(names, models_dir=None) -> dict[str, tuple[Callable, dict]]:
-    """name -> (scorer, info) for trained methods; info has ``n_parameters``, ``threshold`` and
-    ``operating_points``."""
-    from .. import scoring
+def method_scorers(names, models_dir=None, *, false_alarms: float | None = None) -> dict[str, tuple[Callable, dict]]:
+    """name -> (scorer, info) for trained methods, scoring at their files' thresholds or at ``false_alarms``
+    (``operating_point``); info has ``n_parameters``, ``threshold`` and ``operating_points``."""
+    from .. import operating_point, scoring
 
     out = {}
     for name in names:
         method = scoring.load_method(name, models_dir)
+        moved = operating_point.at_false_alarms(method, false_alarms)
 
-        def scorer(skeleton, motion, _method=method):
+        def scorer(skeleton, motion, _method=moved):
             return scoring.score_motion(_method, skeleton, motion)
 
         out[name] = (scorer, {"n_parameters": getattr(method, "n_parameters", None),
-                              "threshold": float(method.threshold), "groups": list(method.groups),
+                              "threshold": float(moved.threshold), "groups": list(method.groups),
                               "operating_points": operating_points(method)})
     return out
 

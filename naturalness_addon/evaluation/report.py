@@ -182,6 +182,9 @@ def render_markdown(manifest: dict, summary: dict, meta: dict, figures: dict) ->
     lines = [
         "# Accuracy benchmark: natural vs unnatural motion (thesis Table 3.1)", "",
         f"Command: `{meta.get('command', '')}`  ", f"Generated: {meta.get('date', '')}, in {meta.get('seconds', 0):.0f} s.", "",
+        *([f"Scored at thresholds moved to fail {100 * meta['false_alarms']:g}% of each method's natural validation "
+           "clips (`--false-alarms`): the shipped thresholds below, the flagged bones and the frame ranges are "
+           "those; the AUC does not depend on them.", ""] if meta.get("false_alarms") else []),
         f"Suite: {len(clips)} clips ({n_pos} natural, {len(clips) - n_pos} unnatural; {seconds / 60:.1f} minutes at "
         f"120 Hz), seed {manifest['config']['seed']}, held-out subjects {', '.join(manifest['subjects'])} "
         f"({manifest['subjects_from']}). Each clip is {manifest['config']['clip_seconds']:g} s cut from a held-out "
