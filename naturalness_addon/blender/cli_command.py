@@ -131,7 +131,7 @@ def execute(argv) -> int:
     return validation.run(args.inputs, method_name=args.method, models_dir=args.models, asf=args.asf,
                           report_path=args.report, as_json=args.json, blend_items=blend_items,
                           frame_rate=args.frame_rate,
-                          false_alarms=None if args.false_alarms is None else args.false_alarms / 100.0)
+                          false_alarms=args.false_alarms)
 
 
 def _run_items(items, args, inputs) -> int:

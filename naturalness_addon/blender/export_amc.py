@@ -12,12 +12,12 @@ from pathlib import Path
 
 import bpy
 import numpy as np
-from bpy_extras import anim_utils
 
 from ..core import armature as arm
 from ..core.amc import Motion, write_amc
 from ..core.asf import Skeleton, parse_asf
 from ..core.errors import NaturalnessError
+from . import channels
 from .import_asf_amc import PROP_ASF, PROP_SCALE
 
 
@@ -41,12 +41,7 @@ def armature_skeleton(obj) -> tuple[Skeleton, arm.RestPose]:
 
 
 def _channelbag(obj, action):
-    adt = obj.animation_data
-    slot = adt.action_slot if (adt is not None and adt.action == action) else None
-    if slot is None:
-        slots = [s for s in action.slots if s.target_id_type in ("OBJECT", "UNSPECIFIED")]
-        slot = slots[0] if slots else None
-    bag = anim_utils.action_get_channelbag_for_slot(action, slot) if slot is not None else None
+    bag = channels.channelbag(obj, action)
     if bag is None:
         raise ExportFailed(f"expected action {action.name!r} to animate an object, found no channels for one")
     return bag

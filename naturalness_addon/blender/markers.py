@@ -11,7 +11,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from bpy_extras import anim_utils
+
+from .channels import channelbag
 
 START, END = "NAT> ", "NAT< "
 CURVE_PROPERTY = "naturalness"
@@ -66,18 +67,8 @@ def next_range_start(ranges, current: int) -> int | None:
 
 
 # ------------------------------------------------------------------------------------------ curve
-def _channelbag(obj, action):
-    adt = obj.animation_data
-    slot = adt.action_slot if (adt is not None and adt.action == action and adt.action_slot) else None
-    if slot is None:
-        slot = next((s for s in action.slots if s.target_id_type in ("OBJECT", "UNSPECIFIED")), None)
-    if slot is None:
-        slot = action.slots.new(id_type="OBJECT", name=obj.name)
-    return anim_utils.action_ensure_channelbag_for_slot(action, slot)
-
-
 def remove_curve(obj, action) -> bool:
-    bag = _channelbag(obj, action)
+    bag = channelbag(obj, action, create=True)
     curve = bag.fcurves.find(CURVE_PATH)
     if curve is not None:
         bag.fcurves.remove(curve)
@@ -96,7 +87,7 @@ def key_curve(obj, action, frames, values, *, threshold: float | None = None):
     ui.update(description="Naturalness per frame (lower is less natural; below the window threshold is flagged)"
               + (f", threshold {threshold:.2f}" if threshold is not None and math.isfinite(threshold) else ""))
     remove_curve(obj, action)
-    bag = _channelbag(obj, action)
+    bag = channelbag(obj, action, create=True)
     curve = bag.fcurves.new(CURVE_PATH, index=0, group_name="Naturalness")
     n = int(keep.sum())
     curve.keyframe_points.add(n)
@@ -111,7 +102,7 @@ def key_curve(obj, action, frames, values, *, threshold: float | None = None):
 
 def curve_values(obj, action, frames) -> np.ndarray:
     """The keyed curve evaluated at ``frames`` (NaN where there is no curve)."""
-    bag = _channelbag(obj, action)
+    bag = channelbag(obj, action, create=True)
     curve = bag.fcurves.find(CURVE_PATH)
     if curve is None:
         return np.full(len(frames), np.nan)

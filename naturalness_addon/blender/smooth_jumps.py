@@ -11,10 +11,10 @@ from __future__ import annotations
 
 import bpy
 import numpy as np
-from bpy_extras import anim_utils
 
 from ..evidence import JUMP
 from ..key_repair import bridged, repair_margin
+from .channels import channelbag
 
 
 def jump_ranges(stored) -> list:
@@ -31,7 +31,7 @@ def _rotation_curves(bag, bone: str, mode: str):
 def smooth(obj, action, ranges, margin: int = 0) -> list[str]:
     """Bridge each range's bone's rotation keys over the range's frames and ``margin`` frames either side
     (``key_repair.repair_margin``); [what was done, one line per range]."""
-    bag = anim_utils.action_get_channelbag_for_slot(action, obj.animation_data.action_slot)
+    bag = channelbag(obj, action)
     done = []
     for r in ranges:
         bone, start, end = r.bones.split(", ")[0], r.start - margin, r.end + margin

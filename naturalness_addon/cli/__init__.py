@@ -15,8 +15,8 @@ def positive_rate(text: str) -> float:
     return value
 
 
-def false_alarm_percent(text: str) -> float:
-    """argparse type: a percentage of natural clips to fail, above 0 and below 50."""
+def false_alarm_share(text: str) -> float:
+    """argparse type: a percentage of natural clips to fail, above 0 and below 50, as a share (1 -> 0.01)."""
     import argparse
     import math
 
@@ -27,7 +27,7 @@ def false_alarm_percent(text: str) -> float:
     if not (math.isfinite(value) and 0 < value < 50):
         raise argparse.ArgumentTypeError(f"expected a percentage of natural clips to fail, above 0 and below 50 "
                                          f"(e.g. 1), found {text!r}")
-    return value
+    return value / 100.0
 
 
 def add_method_arguments(parser) -> None:
@@ -41,7 +41,7 @@ def add_method_arguments(parser) -> None:
                         help=f"{', '.join(METHODS)} (default {DEFAULT_METHOD}: the ensemble SLDS of the thesis plus "
                              "our dynamics and foot-contact members)")
     parser.add_argument("--models", default=None, metavar="DIR", help="folder of trained model files (default: models/)")
-    parser.add_argument("--false-alarms", type=false_alarm_percent, default=None, metavar="PCT",
+    parser.add_argument("--false-alarms", type=false_alarm_share, default=None, metavar="PCT",
                         help="thresholds that fail PCT%% of the natural clips of the method's validation subjects "
                              "(and flag PCT%% of their 2 s windows): 1 for a pipeline's gate, 20 to catch more "
                              "(default: the file's, at the validation's equal error rate, about 5%%)")
@@ -52,8 +52,8 @@ def add_method_arguments(parser) -> None:
 
 
 def method_or_error(args):
-    """The method ``--method``/``--models`` name (its thresholds at ``--false-alarms``), or None after saying on stderr why it cannot be loaded (the
-    command then exits 2)."""
+    """The method ``--method``/``--models`` name (its thresholds at ``--false-alarms``), or None after saying
+    on stderr why it cannot be loaded (the command then exits 2)."""
     import sys
 
     from ..core.errors import NaturalnessError
@@ -61,8 +61,7 @@ def method_or_error(args):
     from ..scoring import load_method
 
     try:
-        share = None if getattr(args, "false_alarms", None) is None else args.false_alarms / 100.0
-        return at_false_alarms(load_method(args.method, args.models), share)
+        return at_false_alarms(load_method(args.method, args.models), getattr(args, "false_alarms", None))
     except NaturalnessError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return None

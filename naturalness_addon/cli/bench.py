@@ -14,7 +14,7 @@ import sys
 import tempfile
 from pathlib import Path
 
-from . import false_alarm_percent, positive_rate
+from . import false_alarm_share, positive_rate
 
 HELP = "benchmarks: `bench accuracy` builds the unnatural-motion suite and reports Table 3.1 measured"
 DEFAULT_DATA = Path(__file__).resolve().parents[3] / "shared" / "data" / "cmu"
@@ -45,7 +45,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     p.add_argument("--frame-rate", type=positive_rate, default=None, metavar="HZ",
                    help="score every clip brought to this rate first (24: as in a 24 fps Blender scene; default: the "
                         "clips' 120 Hz)")
-    p.add_argument("--false-alarms", type=false_alarm_percent, default=None, metavar="PCT",
+    p.add_argument("--false-alarms", type=false_alarm_share, default=None, metavar="PCT",
                    help="score at thresholds that fail PCT%% of each method's natural validation clips (the verdicts "
                         "and flagged ranges a user of --false-alarms gets; the AUC does not depend on it)")
 
@@ -102,8 +102,7 @@ def run(args) -> int:
         if not methods:
             raise NaturalnessError("expected trained method files to benchmark, found none (train them with "
                                    "`python -m naturalness_addon train`, or pass --models-dir)")
-        share = None if args.false_alarms is None else args.false_alarms / 100.0
-        scorers = benchmark.method_scorers(methods, args.models_dir, false_alarms=share)  # before any suite is made
+        scorers = benchmark.method_scorers(methods, args.models_dir, false_alarms=args.false_alarms)  # before any suite
         overrides = {k: v for k, v in (("seed", args.seed), ("n_sources", args.clips),
                                        ("per_kind_severity", args.per_kind), ("clip_seconds", args.clip_seconds),
                                        ("subjects", tuple(args.subjects) if args.subjects else None))
@@ -131,7 +130,7 @@ def run(args) -> int:
         command = "python -m naturalness_addon bench accuracy" + "".join(f" {a}" for a in sys.argv[3:]) \
             if sys.argv[1:3] == ["bench", "accuracy"] else "python -m naturalness_addon bench accuracy"
         meta = {"command": command, "date": datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M UTC"),
-                "seconds": time.time() - started, "methods": methods, "false_alarms": share,
+                "seconds": time.time() - started, "methods": methods, "false_alarms": args.false_alarms,
                 "models_dir": str(args.models_dir) if args.models_dir else None}
         paths = report.write_report(out, manifest, results, summary, meta)
     except NaturalnessError as exc:

@@ -35,6 +35,6 @@ def run(args) -> int:
     needs_blend = any(str(p).lower().endswith(".blend") for p in args.inputs)
     return validation.run(args.inputs, method_name=args.method, models_dir=args.models, asf=args.asf,
                           frame_rate=args.frame_rate,
-                          false_alarms=None if args.false_alarms is None else args.false_alarms / 100.0,
+                          false_alarms=args.false_alarms,
                           report_path=args.report, as_json=args.json,
                           blend_items=_blend_items() if needs_blend else None)
