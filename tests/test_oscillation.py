@@ -117,3 +117,25 @@ def test_the_oscillation_checks_errors_are_window_statistic_errors():
 
     with pytest.raises(DynamicsError, match="4 J"):
         osc.oscillation_statistics(np.zeros((90, 5)), [0], 90)
+
+
+def test_channel_peaks_of_many_windows_are_numpys_polynomial_fits_window_by_window():
+    rng = np.random.default_rng(5)
+    windows = _drift(rng, 4 * N).reshape(4, N, 9) + 3.0 * np.sin(2 * np.pi * 1.7 * np.arange(N) / RATE)[:, None]
+    got = osc.channel_peaks(windows, RATE)  # (4, 9, 2), the windows broadcast through one projection
+    t = np.arange(N)
+    freq = np.fft.rfftfreq(N, 1.0 / RATE)
+    fit = (freq >= osc.TREND_HZ[0]) & (freq <= osc.TREND_HZ[1])
+    band = (freq[fit] >= osc.BAND_HZ[0]) & (freq[fit] <= osc.BAND_HZ[1])
+    for w in range(4):
+        for k in range(9):
+            y = windows[w, :, k]
+            residual = (y - np.polyval(np.polyfit(t, y, 2), t)) * np.hanning(N)
+            power = np.abs(np.fft.rfft(residual)) ** 2
+            logp = np.log(power[fit] + 1e-12)
+            excess = logp - np.polyval(np.polyfit(np.log(freq[fit]), logp, 1), np.log(freq[fit]))
+            i = int(np.argmax(np.where(band, excess, -np.inf)))
+            amplitude = 4.0 * np.sqrt(power[fit][i]) / N
+            want = excess[i] if amplitude >= osc.MIN_AMPLITUDE_DEG else 0.0
+            assert got[w, k] == pytest.approx([want, freq[fit][i]], abs=1e-8)
+    assert np.all(got[..., 1] == pytest.approx(1.7, abs=0.35))  # the shared sinusoid stands out everywhere

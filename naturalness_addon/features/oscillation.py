@@ -66,11 +66,11 @@ def channel_peaks(channels: np.ndarray, rate: float = 30.0) -> np.ndarray:
     x = np.asarray(channels, dtype=np.float64)
     n = x.shape[-2]
     detrend, taper, freq, fit, trend, trend_pinv, band = _design(int(n), float(rate))
-    residual = np.einsum("ij,...jk->...ik", detrend, x) * taper[:, None]
+    residual = (detrend @ x) * taper[:, None]  # matmul broadcasts over the windows (BLAS; einsum is 10x slower)
     power = np.abs(np.fft.rfft(residual, axis=-2)) ** 2  # (..., n_freq, K)
     logp = np.log(power[..., fit, :] + 1e-12)
-    coef = np.einsum("ij,...jk->...ik", trend_pinv, logp)
-    excess = logp - np.einsum("ij,...jk->...ik", trend, coef)
+    coef = trend_pinv @ logp
+    excess = logp - trend @ coef
     masked = np.where(band[:, None], excess, -np.inf)
     k = np.argmax(masked, axis=-2)  # (..., K)
     peak = np.take_along_axis(excess, k[..., None, :], axis=-2)[..., 0, :]
