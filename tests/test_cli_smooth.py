@@ -88,3 +88,12 @@ def test_an_euler_flip_is_bridged_in_rotation_space_and_the_clip_passes(clips, t
     after, was, threshold = (float(x) for x in re.search(
         r"natural score (-?[\d.]+) \(was (-?[\d.]+), threshold (-?[\d.]+)\)", line).groups())
     assert was < threshold <= after  # it failed with the flip and passes without
+
+
+def test_smooth_scores_at_a_chosen_share_of_false_alarms(clips, tmp_path):
+    from naturalness_addon import operating_point, scoring
+
+    status, proc = run_smooth("--out", tmp_path / "out", "--false-alarms", "20", clips["popped"])
+    moved = operating_point.at_false_alarms(scoring.load_method("hybrid", REPO / "models"), 0.2)
+    assert status == 0, proc.stderr
+    assert f"threshold {moved.threshold:.2f})" in proc.stdout and "jump(s) bridged" in proc.stdout
