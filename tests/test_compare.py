@@ -1,0 +1,82 @@
+"""An edit judged against the clip it was made from (naturalness_addon/compare.py, `score --against`)."""
+import json
+import subprocess
+import sys
+
+import pytest
+
+from naturalness_addon import compare, scoring
+from naturalness_addon.core.amc import write_amc
+
+from .conftest import REPO, load_trial
+from .tiny_method import corrupt_limb
+
+
+@pytest.fixture(scope="module")
+def hybrid():
+    return scoring.load_method("hybrid", REPO / "models")
+
+
+@pytest.fixture(scope="module")
+def walk(hybrid, cmu_dir):
+    skeleton, motion = load_trial("02_05")  # a test subject's walk, never trained on
+    return skeleton, motion, scoring.score_motion(hybrid, skeleton, motion, clip="02_05.amc")
+
+
+def _popped(motion, bone="lfemur", at=900, degrees=30.0):
+    out = motion.copy()
+    out.channels[bone][at:at + 4, out.rotation_columns(bone)[0]] += degrees
+    return out
+
+
+def test_a_clip_against_itself_is_no_worse(hybrid, walk):
+    skeleton, motion, original = walk
+    same = compare.compare(scoring.score_motion(hybrid, skeleton, motion), original)
+    assert same.drop == 0.0 and not same.worse and same.bones == [] and same.windows == []
+    assert same.text().startswith("no worse than 02_05.amc")
+
+
+def test_an_edit_that_passes_alone_is_worse_than_its_original_where_it_was_made(hybrid, walk):
+    skeleton, motion, original = walk
+    for edited, bone, frames in ((_popped(motion), "lfemur", (901, 904)),
+                                 (corrupt_limb(motion, frames=(300, 500), degrees=2.0), "lradius", (301, 501))):
+        alone = scoring.score_motion(hybrid, skeleton, edited)
+        assert alone.natural  # the edit alone passes: subtler than the clip's own threshold sees
+        c = compare.compare(alone, original)
+        assert c.worse and c.drop < compare.DROP_THRESHOLD and c.member.startswith(bone)
+        assert c.bones[0]["bone"] == bone and c.bones[0]["drop"] == pytest.approx(c.drop)
+        assert c.windows and all(w["start"] <= frames[1] and w["end"] >= frames[0] for w in c.windows)
+        assert any(bone in w["bones"] for w in c.windows)
+        assert json.loads(json.dumps(c.to_json()))["worse"] is True
+
+
+def test_clips_of_other_lengths_are_compared_whole_and_other_methods_not_at_all(hybrid, walk):
+    skeleton, motion, original = walk
+    cut = compare.compare(scoring.score_motion(hybrid, skeleton, _popped(motion).take(slice(0, 1500))), original)
+    assert cut.windows == [] and "compared as whole clips" in cut.notes[0]
+    other = scoring.score_motion(scoring.load_method("dynamics", REPO / "models"), skeleton, motion)
+    with pytest.raises(compare.CompareError, match="expected the edit and its original scored with one method"):
+        compare.compare(other, original)
+
+
+def test_score_against_an_original_judges_each_edit_by_what_it_changed(walk, cmu_dir, tmp_path):
+    _, motion, _ = walk
+    (tmp_path / "02.asf").write_bytes((cmu_dir / "subjects" / "02" / "02.asf").read_bytes())
+    write_amc(tmp_path / "02_05.amc", motion)
+    write_amc(tmp_path / "02_91.amc", _popped(motion))
+
+    def run(*args):
+        return subprocess.run([sys.executable, "-m", "naturalness_addon", "score", *map(str, args)],
+                              capture_output=True, text=True, cwd=REPO, timeout=300)
+
+    alone = run(tmp_path / "02_91.amc")
+    assert alone.returncode == 0  # alone the popped walk passes
+    proc = run("--json", "--against", tmp_path / "02_05.amc", tmp_path / "02_91.amc", tmp_path / "02_05.amc")
+    assert proc.returncode == 1, proc.stderr
+    popped, same = (json.loads(line) for line in proc.stdout.splitlines())
+    assert popped["natural"] and popped["against"]["worse"] and popped["against"]["bones"][0]["bone"] == "lfemur"
+    assert not same["against"]["worse"] and same["against"]["drop"] == 0.0
+    text = run("--against", tmp_path / "02_05.amc", tmp_path / "02_91.amc")
+    assert "worse than" in text.stdout and "bones: lfemur" in text.stdout
+    missing = run("--against", tmp_path / "nowhere.amc", tmp_path / "02_91.amc")
+    assert missing.returncode == 2 and "error: the original:" in missing.stderr
