@@ -63,6 +63,9 @@ class NATURALNESS_PT_scoring(NaturalnessSubPanel, bpy.types.Panel):
         row.scale_y = 1.3
         row.operator("naturalness.score", icon="PLAY")
         row.operator("naturalness.clear", text="", icon="X")
+        row = layout.row(align=True)
+        row.prop(s, "original_action", text="")
+        row.operator("naturalness.compare", text="Compare", icon="ARROW_LEFTRIGHT")
         stored = _stored(context)
         if stored is None:
             layout.label(text="Not scored yet", icon="INFO")
@@ -79,6 +82,11 @@ class NATURALNESS_PT_scoring(NaturalnessSubPanel, bpy.types.Panel):
 
         region = getattr(context, "region", None)
         chars = max(24, int(region.width / (7 * context.preferences.view.ui_scale))) if region else NOTE_CHARS
+        if stored.against:  # Compare With Original: the bones and markers show the comparison
+            compared = box.column()
+            compared.alert = stored.against_worse
+            for i, line in enumerate(textwrap.wrap(stored.against_text + " (bones and markers: the comparison)", chars)):
+                compared.label(text=line, icon=("ERROR" if stored.against_worse else "CHECKMARK") if i == 0 else "BLANK1")
         for note in results.notes(stored):  # wrapped: a label is cut at the panel's edge
             for i, line in enumerate(textwrap.wrap(note, chars)):
                 box.label(text=line, icon="INFO" if i == 0 else "BLANK1")

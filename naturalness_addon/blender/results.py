@@ -69,6 +69,10 @@ class NaturalnessResult(bpy.types.PropertyGroup):
     last_frame: IntProperty(name="Last Frame")
     curve_property: StringProperty(name="Curve Property", description="Armature custom property keyed per frame")
     notes: StringProperty(name="Notes", description="What to know about this verdict, one note per line")
+    against: StringProperty(name="Compared With", description="The original action this one was compared with "
+                                                              "(Compare With Original; empty: not compared)")
+    against_worse: BoolProperty(name="Worse Than Original", default=False)
+    against_text: StringProperty(name="Comparison", description="What the comparison found, in one line")
     bones: CollectionProperty(type=NaturalnessBoneScore)
     bone_index: IntProperty(name="Bone", default=-1, update=_select_bone)
     ranges: CollectionProperty(type=NaturalnessRange)
@@ -133,6 +137,8 @@ def clear(action) -> None:
     stored.score = stored.threshold = stored.window_threshold = 0.0
     stored.group_scores = ""
     stored.notes = ""
+    stored.against = stored.against_text = ""
+    stored.against_worse = False
     stored.bone_index = stored.range_index = -1
 
 

@@ -71,6 +71,9 @@ class NaturalnessScoringSettings(bpy.types.PropertyGroup):
     model_source: EnumProperty(name="Models", items=MODEL_SOURCE_ITEMS, default="SHIPPED")
     false_alarms: EnumProperty(name="False Alarms", items=FALSE_ALARM_ITEMS, default="DEFAULT",
                                description="How many natural clips may fail: where the thresholds sit")
+    original_action: PointerProperty(name="Original", type=bpy.types.Action,
+                                     description="The action the active one was edited from: Compare With "
+                                                 "Original judges the edit by what it changed")
     user_models_dir: StringProperty(name="Model Folder", subtype="DIR_PATH",
                                     description="Folder of trained model files (<method>.npz)")
     train_data_dir: StringProperty(name="Clips", subtype="DIR_PATH",

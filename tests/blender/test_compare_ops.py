@@ -1,0 +1,67 @@
+"""Compare With Original in Blender: an edit that passes alone is shown worse than its original at the
+edited bone and frames; an unchanged copy is no worse; the operator refuses without an original."""
+import bpy
+
+import naturalness_addon
+from naturalness_addon.blender import bone_colours, import_asf_amc, markers, registration, results
+from tests.tiny_method import NATURAL, subject_dir
+
+
+def _fresh():
+    bpy.ops.wm.read_factory_settings(use_empty=True)
+    if not registration._done:
+        naturalness_addon.register()
+    return bpy.context
+
+
+def _popped_copy(obj, bone="lfemur", frames=(901, 904), radians=0.52):
+    """A copy of the active action with a pop of about 30 degrees on one bone, made the active action."""
+    original = obj.animation_data.action
+    edited = original.copy()
+    edited.name = "edited"
+    slot = obj.animation_data.action_slot
+    obj.animation_data.action = edited
+    obj.animation_data.action_slot = edited.slots[0]
+    bag = edited.layers[0].strips[0].channelbag(obj.animation_data.action_slot)
+    for curve in bag.fcurves:
+        if curve.data_path == f'pose.bones["{bone}"].rotation_euler' and curve.array_index == 0:
+            for key in curve.keyframe_points:
+                if frames[0] <= key.co[0] <= frames[1]:
+                    key.co[1] += radians
+                    key.handle_left[1] += radians
+                    key.handle_right[1] += radians
+            curve.update()
+    assert slot is not None
+    return original, edited
+
+
+def test_an_edit_is_shown_worse_than_its_original_at_the_edited_bone_and_frames():
+    context = _fresh()
+    subject = subject_dir()
+    obj = import_asf_amc.load(context, asf_path=subject / f"{NATURAL.split('_')[0]}.asf",
+                              amc_paths=[subject / f"{NATURAL}.amc.xz"], frame_rate_mode="SET_SCENE_FPS").armature
+    s = context.scene.naturalness_scoring
+    s.model_source, s.method = "SHIPPED", "hybrid"
+    assert not bpy.ops.naturalness.compare.poll()  # no original chosen yet
+    original, edited = _popped_copy(obj)
+    s.original_action = original
+    assert bpy.ops.naturalness.compare() == {"FINISHED"}
+    stored = results.get(edited)
+    assert stored.natural  # alone, the popped walk passes
+    assert stored.against == original.name and stored.against_worse and "lfemur" in stored.against_text
+    assert set(bone_colours.coloured_bones(obj)) == {"lfemur"}
+    spans = markers.flagged_frames(context.scene)
+    assert spans and all(a <= 904 and b >= 901 for a, b in spans)
+    s.original_action = edited
+    assert not bpy.ops.naturalness.compare.poll()  # the same action is no original
+    obj.animation_data.action = original  # the original against a copy of itself: no worse
+    obj.animation_data.action_slot = original.slots[0]
+    same = original.copy()
+    s.original_action = same
+    assert bpy.ops.naturalness.compare() == {"FINISHED"}
+    stored = results.get(original)
+    assert not stored.against_worse and stored.against_text.startswith(f"no worse than {same.name}")
+    assert bone_colours.coloured_bones(obj) == {} and markers.flagged_frames(context.scene) == []
+    assert bpy.ops.naturalness.score() == {"FINISHED"}  # scoring alone again forgets the comparison
+    assert results.get(original).against == ""
+    _fresh()
