@@ -47,11 +47,10 @@ class NATURALNESS_OT_compare(bpy.types.Operator):
 
     @classmethod
     def poll(cls, context):
-        from .scoring_ops import _armature_with_action, settings
+        from .scoring_ops import armature_with_action_or_say, settings
 
-        obj, action = _armature_with_action(context)
-        if obj is None or action is None:
-            cls.poll_message_set("Select an armature with an action (import an ASF/AMC clip)")
+        obj, action = armature_with_action_or_say(cls, context)
+        if obj is None:
             return False
         original = settings(context).original_action
         if original is None or original == action:

@@ -117,6 +117,15 @@ def _armature_with_action(context):
     return obj, (adt.action if adt is not None else None)
 
 
+def armature_with_action_or_say(operator_class, context):
+    """(armature, action) for an operator's poll, or (None, None) after telling the user what to select."""
+    obj, action = _armature_with_action(context)
+    if obj is None or action is None:
+        operator_class.poll_message_set("Select an armature with an action (import an ASF/AMC clip)")
+        return None, None
+    return obj, action
+
+
 def stored_result(context):
     """(armature, action, its stored result) of the active armature; the result None where it is not scored."""
     from . import results
@@ -364,11 +373,7 @@ class NATURALNESS_OT_score(bpy.types.Operator):
 
     @classmethod
     def poll(cls, context):
-        obj, action = _armature_with_action(context)
-        if obj is None or action is None:
-            cls.poll_message_set("Select an armature with an action (import an ASF/AMC clip)")
-            return False
-        return True
+        return armature_with_action_or_say(cls, context)[0] is not None
 
     def execute(self, context):
         obj, action = _armature_with_action(context)
