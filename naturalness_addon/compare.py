@@ -6,7 +6,8 @@ what the edit changed, against the same person's same motion. Each member's scor
 training data, ``scoring.ScoreResult.models``) of the edit less the original's: the lowest of those
 changes is the comparison's statistic, and an edit is worse than its original where some member fell by
 more than ``DROP_THRESHOLD``. Where both clips have the same windows (the same frames: an edit in place),
-the windows whose members fell that far say when, and the members' joints which bones.
+the windows whose members fell that far say when (narrowed to a jump's or a turned limb's frames where the
+edit's own ranges are), and the members' joints which bones.
 
 ``DROP_THRESHOLD`` is the equal error rate, on the validation subjects' suite (`bench accuracy --subjects 29
 61`), of the suite's defects against its invisible noise and good transitions, each against its own
@@ -25,6 +26,8 @@ import numpy as np
 
 from . import ensemble
 from .core.errors import NaturalnessError
+from .evidence import JUMP
+from .features import groups as fgroups
 
 #: A member's score this many standard deviations (of its training scores) lower in the edit than in its
 #: original makes the edit worse than the original (module docstring).
@@ -63,6 +66,21 @@ class Comparison:
                 "windows": [dict(w, bones=list(w["bones"])) for w in self.windows], "notes": list(self.notes)}
 
 
+def _narrowed(windows: list[dict], edited_ranges: list[dict]) -> list[dict]:
+    """The comparison's ranges, each replaced by the edit's own ranges inside it that are narrowed to a jump's
+    or a turned limb's frames (``pinpoint``, ``scoring``) and name one of its bones: a window is 2 s, a pop
+    one frame."""
+    out: list[dict] = []
+    for w in windows:
+        narrow = [e for e in edited_ranges
+                  if (e.get("member") == JUMP or fgroups.is_range_of_motion(e.get("member") or ""))
+                  and e["start"] <= w["end"] and e["end"] >= w["start"] and set(e["bones"]) & set(w["bones"])]
+        for r in narrow or [w]:
+            if not any((o["start"], o["end"]) == (r["start"], r["end"]) for o in out):
+                out.append({"start": r["start"], "end": r["end"], "drop": w["drop"], "bones": list(r["bones"])})
+    return sorted(out, key=lambda r: r["start"])
+
+
 def compare(edited, original, *, threshold: float = DROP_THRESHOLD) -> Comparison:
     """``edited`` against ``original`` (two ``scoring.ScoreResult`` of one method)."""
     if edited.method != original.method or set(edited.models) != set(original.models):
@@ -85,8 +103,9 @@ def compare(edited, original, *, threshold: float = DROP_THRESHOLD) -> Compariso
                                for g in groups])  # (members, windows)
         window_bones = [ensemble.flag_bones(dict(zip(groups, per_window[:, w])), threshold)
                         for w in range(per_window.shape[1])]
-        for w in ensemble.flagged_ranges(edited.frame_numbers, edited.window_spans, per_window.min(axis=0),
-                                         threshold, window_bones):
-            windows.append({"start": w["start"], "end": w["end"], "drop": w["score"], "bones": list(w["bones"])})
+        windows = _narrowed([{"start": w["start"], "end": w["end"], "drop": w["score"], "bones": list(w["bones"])}
+                             for w in ensemble.flagged_ranges(edited.frame_numbers, edited.window_spans,
+                                                              per_window.min(axis=0), threshold, window_bones)],
+                            edited.windows)
     return Comparison(against=original.clip, drop=drop, member=member, worse=worse, threshold=threshold,
                       bones=bones, windows=windows, notes=notes)

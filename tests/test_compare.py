@@ -48,6 +48,9 @@ def test_an_edit_that_passes_alone_is_worse_than_its_original_where_it_was_made(
         assert c.windows and all(w["start"] <= frames[1] and w["end"] >= frames[0] for w in c.windows)
         assert any(bone in w["bones"] for w in c.windows)
         assert json.loads(json.dumps(c.to_json()))["worse"] is True
+    popped = compare.compare(scoring.score_motion(hybrid, skeleton, _popped(motion)), original)
+    # the window that fell is narrowed to the jump the edit's own result pinpoints: the pop's four frames
+    assert [(w["start"], w["end"], w["bones"]) for w in popped.windows] == [(901, 904, ["lfemur"])]
 
 
 def test_clips_of_other_lengths_are_compared_whole_and_other_methods_not_at_all(hybrid, walk):
