@@ -51,6 +51,11 @@ def add_method_arguments(parser) -> None:
                              "clips exported from a 24 fps scene)")
 
 
+def clip_error(clip, exc) -> str:
+    """An error about one clip for stderr: the clip named once (most of the project's errors name it already)."""
+    return str(exc) if str(clip) in str(exc) else f"{clip}: {exc}"
+
+
 def method_or_error(args):
     """The method ``--method``/``--models`` name (its thresholds at ``--false-alarms``), or None after saying
     on stderr why it cannot be loaded (the command then exits 2)."""

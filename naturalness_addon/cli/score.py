@@ -8,7 +8,7 @@ is an edit judged against ORIGINAL, the clip it was made from (``compare``): 0 w
 """
 from __future__ import annotations
 
-from . import add_method_arguments, method_or_error
+from . import add_method_arguments, clip_error, method_or_error
 
 HELP = "score clips (.amc, .amc.gz, .amc.xz) for naturalness: which bones and which frames look wrong"
 
@@ -50,16 +50,14 @@ def run(args) -> int:
         try:
             original = score_file(method, args.against, args.asf, frame_rate=args.frame_rate)
         except (NaturalnessError, OSError) as exc:
-            message = str(exc) if str(args.against) in str(exc) else f"{args.against}: {exc}"
-            print(f"error: the original: {message}", file=sys.stderr)
+            print(f"error: the original: {clip_error(args.against, exc)}", file=sys.stderr)
             return 2
     status = 0
     for clip in args.clips:
         try:
             result = score_file(method, clip, args.asf, frame_rate=args.frame_rate)
         except (NaturalnessError, OSError) as exc:
-            message = str(exc) if str(clip) in str(exc) else f"{clip}: {exc}"
-            print(f"error: {message}", file=sys.stderr)
+            print(f"error: {clip_error(clip, exc)}", file=sys.stderr)
             status = 2
             continue
         comparison = None if original is None else compare(result, original)

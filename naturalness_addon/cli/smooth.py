@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from . import add_method_arguments, method_or_error
+from . import add_method_arguments, clip_error, method_or_error
 
 HELP = "bridge the jumps a clip's score finds (pops, flipped keys, capture glitches) and write it to a folder"
 
@@ -63,8 +63,7 @@ def run(args) -> int:
             write_amc(target, smoothed)
             after = score_motion(method, skeleton, smoothed, clip=str(target))
         except (NaturalnessError, OSError) as exc:
-            message = str(exc) if str(clip) in str(exc) else f"{clip}: {exc}"
-            print(f"error: {message}", file=sys.stderr)
+            print(f"error: {clip_error(clip, exc)}", file=sys.stderr)
             status = 2
             continue
         where = ", ".join(f"{bone} {a}-{b}" for bone, a, b in jumps)
