@@ -92,9 +92,7 @@ def compare(edited, original, *, threshold: float = DROP_THRESHOLD) -> Compariso
     worse = drop < threshold
     bones = [{"bone": b, "drop": d} for b, d in ensemble.flag_bones(change, threshold)] if worse else []
     windows, notes = [], []
-    same = (np.asarray(edited.window_spans).shape == np.asarray(original.window_spans).shape
-            and np.array_equal(edited.window_spans, original.window_spans))
-    if not same:
+    if not np.array_equal(edited.window_spans, original.window_spans):  # shapes too
         notes.append(f"the edit's windows are not the original's frames ({len(edited.frame_numbers)} and "
                      f"{len(original.frame_numbers)} frames): compared as whole clips, without frame ranges")
     elif worse and len(edited.window_spans):

@@ -1,10 +1,11 @@
 """Thresholds at a chosen share of false alarms, from the validation scores a method file records.
 
-A method's shipped thresholds sit at the equal error rate on its validation subjects (thesis §3.3): as
-many natural clips fail as defective ones pass, about one in five on this suite (docs/accuracy-notes.md).
-That suits an animator looking for anything worth a second look; a batch check in a pipeline, which
-stops a build for every clip it fails, wants far fewer natural clips failed and accepts missing subtler
-defects. ``at_false_alarms(method, 0.05)`` is the same method with both thresholds moved: the clip threshold
+A method's shipped thresholds sit at the equal error rate on its validation subjects' excerpts against
+simple corruptions (thesis §3.3), which are easier than the accuracy suite's defects: the hybrid's fail
+4.5% of the natural validation excerpts and 3.8% of the test suite's natural clips, and catch 55% of its
+defects (docs/accuracy-notes.md, session 15). A batch check in a pipeline, which stops a build for every
+clip it fails, may want fewer natural clips failed still; an animator looking for anything worth a second
+look, more defects caught. ``at_false_alarms(method, 0.05)`` is the same method with both thresholds moved: the clip threshold
 where 5% of the natural validation clips score lower, the window threshold where 5% of their 2 s windows
 do (fewer flagged ranges on natural motion too). What it costs is said with it: the share of the
 validation defects still caught (``caught``). Pure NumPy, no bpy.
@@ -36,8 +37,13 @@ def recorded(natural, defects, natural_windows) -> dict:
             "natural_window_quantiles": np.quantile(windows, WINDOW_QUANTILES).tolist() if windows.size else []}
 
 
+def _recorded(method) -> dict:
+    """The validation scores ``method``'s file records ({} for a file without them)."""
+    return (method.info.get("validation") or {}).get("operating") or {}
+
+
 def _scores(method) -> dict:
-    scores = (method.info.get("validation") or {}).get("operating") or {}
+    scores = _recorded(method)
     if len(scores.get("natural_clip_scores", ())) < 2 or not scores.get("natural_window_quantiles"):
         raise OperatingPointError(
             f"expected method {method.name}'s file to record the validation scores behind its thresholds, found "
@@ -73,7 +79,7 @@ def at_false_alarms(method, share: float | None):
 
 def caught(method) -> float | None:
     """The share of ``method``'s validation defects its clip threshold fails (None without recorded scores)."""
-    defects = ((method.info.get("validation") or {}).get("operating") or {}).get("defect_clip_scores")
+    defects = _recorded(method).get("defect_clip_scores")
     if not defects:
         return None
     return float(np.mean(np.asarray(defects, dtype=np.float64) < method.threshold))
@@ -81,7 +87,7 @@ def caught(method) -> float | None:
 
 def natural_failed(method) -> float | None:
     """The share of ``method``'s natural validation clips its clip threshold fails (None without scores)."""
-    natural = ((method.info.get("validation") or {}).get("operating") or {}).get("natural_clip_scores")
+    natural = _recorded(method).get("natural_clip_scores")
     if not natural:
         return None
     return float(np.mean(np.asarray(natural, dtype=np.float64) < method.threshold))
