@@ -46,7 +46,8 @@ def test_folder_report_names_the_unnatural_clip_and_its_limb(clips, models):
     assert errors == [] and [i.name for i in items] == [NATURAL, "02_91"]
     report = validation.score_items(tiny_method(), items, inputs=[clips])
     assert report["schema"] == validation.SCHEMA and report["summary"] == {
-        "items": 2, "natural": 1, "unnatural": 1, "errors": 0}
+        "items": 2, "natural": 1, "unnatural": 1, "errors": 0, "compared": 0, "worse": 0}
+    assert report["originals"] is None and all(e["original"] is None and e["against"] is None for e in report["items"])
     good, bad = report["items"]
     assert good["natural"] is True and good["flagged_bones"] == [] and good["windows"] == [] and good["notes"] == []
     assert bad["natural"] is False and bad["error"] is None
@@ -123,3 +124,117 @@ def test_cli_exit_statuses_report_progress_and_untouched_inputs(clips, models, t
     (clips / "02_93.amc.gz").write_bytes(b"\x1f\x8bbroken")
     broken = _cli("--models", models, clips, cwd=tmp_path)
     assert broken.returncode == 2 and "02_93" in broken.stderr and "UNNATURAL" in broken.stdout
+
+
+# --originals: each edit judged against the clip it was made from (naturalness_addon/originals.py)
+
+@pytest.fixture
+def takes(tmp_path):
+    """raw/ holds the original take; edited/ a faint edit of it under the same name, a broken-limb edit in a
+    subfolder, and a clip with no original (tmp only: CMU data)."""
+    subject = NATURAL.split("_")[0]
+    raw, edited = tmp_path / "raw", tmp_path / "edited"
+    for folder in (raw, edited, edited / "walks"):
+        folder.mkdir(parents=True)
+        shutil.copy(subject_dir() / f"{subject}.asf", folder / f"{subject}.asf")
+    shutil.copy(subject_dir() / f"{NATURAL}.amc.xz", raw / f"{NATURAL}.amc.xz")
+    _, motion = load_trial(NATURAL)
+    write_amc(edited / f"{NATURAL}.amc", corrupt_limb(motion, degrees=15.0))
+    write_amc(edited / "walks" / f"{NATURAL}.amc", corrupt_limb(motion))
+    write_amc(edited / "02_77.amc", motion)
+    return raw, edited
+
+
+def test_edits_are_judged_against_the_original_of_their_name(takes):
+    raw, edited = takes
+    method = tiny_method()
+    items, _ = validation.input_items([edited])
+    assert [i.key for i in items] == ["02_05", "02_77", "walks/02_05"]
+    alone = validation.score_items(method, items)
+    report = validation.score_items(method, items, originals=validation_originals(raw))
+    assert report["version"] == 2 and report["originals"] == str(raw)
+    faint, unpaired, broken = report["items"]
+    assert faint["original"] == broken["original"] == str(raw / f"{NATURAL}.amc.xz")
+    assert faint["against"]["against"] == str(raw / f"{NATURAL}.amc.xz")
+    # the faint edit's own score sits at the natural clip's side of the threshold, but it fell against its original
+    assert alone["items"][0]["natural"] is True and faint["against"]["worse"] is True
+    assert faint["against"]["drop"] < faint["against"]["threshold"]
+    assert {b["bone"] for b in faint["against"]["bones"]} <= set(LEFT_ARM)
+    assert broken["against"]["worse"] and broken["natural"] is False
+    assert unpaired["original"] is None and unpaired["against"] is None
+    assert any("no original named 02_77" in n for n in unpaired["notes"])
+    assert report["summary"] == {"items": 3, "natural": 2, "unnatural": 1, "errors": 0, "compared": 2, "worse": 2}
+    assert validation.exit_status(report) == 1
+    table = validation.format_table(report).splitlines()
+    assert table[0].split()[:3] == ["verdict", "score", "change"]
+    assert table[1].startswith("WORSE") and table[2].startswith("natural") and table[3].startswith("WORSE")
+    assert f"{faint['against']['drop']:+7.2f}" in table[1] and any(b in table[1] for b in LEFT_ARM)
+    assert "2 compared with their originals" in table[-1] and "1 without one" in table[-1]
+    json.dumps(report)
+
+
+def validation_originals(folder):
+    from naturalness_addon.originals import Originals
+
+    return Originals(folder)
+
+
+def test_an_original_is_found_by_path_first_and_an_ambiguous_name_is_an_error(takes, tmp_path):
+    raw, edited = takes
+    (raw / "walks").mkdir()
+    shutil.copy(raw / f"{NATURAL}.amc.xz", raw / "walks" / f"{NATURAL}.amc.gz")  # not gzip: never read here
+    (raw / "runs").mkdir()
+    shutil.copy(raw / f"{NATURAL}.amc.xz", raw / "runs" / f"{NATURAL}.amc.xz")
+    originals = validation_originals(raw)
+    assert originals.find("walks/02_05") == raw / "walks" / f"{NATURAL}.amc.gz"
+    assert originals.find("02_05") == raw / f"{NATURAL}.amc.xz"  # the same path (the top) wins
+    assert originals.find("02_77") is None
+    (raw / f"{NATURAL}.amc.xz").unlink()
+    with pytest.raises(validation.NaturalnessError, match="expected one original named 02_05 under .*found 2"):
+        validation_originals(raw).find("02_05")
+    (raw / "runs" / f"{NATURAL}.amc").write_text("")
+    with pytest.raises(validation.NaturalnessError, match="expected one original per name .*02_05.amc"):
+        validation_originals(raw)
+    with pytest.raises(validation.NaturalnessError, match="no such folder"):
+        validation_originals(tmp_path / "nowhere")
+    (tmp_path / "empty").mkdir()
+    with pytest.raises(validation.NaturalnessError, match="found none"):
+        validation_originals(tmp_path / "empty")
+
+
+def test_an_original_that_cannot_be_read_is_its_edits_error_and_an_original_is_not_its_own_edit(takes):
+    raw, edited = takes
+    (raw / "02_77.amc").write_text("this is not an AMC file\n")
+    method = tiny_method()
+    report = validation.score_items(method, validation.input_items([edited])[0], originals=validation_originals(raw))
+    unreadable = report["items"][1]
+    assert unreadable["name"] == "02_77" and unreadable["score"] is None
+    assert unreadable["error"].startswith("its original could not be scored: ") and "02_77.amc" in unreadable["error"]
+    assert validation.exit_status(report) == 2
+    itself = validation.score_items(method, validation.input_items([raw / f"{NATURAL}.amc.xz"])[0],
+                                    originals=validation_originals(raw))["items"][0]
+    assert itself["against"] is None and "its own original" in itself["notes"][-1]
+
+
+def test_cli_originals_exit_status_and_errors(takes, models, tmp_path):
+    raw, edited = takes
+    before = digest(raw), digest(edited)
+    faint = edited / f"{NATURAL}.amc"
+    run = _cli("--models", models, "--originals", raw, "--json", faint, cwd=tmp_path)
+    assert run.returncode == 1, run.stderr  # natural alone, worse than its original
+    item = json.loads(run.stdout)["items"][0]
+    assert item["natural"] is True and item["against"]["worse"] is True
+    assert _cli("--models", models, faint, cwd=tmp_path).returncode == 0  # alone it passes
+    # a broken clip fails alone, but passes beside an original as broken as it is (the edit changed nothing)
+    broken = edited / "walks" / f"{NATURAL}.amc"
+    assert _cli("--models", models, broken, cwd=tmp_path).returncode == 1
+    copies = tmp_path / "copies"
+    copies.mkdir()
+    shutil.copy(broken, copies / broken.name)
+    shutil.copy(edited / "walks" / "02.asf", copies / "02.asf")
+    same = _cli("--models", models, "--originals", copies, broken, cwd=tmp_path)
+    assert same.returncode == 0, same.stdout + same.stderr
+    assert same.stdout.startswith("verdict") and "\nno worse " in same.stdout and "0 worse" in same.stdout
+    missing = _cli("--models", models, "--originals", tmp_path / "nowhere", faint, cwd=tmp_path)
+    assert missing.returncode == 2 and "expected a folder of original clips for --originals" in missing.stderr
+    assert (digest(raw), digest(edited)) == before

@@ -2,7 +2,8 @@
 
 Without INPUT the actions of the open file are scored; INPUTs are folders, clips or other .blend files as
 for ``python -m naturalness_addon validate``, with the same report and exit status (0 all natural, 1 some
-unnatural, 2 errors). Files are only read: nothing is saved.
+unnatural, 2 errors). ``--originals DIR`` compares each action with the clip of its name under DIR. Files are
+only read: nothing is saved.
 
 The bpy module (no Blender binary) cannot parse ``-c``; ``python -m naturalness_addon.blender.cli_command
 [file.blend] validate ...`` runs the same callback the same way for scripts and tests.
@@ -64,9 +65,9 @@ def current_file_items(label: str | None = None) -> list:
             try:
                 source = action_source(obj, action)
                 pair = (source.skeleton, source.motion)
-                items.append(Item(name, f"{label}:{name}", "action", lambda pair=pair: pair))
+                items.append(Item(name, f"{label}:{name}", "action", lambda pair=pair: pair, key=action.name))
             except Exception as exc:  # noqa: BLE001 - one bad action is an error entry, not the end
-                items.append(Item(name, f"{label}:{name}", "action", _raiser(exc)))
+                items.append(Item(name, f"{label}:{name}", "action", _raiser(exc), key=action.name))
     return items
 
 
@@ -120,37 +121,17 @@ def execute(argv) -> int:
         return stats_cli.run(args)
     from .. import validation
 
+    common = dict(method_name=args.method, models_dir=args.models, asf=args.asf, report_path=args.report,
+                  as_json=args.json, frame_rate=args.frame_rate, false_alarms=args.false_alarms,
+                  originals=args.originals)
     if not args.inputs:
         if not bpy.data.filepath and not bpy.data.actions:
             print("error: expected a .blend file (blender -b FILE -c naturalness validate) or INPUTs, found "
                   "neither", file=sys.stderr)
             return 2
         opened = bpy.data.filepath or "<unsaved>"
-        items = current_file_items(opened)
-        return _run_items(items, args, [opened])
-    return validation.run(args.inputs, method_name=args.method, models_dir=args.models, asf=args.asf,
-                          report_path=args.report, as_json=args.json, blend_items=blend_items,
-                          frame_rate=args.frame_rate,
-                          false_alarms=args.false_alarms)
-
-
-def _run_items(items, args, inputs) -> int:
-    import json
-
-    from .. import validation
-    from ..cli import method_or_error
-
-    method = method_or_error(args)  # at --false-alarms, if given
-    if method is None:
-        return 2
-    report = validation.score_items(method, items, progress=validation.stderr_progress, inputs=inputs)
-    for e in report["items"]:
-        if e["error"]:
-            print(f"error: {e['source']}: {e['error']}", file=sys.stderr)
-    print(json.dumps(report) if args.json else validation.format_table(report), flush=True)
-    if args.report:
-        validation.write_report(args.report, report)
-    return validation.exit_status(report)
+        return validation.run([opened], items=current_file_items(opened), **common)
+    return validation.run(args.inputs, blend_items=blend_items, **common)
 
 
 class NATURALNESS_OT_validate_file(bpy.types.Operator):
@@ -161,6 +142,10 @@ class NATURALNESS_OT_validate_file(bpy.types.Operator):
     bl_options = {"REGISTER"}
 
     filepath: bpy.props.StringProperty(subtype="FILE_PATH", default="//naturalness_report.json")
+    originals: bpy.props.StringProperty(
+        name="Originals", subtype="DIR_PATH", default="",
+        description="Folder of the clips these actions were edited from, under the actions' names: each action is "
+                    "then judged by what it changed against its original (empty: each action alone)")
 
     @classmethod
     def poll(cls, context):
@@ -178,14 +163,18 @@ class NATURALNESS_OT_validate_file(bpy.types.Operator):
             from ..scoring import load_method
 
             s = settings(context)
+            from ..originals import Originals
+
             method = at_false_alarms(load_method(s.method, models_dir(s) or None), false_alarm_share(s))
-            report = validation.score_items(method, current_file_items())
+            originals = Originals(bpy.path.abspath(self.originals)) if self.originals else None
+            report = validation.score_items(method, current_file_items(), originals=originals)
             path = validation.write_report(bpy.path.abspath(self.filepath), report)
         except Exception as exc:  # noqa: BLE001
             return _fail(self, exc)
         summary = report["summary"]
+        compared = f", {summary['worse']} of {summary['compared']} worse than their originals" if originals else ""
         self.report({"INFO"}, f"{summary['natural']} natural, {summary['unnatural']} unnatural, "
-                              f"{summary['errors']} errors -> {path}")
+                              f"{summary['errors']} errors{compared} -> {path}")
         return {"FINISHED"}
 
     @classmethod

@@ -95,6 +95,28 @@ def test_callback_takes_a_share_of_false_alarms(blend, tmp_path, capsys):
     assert "--thresholds-only --methods ens-hmm" in capsys.readouterr().err
 
 
+def test_callback_pairs_actions_with_originals_by_their_names(blend, tmp_path, capsys):
+    """--originals DIR: each action is judged against the clip of its name under DIR."""
+    path, models = blend
+    originals = tmp_path / "raw"
+    originals.mkdir()
+    shutil.copy(subject_dir() / "02.asf", originals / "02.asf")
+    shutil.copy(subject_dir() / f"{NATURAL}.amc.xz", originals / f"{NATURAL}.amc.xz")
+    bpy.ops.wm.open_mainfile(filepath=str(path))
+    args = ["validate", "--method", "ens-hmm", "--models", str(models), "--originals", str(originals), "--json"]
+    assert cli_command.execute(args) == 1  # 02_91 has no original: judged alone, and it is unnatural
+    by_name = {e["name"]: e for e in json.loads(capsys.readouterr().out)["items"]}
+    natural, broken = by_name[f"02/{NATURAL}"], by_name["02/02_91"]
+    assert natural["original"] == str(originals / f"{NATURAL}.amc.xz") and natural["against"]["worse"] is False
+    assert abs(natural["against"]["drop"]) < 0.05  # the imported action is the clip it was imported from
+    assert broken["against"] is None and any("no original named 02_91" in n for n in broken["notes"])
+    _, motion = load_trial(NATURAL)
+    write_amc(originals / "02_91.amc", corrupt_limb(motion))  # its original as broken as it is
+    assert cli_command.execute(args) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert report["summary"]["compared"] == 2 and report["summary"]["worse"] == 0
+
+
 def _run(args, cwd):
     env = dict(os.environ, PYTHONPATH=str(REPO))
     return subprocess.run([sys.executable, *args], capture_output=True, text=True, cwd=cwd, env=env, timeout=600)
@@ -118,7 +140,8 @@ def test_python_cli_reads_blend_files_with_the_bpy_module(blend, tmp_path):
     run = _run(["-m", "naturalness_addon", "validate", "--json", "--method", "ens-hmm", "--models", str(models), str(path)], tmp_path)
     assert run.returncode == 1, run.stderr[-2000:]
     report = json.loads(run.stdout)
-    assert report["summary"] == {"items": 2, "natural": 1, "unnatural": 1, "errors": 0}
+    assert report["summary"] == {"items": 2, "natural": 1, "unnatural": 1, "errors": 0, "compared": 0,
+                                 "worse": 0}
 
 
 def test_validate_all_actions_operator_writes_the_report(blend, tmp_path):
@@ -131,6 +154,15 @@ def test_validate_all_actions_operator_writes_the_report(blend, tmp_path):
     out = tmp_path / "from_panel.json"
     assert bpy.ops.naturalness.validate_file(filepath=str(out)) == {"FINISHED"}
     report = json.loads(out.read_text())
-    assert report["summary"] == {"items": 2, "natural": 1, "unnatural": 1, "errors": 0}
+    assert report["summary"] == {"items": 2, "natural": 1, "unnatural": 1, "errors": 0, "compared": 0, "worse": 0}
+    raw = tmp_path / "raw"
+    raw.mkdir()
+    shutil.copy(subject_dir() / "02.asf", raw / "02.asf")
+    shutil.copy(subject_dir() / f"{NATURAL}.amc.xz", raw / "02_91.amc.xz")  # 02_91's original: the natural take
+    assert bpy.ops.naturalness.validate_file(filepath=str(out), originals=str(raw)) == {"FINISHED"}
+    broken = {e["name"]: e for e in json.loads(out.read_text())["items"]}["02/02_91"]
+    assert broken["against"]["worse"] and {b["bone"] for b in broken["against"]["bones"]} <= set(LEFT_ARM)
+    with pytest.raises(RuntimeError, match="expected a folder of original clips"):
+        bpy.ops.naturalness.validate_file(filepath=str(out), originals=str(tmp_path / "nowhere"))
     bpy.ops.wm.read_factory_settings(use_empty=True)
     assert not bpy.ops.naturalness.validate_file.poll()  # nothing to validate in an empty file
