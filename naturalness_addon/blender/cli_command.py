@@ -142,10 +142,11 @@ class NATURALNESS_OT_validate_file(bpy.types.Operator):
     bl_options = {"REGISTER"}
 
     filepath: bpy.props.StringProperty(subtype="FILE_PATH", default="//naturalness_report.json")
+    filter_glob: bpy.props.StringProperty(default="*.json", options={"HIDDEN"})
     originals: bpy.props.StringProperty(
         name="Originals", subtype="DIR_PATH", default="",
         description="Folder of the clips these actions were edited from, under the actions' names: each action is "
-                    "then judged by what it changed against its original (empty: each action alone)")
+                    "then judged by what it changed against its original (empty: the panel's Originals)")
 
     @classmethod
     def poll(cls, context):
@@ -153,6 +154,10 @@ class NATURALNESS_OT_validate_file(bpy.types.Operator):
             cls.poll_message_set("No actions in this file")
             return False
         return True
+
+    def invoke(self, context, event):  # the panel's button: where to write the report
+        context.window_manager.fileselect_add(self)
+        return {"RUNNING_MODAL"}
 
     def execute(self, context):
         from .. import validation
@@ -166,7 +171,8 @@ class NATURALNESS_OT_validate_file(bpy.types.Operator):
             from ..originals import Originals
 
             method = at_false_alarms(load_method(s.method, models_dir(s) or None), false_alarm_share(s))
-            originals = Originals(bpy.path.abspath(self.originals)) if self.originals else None
+            folder = self.originals or s.validate_originals
+            originals = Originals(bpy.path.abspath(folder)) if folder else None
             report = validation.score_items(method, current_file_items(), originals=originals)
             path = validation.write_report(bpy.path.abspath(self.filepath), report)
         except Exception as exc:  # noqa: BLE001

@@ -1,5 +1,6 @@
 """Sub-panels of the "Naturalness" sidebar tab: scoring (method, models, verdict), flagged bones (a list;
-clicking selects the bone), flagged frames, training on your own clips, and the joint-limit tools."""
+clicking selects the bone), flagged frames, validating every action of the file, training on your own clips,
+and the joint-limit tools."""
 from __future__ import annotations
 
 import textwrap
@@ -136,6 +137,20 @@ class NATURALNESS_PT_frames(NaturalnessSubPanel, bpy.types.Panel):
         layout.label(text="Curve: Graph Editor, object property 'naturalness'", icon="GRAPH")
 
 
+class NATURALNESS_PT_validate(NaturalnessSubPanel, bpy.types.Panel):
+    """Every action of the file scored into one JSON report, as `blender -b FILE -c naturalness validate`."""
+
+    bl_idname = "NATURALNESS_PT_validate"
+    bl_label = "Validate All Actions"
+    bl_options = {"DEFAULT_CLOSED"}
+
+    def draw(self, context):
+        s = context.scene.naturalness_scoring
+        layout = self.layout
+        layout.prop(s, "validate_originals")
+        layout.operator("naturalness.validate_file", text="Validate All Actions...", icon="CHECKMARK")
+
+
 class NATURALNESS_PT_training(NaturalnessSubPanel, bpy.types.Panel):
     bl_idname = "NATURALNESS_PT_training"
     bl_label = "Train on My Clips"
@@ -202,4 +217,4 @@ class NATURALNESS_PT_limits(NaturalnessSubPanel, bpy.types.Panel):
 
 
 CLASSES = (NATURALNESS_UL_bones, NATURALNESS_UL_ranges, NATURALNESS_PT_scoring, NATURALNESS_PT_bones,
-           NATURALNESS_PT_frames, NATURALNESS_PT_training, NATURALNESS_PT_limits)
+           NATURALNESS_PT_frames, NATURALNESS_PT_validate, NATURALNESS_PT_training, NATURALNESS_PT_limits)

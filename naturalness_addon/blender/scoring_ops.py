@@ -76,6 +76,10 @@ class NaturalnessScoringSettings(bpy.types.PropertyGroup):
                                                  "Original judges the edit by what it changed")
     user_models_dir: StringProperty(name="Model Folder", subtype="DIR_PATH",
                                     description="Folder of trained model files (<method>.npz)")
+    validate_originals: StringProperty(name="Originals", subtype="DIR_PATH",
+                                       description="Folder of the clips this file's actions were edited from, "
+                                                   "under the actions' names: Validate All Actions then judges "
+                                                   "each action against its original (empty: each alone)")
     train_data_dir: StringProperty(name="Clips", subtype="DIR_PATH",
                                    description="Folder of natural ASF/AMC clips (at least 3 subjects)")
     train_profile: EnumProperty(name="Size", items=PROFILE_ITEMS, default="quick")

@@ -162,6 +162,10 @@ def test_validate_all_actions_operator_writes_the_report(blend, tmp_path):
     assert bpy.ops.naturalness.validate_file(filepath=str(out), originals=str(raw)) == {"FINISHED"}
     broken = {e["name"]: e for e in json.loads(out.read_text())["items"]}["02/02_91"]
     assert broken["against"]["worse"] and {b["bone"] for b in broken["against"]["bones"]} <= set(LEFT_ARM)
+    s.validate_originals = str(raw)  # the panel's Originals folder, when the operator is given none
+    assert bpy.ops.naturalness.validate_file(filepath=str(out)) == {"FINISHED"}
+    assert json.loads(out.read_text())["summary"]["worse"] == 1
+    s.validate_originals = ""
     with pytest.raises(RuntimeError, match="expected a folder of original clips"):
         bpy.ops.naturalness.validate_file(filepath=str(out), originals=str(tmp_path / "nowhere"))
     bpy.ops.wm.read_factory_settings(use_empty=True)
