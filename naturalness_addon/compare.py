@@ -16,6 +16,12 @@ noise and good transitions together, 77.9% of the defects caught (the clip alone
 54.9%); AUC 0.957 against invisible noise alone, where the clip's own score reaches 0.849
 (docs/accuracy-notes.md, session 15). A good transition is flagged more often than noise: the motion after
 it is another clip's, natural but different, which a comparison cannot tell from an edit by size alone.
+
+Given the two motions too (``changes``: which bones the edit turned by more than ``CHANGE_DEGREES``, and on
+which frames), the comparison keeps only the bones the edit changed and, inside each window that fell, only
+the frames it changed on them: the edit's own frames, where the windows are 2 s. On the suites' defects
+(test / validation / second draw) window IoU 0.397 / 0.378 / 0.376 -> 0.537 / 0.523 / 0.524, the share of
+the bones named that were altered 0.84 / 0.81 / 0.85 -> 0.91 / 0.92 / 0.92 (session 16).
 Pure Python and NumPy, no bpy.
 """
 from __future__ import annotations
@@ -32,10 +38,78 @@ from .features import groups as fgroups
 #: A member's score this many standard deviations (of its training scores) lower in the edit than in its
 #: original makes the edit worse than the original (module docstring).
 DROP_THRESHOLD = -1.27
+#: A bone the edit turned by more than this (degrees, its local rotation) on a frame was changed there: twice
+#: the suite's invisible noise (0.25 degrees a channel), far below any edit an animator sees.
+CHANGE_DEGREES = 0.5
+#: The root moved by more than this (metres) was changed (``defects.INVISIBLE_DISPLACEMENT_M``).
+CHANGE_METRES = 0.01
 
 
 class CompareError(NaturalnessError, ValueError):
     """Two results that cannot be compared (scored with different methods)."""
+
+
+@dataclass
+class Changes:
+    """Where an edit differs from its original: per bone, the frames it changed (same frames in both)."""
+
+    frame_numbers: np.ndarray  # (frames,) the edit's
+    bones: dict[str, np.ndarray]  # bone -> (frames,) bool, only bones changed somewhere
+
+    def frames(self, bones) -> np.ndarray:
+        """(frames,) bool: changed on any of ``bones``."""
+        out = np.zeros(len(self.frame_numbers), dtype=bool)
+        for b in bones:
+            if b in self.bones:
+                out |= self.bones[b]
+        return out
+
+
+def changes(skeleton, edited_motion, original_motion, *, degrees: float = CHANGE_DEGREES) -> Changes | None:
+    """Which bones ``edited_motion`` turned by more than ``degrees`` against ``original_motion`` (both of
+    ``skeleton``), frame by frame; None when they do not have the same frames and channels (then nothing is
+    narrowed)."""
+    from .core.kinematics import local_rotation_matrices
+
+    if (edited_motion.n_frames != original_motion.n_frames or edited_motion.dofs != original_motion.dofs
+            or not np.array_equal(edited_motion.frame_numbers, original_motion.frame_numbers)):
+        return None
+    edited, original = local_rotation_matrices(skeleton, edited_motion), local_rotation_matrices(skeleton, original_motion)
+    cos_limit = np.cos(np.radians(degrees))
+    out = {}
+    for bone, m in edited.items():
+        cos = (np.einsum("fij,fij->f", m, original[bone]) - 1.0) / 2.0  # cos of the angle between the rotations
+        changed = cos < cos_limit
+        if bone == "root":
+            moved = [i for i, d in enumerate(edited_motion.dofs.get("root", ())) if d.lower().startswith("t")]
+            if moved:
+                shift = edited_motion.channels["root"][:, moved] - original_motion.channels["root"][:, moved]
+                changed |= np.linalg.norm(shift, axis=1) * skeleton.units.to_metres > CHANGE_METRES
+        if changed.any():
+            out[bone] = changed
+    return Changes(frame_numbers=np.asarray(edited_motion.frame_numbers), bones=out)
+
+
+def _runs(numbers: np.ndarray, mask: np.ndarray) -> list[tuple[int, int]]:
+    idx = np.flatnonzero(mask)
+    if not idx.size:
+        return []
+    cuts = np.flatnonzero(np.diff(idx) > 1)
+    return [(int(numbers[a]), int(numbers[b])) for a, b in zip(np.r_[idx[0], idx[cuts + 1]], np.r_[idx[cuts], idx[-1]])]
+
+
+def _within_changes(windows: list[dict], found: Changes) -> list[dict]:
+    """Each range cut to the frames the edit changed on its bones (on any changed bone if none of its own
+    changed); a range on no changed frame is kept as it is."""
+    out: list[dict] = []
+    numbers = found.frame_numbers
+    for w in windows:
+        own = [b for b in w["bones"] if b in found.bones]
+        inside = (numbers >= w["start"]) & (numbers <= w["end"]) & found.frames(own or list(found.bones))
+        for start, end in _runs(numbers, inside) or [(w["start"], w["end"])]:
+            if not any((o["start"], o["end"]) == (start, end) for o in out):
+                out.append({"start": start, "end": end, "drop": w["drop"], "bones": own or list(w["bones"])})
+    return sorted(out, key=lambda r: r["start"])
 
 
 @dataclass
@@ -50,6 +124,7 @@ class Comparison:
     bones: list[dict]  # {bone, drop}: the joints of the members that fell below the threshold, worst first
     windows: list[dict]  # {start, end, drop, bones}: where windows fell below it (clips with the same windows)
     notes: list[str] = field(default_factory=list)
+    changed: list[str] = field(default_factory=list)  # the bones the edit changed, when its motions were given
 
     def text(self) -> str:
         """One line: 'worse than ORIGINAL (lfemur.dynamics 8.1 lower; bones: lfemur; frames: 901-1100)'."""
@@ -63,7 +138,8 @@ class Comparison:
     def to_json(self) -> dict:
         return {"against": self.against, "drop": float(self.drop), "member": self.member, "worse": bool(self.worse),
                 "threshold": self.threshold, "bones": [dict(b) for b in self.bones],
-                "windows": [dict(w, bones=list(w["bones"])) for w in self.windows], "notes": list(self.notes)}
+                "windows": [dict(w, bones=list(w["bones"])) for w in self.windows], "notes": list(self.notes),
+                "changed": list(self.changed)}
 
 
 def _narrowed(windows: list[dict], edited_ranges: list[dict]) -> list[dict]:
@@ -81,8 +157,9 @@ def _narrowed(windows: list[dict], edited_ranges: list[dict]) -> list[dict]:
     return sorted(out, key=lambda r: r["start"])
 
 
-def compare(edited, original, *, threshold: float = DROP_THRESHOLD) -> Comparison:
-    """``edited`` against ``original`` (two ``scoring.ScoreResult`` of one method)."""
+def compare(edited, original, *, threshold: float = DROP_THRESHOLD, changed: Changes | None = None) -> Comparison:
+    """``edited`` against ``original`` (two ``scoring.ScoreResult`` of one method). ``changed``: where the edit
+    differs from the original (``changes``), to name only the bones and frames it changed."""
     if edited.method != original.method or set(edited.models) != set(original.models):
         raise CompareError(f"expected the edit and its original scored with one method, found {edited.method!r} "
                            f"and {original.method!r}")
@@ -105,5 +182,9 @@ def compare(edited, original, *, threshold: float = DROP_THRESHOLD) -> Compariso
                              for w in ensemble.flagged_ranges(edited.frame_numbers, edited.window_spans,
                                                               per_window.min(axis=0), threshold, window_bones)],
                             edited.windows)
+    if changed is not None and worse:
+        bones = [b for b in bones if b["bone"] in changed.bones] or bones
+        windows = _within_changes(windows, changed)
     return Comparison(against=original.clip, drop=drop, member=member, worse=worse, threshold=threshold,
-                      bones=bones, windows=windows, notes=notes)
+                      bones=bones, windows=windows, notes=notes,
+                      changed=sorted(changed.bones) if changed is not None else [])

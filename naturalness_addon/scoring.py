@@ -281,12 +281,18 @@ def find_asf(clip) -> Path:
                            f"found {len(others)} other .asf files there")
 
 
-def score_file(method: ensemble.Method, clip, asf=None, *, frame_rate: float = CMU_FRAME_RATE,
-               false_alarms: float | None = None) -> ScoreResult:
-    """Parse ``clip`` (``.amc``, ``.amc.gz``, ``.amc.xz``; at ``frame_rate`` Hz) with its skeleton and score it."""
+def read_clip(clip, asf=None, *, frame_rate: float = CMU_FRAME_RATE):
+    """``(skeleton, motion)`` of ``clip`` (``.amc``, ``.amc.gz``, ``.amc.xz``; at ``frame_rate`` Hz), with the
+    skeleton ``asf`` or the one beside it (``find_asf``)."""
     from .core.amc import parse_amc
     from .core.asf import parse_asf
 
     skeleton = parse_asf(Path(asf) if asf else find_asf(clip))
-    motion = parse_amc(Path(clip), skeleton, frame_rate=frame_rate)
+    return skeleton, parse_amc(Path(clip), skeleton, frame_rate=frame_rate)
+
+
+def score_file(method: ensemble.Method, clip, asf=None, *, frame_rate: float = CMU_FRAME_RATE,
+               false_alarms: float | None = None) -> ScoreResult:
+    """Parse ``clip`` (``read_clip``) and score it."""
+    skeleton, motion = read_clip(clip, asf, frame_rate=frame_rate)
     return score_motion(method, skeleton, motion, clip=str(clip), false_alarms=false_alarms)

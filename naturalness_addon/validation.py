@@ -61,12 +61,9 @@ def clip_item(path, asf=None, frame_rate: float = CMU_FRAME_RATE) -> Item:
     path = Path(path)
 
     def load():
-        from .core.amc import parse_amc
-        from .core.asf import parse_asf
-        from .scoring import find_asf
+        from .scoring import read_clip
 
-        skeleton = parse_asf(Path(asf) if asf else find_asf(path))
-        return skeleton, parse_amc(path, skeleton, frame_rate=frame_rate)
+        return read_clip(path, asf, frame_rate=frame_rate)
 
     name = path.name
     for suffix in sorted(CLIP_SUFFIXES, key=len, reverse=True):
@@ -132,23 +129,24 @@ class _OriginalScores:
         self.results: dict = {}
 
     def of(self, item: Item):
-        """(path, result) of ``item``'s original, or (None, None) without one; errors name the original."""
-        from .scoring import score_motion
+        """(path, result, motion) of ``item``'s original, or (None, None, None) without one; errors name the
+        original."""
+        from .scoring import read_clip, score_motion
 
         path = self.originals.find(item.key)
         if path is None:
-            return None, None
+            return None, None, None
         if path not in self.results:
             try:
-                skeleton, motion = clip_item(path, self.asf, self.frame_rate).load()
-                self.results[path] = score_motion(self.method, skeleton, motion, clip=str(path))
+                skeleton, motion = read_clip(path, self.asf, frame_rate=self.frame_rate)
+                self.results[path] = score_motion(self.method, skeleton, motion, clip=str(path)), motion
             except (NaturalnessError, OSError) as exc:
                 self.results[path] = exc
         found = self.results[path]
         if isinstance(found, Exception):
             message = str(found) if str(path) in str(found) else f"{path}: {found}"
             raise ValidationError(f"its original could not be scored: {message}")
-        return path, found
+        return (path, *found)
 
 
 def score_items(method, items: Iterable[Item], *, progress=None, errors=(), inputs=(), originals=None,
@@ -156,7 +154,7 @@ def score_items(method, items: Iterable[Item], *, progress=None, errors=(), inpu
     """Score every item with ``method`` (a loaded ``ensemble.Method``); the report (see the module doc).
     ``originals``: an ``originals.Originals``; each item is then also compared with its original (read with
     ``asf`` and ``frame_rate`` like the items)."""
-    from .compare import compare
+    from .compare import changes, compare
     from .scoring import score_motion
 
     items = list(items)
@@ -175,14 +173,15 @@ def score_items(method, items: Iterable[Item], *, progress=None, errors=(), inpu
                      "flagged_bones": result["flagged_bones"], "windows": result["windows"],
                      "notes": result["notes"], "original": None, "against": None, "error": None}
             if scored_originals is not None:
-                path, original = scored_originals.of(item)
+                path, original, original_motion = scored_originals.of(item)
                 if path is None:
                     entry["notes"].append(f"no original named {item.key} under {originals.folder}: judged alone")
                 elif Path(path).resolve() == Path(item.source).resolve():
                     entry["notes"].append("it is its own original: judged alone")
                 else:
                     entry["original"] = str(path)
-                    entry["against"] = compare(scored, original).to_json()
+                    entry["against"] = compare(scored, original,
+                                               changed=changes(skeleton, motion, original_motion)).to_json()
             entries.append(entry)
         except (NaturalnessError, OSError) as exc:
             entries.append(_error_entry(item.name, item.source, item.kind, exc))

@@ -3,6 +3,7 @@ import json
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 
 from naturalness_addon import compare, scoring
@@ -78,8 +79,40 @@ def test_score_against_an_original_judges_each_edit_by_what_it_changed(walk, cmu
     assert proc.returncode == 1, proc.stderr
     popped, same = (json.loads(line) for line in proc.stdout.splitlines())
     assert popped["natural"] and popped["against"]["worse"] and popped["against"]["bones"][0]["bone"] == "lfemur"
+    assert popped["against"]["changed"] == ["lfemur"]  # read from both clips
     assert not same["against"]["worse"] and same["against"]["drop"] == 0.0
     text = run("--against", tmp_path / "02_05.amc", tmp_path / "02_91.amc")
     assert "worse than" in text.stdout and "bones: lfemur" in text.stdout
     missing = run("--against", tmp_path / "nowhere.amc", tmp_path / "02_91.amc")
     assert missing.returncode == 2 and "error: the original:" in missing.stderr
+
+
+def test_changes_are_the_bones_and_frames_an_edit_turned(walk):
+    skeleton, motion, _ = walk
+    popped = compare.changes(skeleton, _popped(motion), motion)
+    assert set(popped.bones) == {"lfemur"} and np.flatnonzero(popped.bones["lfemur"]).tolist() == [900, 901, 902, 903]
+    assert popped.frame_numbers[popped.frames(["lfemur", "rtibia"])].tolist() == [901, 902, 903, 904]
+    faint = motion.copy()
+    for bone in ("lhumerus", "rfemur"):
+        faint.channels[bone][:, faint.rotation_columns(bone)] += 0.15  # three axes together below CHANGE_DEGREES
+    assert compare.changes(skeleton, faint, motion).bones == {}
+    moved = motion.copy()
+    moved.channels["root"][100:110, 0] += 0.02 / skeleton.units.to_metres  # 2 cm along x
+    assert set(compare.changes(skeleton, moved, motion).bones) == {"root"}
+    assert compare.changes(skeleton, motion.take(slice(0, 1500)), motion) is None  # other frames: nothing to narrow
+
+
+def test_with_its_changes_the_comparison_names_only_what_the_edit_changed(hybrid, walk):
+    skeleton, motion, original = walk
+    edited = corrupt_limb(motion, frames=(300, 500), degrees=2.0)
+    result = scoring.score_motion(hybrid, skeleton, edited)
+    plain = compare.compare(result, original)
+    found = compare.changes(skeleton, edited, motion)
+    narrowed = compare.compare(result, original, changed=found)
+    assert narrowed.worse and narrowed.drop == plain.drop and narrowed.changed == sorted(found.bones)
+    assert {b["bone"] for b in narrowed.bones} <= set(found.bones) & {b["bone"] for b in plain.bones}
+    # the windows (2 s each) are cut to the edited frames, 300-500 of the clip's numbering
+    assert any(w["start"] < 300 or w["end"] > 500 for w in plain.windows)
+    assert narrowed.windows and all(300 <= w["start"] <= w["end"] <= 500 for w in narrowed.windows)
+    assert all(set(w["bones"]) <= set(found.bones) for w in narrowed.windows)
+    assert json.loads(json.dumps(narrowed.to_json()))["changed"] == narrowed.changed

@@ -160,6 +160,9 @@ def test_edits_are_judged_against_the_original_of_their_name(takes):
     assert alone["items"][0]["natural"] is True and faint["against"]["worse"] is True
     assert faint["against"]["drop"] < faint["against"]["threshold"]
     assert {b["bone"] for b in faint["against"]["bones"]} <= set(LEFT_ARM)
+    # named where the edit changed the arm: its bones, and frames inside the edited 900-1140
+    assert faint["against"]["changed"] == sorted(LEFT_ARM)
+    assert faint["against"]["windows"] and all(900 <= w["start"] <= w["end"] <= 1140 for w in faint["against"]["windows"])
     assert broken["against"]["worse"] and broken["natural"] is False
     assert unpaired["original"] is None and unpaired["against"] is None
     assert any("no original named 02_77" in n for n in unpaired["notes"])

@@ -25,7 +25,8 @@ def compare_action(context, obj, action, original, *, method_name: str = "hybrid
                           false_alarms=false_alarms)
     method = scoring.load_method(method_name, models_folder or None)
     before = scoring.score_motion(method, source.skeleton, source.motion, clip=original.name, false_alarms=false_alarms)
-    comparison = compare.compare(edited, before)
+    after = action_source(obj, action)  # the frames and bones the edit changed
+    comparison = compare.compare(edited, before, changed=compare.changes(after.skeleton, after.motion, source.motion))
     stored = action.naturalness
     stored.against, stored.against_worse, stored.against_text = original.name, comparison.worse, comparison.text()
     shown = colours.flagged_bone_colours([{"bone": b["bone"], "score": b["drop"]} for b in comparison.bones],

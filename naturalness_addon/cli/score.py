@@ -38,9 +38,9 @@ def run(args) -> int:
     import json
     import sys
 
-    from ..compare import compare
+    from ..compare import changes, compare
     from ..core.errors import NaturalnessError
-    from ..scoring import score_file
+    from ..scoring import read_clip, score_motion
 
     method = method_or_error(args)
     if method is None:
@@ -48,19 +48,22 @@ def run(args) -> int:
     original = None
     if args.against:
         try:
-            original = score_file(method, args.against, args.asf, frame_rate=args.frame_rate)
+            original_skeleton, original_motion = read_clip(args.against, args.asf, frame_rate=args.frame_rate)
+            original = score_motion(method, original_skeleton, original_motion, clip=str(args.against))
         except (NaturalnessError, OSError) as exc:
             print(f"error: the original: {clip_error(args.against, exc)}", file=sys.stderr)
             return 2
     status = 0
     for clip in args.clips:
         try:
-            result = score_file(method, clip, args.asf, frame_rate=args.frame_rate)
+            skeleton, motion = read_clip(clip, args.asf, frame_rate=args.frame_rate)
+            result = score_motion(method, skeleton, motion, clip=str(clip))
         except (NaturalnessError, OSError) as exc:
             print(f"error: {clip_error(clip, exc)}", file=sys.stderr)
             status = 2
             continue
-        comparison = None if original is None else compare(result, original)
+        comparison = (None if original is None
+                      else compare(result, original, changed=changes(skeleton, motion, original_motion)))
         if args.json:
             out = result.to_json()
             if comparison is not None:

@@ -51,7 +51,7 @@ def test_an_edit_is_shown_worse_than_its_original_at_the_edited_bone_and_frames(
     assert stored.against == original.name and stored.against_worse and "lfemur" in stored.against_text
     assert set(bone_colours.coloured_bones(obj)) == {"lfemur"}
     spans = markers.flagged_frames(context.scene)
-    assert spans and all(a <= 904 and b >= 901 for a, b in spans)
+    assert spans and all(901 <= a <= b <= 904 for a, b in spans)  # the frames the edit changed
     s.original_action = edited
     assert not bpy.ops.naturalness.compare.poll()  # the same action is no original
     obj.animation_data.action = original  # the original against a copy of itself: no worse
