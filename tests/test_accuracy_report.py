@@ -235,6 +235,37 @@ def test_bench_accuracy_command_end_to_end(tmp_path, cmu_dir):
     assert (out / "report.md").read_text().startswith("# Accuracy benchmark")
     assert data["summary"]["ens-hmm"]["n_scored"] + data["summary"]["ens-hmm"]["n_errors"] == len(
         json.loads((out / "suite" / "manifest.json").read_text())["clips"])
+    # real results: every altered clip is also judged against its source clip (``compare``)
+    against = data["summary"]["ens-hmm"]["against_source"]
+    assert against["n_defects"] > 0 and 0.0 <= against["defects_caught"] <= 1.0 and against["threshold"] == -1.27
+    assert "against_source" not in data["summary"]["ens-hmm@windows"]
+    assert "## Judged against the source clip" in (out / "report.md").read_text()
+
+
+def test_against_source_by_hand():
+    """Positives are the natural kinds beside a source, negatives the defects; frames and bones from ``against``."""
+    truth = lambda bones, frames: {"bones": bones, "frames": frames, "localised_bones": bool(bones),  # noqa: E731
+                                   "localised_frames": bool(frames)}
+    entries = {"n1": {"kind": "small_noise", "natural": True, "frames": 100, "truth": truth([], [])},
+               "n2": {"kind": "good_transition", "natural": True, "frames": 100, "truth": truth([], [])},
+               "d1": {"kind": "pops", "natural": False, "frames": 100, "truth": truth(["lfemur"], [(11, 20)])},
+               "d2": {"kind": "pops", "natural": False, "frames": 100, "truth": truth(["rfemur"], [(51, 60)])},
+               "x": {"kind": "pops", "natural": False, "frames": 100, "truth": truth(["rfemur"], [(51, 60)])}}
+    against = lambda drop, bones=(), windows=(): {"drop": drop, "worse": drop < -1.27, "threshold": -1.27,  # noqa: E731
+                                                   "bones": list(bones), "windows": list(windows)}
+    records = [{"id": "n1", "against": against(-0.1)},
+               {"id": "n2", "against": against(-2.0, ["lfemur"], [{"start": 1, "end": 25}])},
+               {"id": "d1", "against": against(-5.0, ["lfemur", "ltibia"], [{"start": 11, "end": 15}])},
+               {"id": "d2", "against": against(-1.0)},
+               {"id": "x"}]  # no source in the suite: not compared
+    a = benchmark._against_source(records, entries)
+    assert a["n_defects"] == 2 and a["n_noise"] == 1 and a["n_positives"] == 2
+    assert a["auc_against_noise"] == roc_auc_score([1, 0, 0], [-0.1, -5.0, -1.0]) == 1.0
+    assert a["auc_against_positives"] == roc_auc_score([1, 1, 0, 0], [-0.1, -2.0, -5.0, -1.0])
+    assert a["defects_caught"] == 0.5 and a["positives_flagged_by_kind"] == {"good_transition": 1.0, "small_noise": 0.0}
+    assert a["window_iou"] == pytest.approx((5 / 10 + 0.0) / 2) and a["bone_hit_rate"] == 0.5
+    assert a["bone_precision"] == 0.5 and a["positive_frames_flagged"] == 25 / 200
+    assert benchmark._against_source([records[0]], entries) is None  # no defect compared
 
 
 def test_bench_refuses_the_repository_and_missing_models(tmp_path, capsys):

@@ -12,7 +12,9 @@ EER threshold (as Table 3.1 does) and at the shipped threshold; the AUC of each 
 all positives; and localisation — over the negatives whose defect is local in bones, the share where an
 altered bone is among the flagged bones (and the mean share of altered bones flagged), and over those
 local in time, the IoU of the flagged windows with the altered frames. Localisation uses what the method
-reports to a user (bones and windows flagged at its shipped thresholds).
+reports to a user (bones and windows flagged at its shipped thresholds). Each altered clip is also judged
+against its own natural source clip as ``score --against`` judges an edit (``compare``, with the frames the
+edit changed): the AUC of the comparison's statistic, the share caught at its threshold, and where it says.
 """
 from __future__ import annotations
 
@@ -97,9 +99,18 @@ def score_suite(manifest: dict, scorers: dict[str, Callable], progress=None,
 
     results: dict[str, list[dict]] = {name: [] for name in scorers}
     total = len(manifest["clips"])
+    sources: dict[tuple, tuple] = {}  # a natural clip's source key -> (its motion, {method: its result})
     for done, (entry, skeleton, motion) in enumerate(iter_clips(manifest), start=1):
         if frame_rate:
             motion = to_rate(motion, frame_rate)
+        source = sources.get(_source_key(entry)) if entry["kind"] != "natural" else None
+        changed = None
+        if entry["kind"] == "natural":
+            sources[_source_key(entry)] = (motion, {})
+        elif source is not None:  # the suite writes every natural clip before the clips altered from it
+            from ..compare import changes
+
+            changed = changes(skeleton, motion, source[0])
         for name, scorer in scorers.items():
             started = time.perf_counter()
             try:
@@ -118,6 +129,11 @@ def score_suite(manifest: dict, scorers: dict[str, Callable], progress=None,
                              "bones": list(w["bones"]), "member": w.get("member")} for w in r.windows],
                 "score_without_jumps": _float_or_none(getattr(r, "score_without_jumps", None)),
                 "seconds": time.perf_counter() - started})
+            if hasattr(r, "window_scores"):  # a ScoreResult: comparable with its source's (``compare``)
+                if entry["kind"] == "natural":
+                    sources[_source_key(entry)][1][name] = r
+                elif source is not None and name in source[1]:
+                    results[name][-1]["against"] = _against(r, source[1][name], changed)
         if progress:
             progress(done, total, "scoring the suite")
     return results
@@ -125,6 +141,16 @@ def score_suite(manifest: dict, scorers: dict[str, Callable], progress=None,
 
 def _float_or_none(x):
     return None if x is None else float(x)
+
+
+def _against(result, source_result, changed) -> dict:
+    """What a record keeps of ``compare.compare(result, source_result, changed=changed)``."""
+    from ..compare import compare
+
+    c = compare(result, source_result, changed=changed)
+    return {"drop": float(c.drop), "worse": bool(c.worse), "threshold": float(c.threshold),
+            "bones": [b["bone"] for b in c.bones], "windows": [{"start": int(w["start"]), "end": int(w["end"])}
+                                                               for w in c.windows]}
 
 
 #: Suffix of the windowed variant of a method: the clip's score is its worst 2 s window (thesis §3.4).
@@ -244,6 +270,8 @@ def summarise(manifest: dict, results: dict[str, list[dict]], *, infos: dict | N
                      caught=float(np.mean(scores[labels == 0] < p["threshold"])))
                 for p in summary["info"].get("operating_points", [])]
         summary["paired"] = _paired(ok, entries)
+        if "@" not in name:
+            summary["against_source"] = _against_source(ok, entries)
         summary["limiting_members_natural"] = _limiting_members(ok, entries)
         summary["localisation"] = _localisation(ok, entries)
         summary["members"] = _member_rocs(ok, labels)
@@ -287,6 +315,47 @@ def _paired(records: list[dict], entries: dict) -> dict:
     return {"n": len(negatives), "share_below_source": mean(negatives), "share_same_as_source": mean(same),
             "altered_members_lower": mean(member_lower), "altered_members_cases": len(member_lower),
             "by_kind": {k: float(np.mean(v)) for k, v in lower.items()}}
+
+
+def _against_source(records: list[dict], entries: dict) -> dict | None:
+    """The suite's clips judged against their own natural source clips (``compare``; the records' ``against``):
+    positives are the natural kinds (invisible noise, good transitions), negatives the defects."""
+    pairs = [(r, entries[r["id"]]) for r in records if r.get("against")]
+    defects = [(r, e) for r, e in pairs if not e["natural"]]
+    if not defects:
+        return None
+    drop = lambda items: np.array([r["against"]["drop"] for r, _ in items], dtype=np.float64)  # noqa: E731
+    mean = lambda v: float(np.mean(v)) if len(v) else None  # noqa: E731
+    noise = [(r, e) for r, e in pairs if e["kind"] == "small_noise"]
+    positives = [(r, e) for r, e in pairs if e["natural"]]
+    ious, hits, precisions, positive_frames, flagged_frames = [], [], [], 0, 0
+    for r, e in defects:
+        truth = e["truth"]
+        if truth["localised_frames"] and truth["frames"]:
+            ious.append(mx.frames_iou(r["against"]["windows"], truth["frames"]))
+        observed = set(truth["bones"]) & OBSERVED_BONES
+        if truth["localised_bones"] and observed:
+            named = set(r["against"]["bones"])
+            hits.append(bool(named & observed))
+            if named:
+                precisions.append(len(named & observed) / len(named))
+    for r, e in positives:
+        positive_frames += e["frames"]
+        flagged_frames += len(mx.frame_set(r["against"]["windows"]))
+    kinds = sorted({e["kind"] for _, e in defects})
+    return {
+        "threshold": float(defects[0][0]["against"]["threshold"]), "n_defects": len(defects),
+        "n_noise": len(noise), "n_positives": len(positives),
+        "auc_against_noise": _auc(drop(noise), drop(defects)),
+        "auc_against_positives": _auc(drop(positives), drop(defects)),
+        "defects_caught": mean([r["against"]["worse"] for r, _ in defects]),
+        "positives_flagged_by_kind": {k: mean([r["against"]["worse"] for r, e in positives if e["kind"] == k])
+                                      for k in sorted({e["kind"] for _, e in positives})},
+        "auc_against_noise_by_kind": {k: _auc(drop(noise), drop([(r, e) for r, e in defects if e["kind"] == k]))
+                                      for k in kinds},
+        "window_iou": mean(ious), "bone_hit_rate": mean(hits), "bone_precision": mean(precisions),
+        "positive_frames_flagged": flagged_frames / positive_frames if positive_frames else None,
+    }
 
 
 def _limiting_members(records: list[dict], entries: dict) -> dict[str, float]:
