@@ -12,7 +12,8 @@ corruptions of them (``corrupt``: noise on a limb, a frozen limb, a time warp), 
 threshold is reproducible and can be recomputed (``set_thresholds``) once a better defect suite exists.
 
 Score rule: the ensemble methods use the "selfref" rule (``ensemble`` module docstring; measured in
-docs/accuracy-notes.md), the single-model methods the thesis's. Its per-member statistics come from the
+docs/accuracy-notes.md) but ens-hmm (``THESIS_RULE_ENSEMBLES``), the single-model methods the thesis's, the
+methods with dynamics members "val-z" (``default_combination``). Its per-member statistics come from the
 natural validation excerpts (``set_combination``, before the thresholds, which are then on its scale).
 """
 from __future__ import annotations
@@ -358,12 +359,20 @@ def compose(name: str, parts: list[ensemble.Method]) -> ensemble.Method:
     return method
 
 
+#: Ensembles that keep the thesis rule: under selfref, ens-hmm calls the natural held-out trial 02_05
+#: unnatural (its last second, on the lfoot member; docs/accuracy-notes.md), so it ships, and trains, on eq. 3.2.
+THESIS_RULE_ENSEMBLES = ("ens-hmm",)
+
+
 def default_combination(name: str) -> str:
-    """The score rule a method ships with: "val-z" for methods with dynamics members, "selfref" for the
-    other ensembles, "thesis" for single models (docs/accuracy-notes.md)."""
+    """The score rule a method ships with, and is trained with: "val-z" for methods with dynamics members,
+    "selfref" for the other ensembles but ``THESIS_RULE_ENSEMBLES``, "thesis" for single models
+    (docs/accuracy-notes.md)."""
     kind = ensemble.METHODS[name][0]
     if kind in ("window_checks", "composite"):
         return "val-z"
+    if name in THESIS_RULE_ENSEMBLES:
+        return "thesis"
     return "selfref" if len(ensemble.METHODS[name][1]) > 1 else "thesis"
 
 
@@ -659,10 +668,9 @@ def model_card(models_dir) -> str:
         "with fewer than two windows uses the clip term alone). docs/accuracy-notes.md (\"Integrated\") measures it: ensemble",
         "AUC on the accuracy suite 0.567 -> 0.647 (ens-slds), 0.523 -> 0.577 (ens-hmm). Thresholds are on the",
         "scale of each method's rule. A file without a score rule in its header uses the thesis rule.",
-        "The shipped ens-hmm (the demo's method) keeps the thesis rule for now: under selfref it calls",
-        "the natural held-out trial 02_05 unnatural (its last second, on the lfoot member), which the Blender",
-        "workflow test relies on; training it again would switch it to selfref (`train --thresholds-only` keeps",
-        "a file's own rule).",
+        "ens-hmm (the demo's method) keeps the thesis rule, shipped and when trained again: under selfref it",
+        "calls the natural held-out trial 02_05 unnatural (its last second, on the lfoot member), which the",
+        "Blender workflow test relies on (`train --thresholds-only` keeps a file's own rule).",
         f"Windows: {methods[0].window_length} frames at 30 Hz ({methods[0].window_length / 30:g} s), every "
         f"{methods[0].window_step}, normalised with training windows of the same length.",
         "Thresholds: equal error rate on the validation subjects, natural 8 s excerpts against the same excerpts",

@@ -134,8 +134,9 @@ def test_thresholds_are_recomputed_on_the_selfref_scale():
 
 
 def test_default_rule_is_selfref_for_ensembles_only():
-    assert training.default_combination("ens-hmm") == "selfref"
+    assert training.default_combination("ens-hmm") == "thesis"  # as it ships (THESIS_RULE_ENSEMBLES)
     assert training.default_combination("ens-slds") == "selfref"
+    assert training.default_combination("ens-mog") == "selfref"
     assert training.default_combination("hmm") == "thesis"
     assert training.default_combination("naive_bayes") == "thesis"
 
