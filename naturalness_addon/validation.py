@@ -22,12 +22,13 @@ from __future__ import annotations
 
 import json
 import sys
+from collections import OrderedDict
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable, Iterable
 
 from .core.amc import CMU_FRAME_RATE
-from .core.errors import NaturalnessError
+from .core.errors import NaturalnessError, naming
 from .core.fileio import atomic_write_text
 
 SCHEMA = "naturalness.validation"
@@ -122,11 +123,14 @@ def _error_entry(name, source, kind, exc) -> dict:
 
 
 class _OriginalScores:
-    """The originals' results, each original scored once however many edits were made from it."""
+    """The originals' results, each scored once for the edits made from it that come together (the last
+    ``KEPT`` are kept: a batch of long takes must not hold every original's motion)."""
+
+    KEPT = 8
 
     def __init__(self, method, originals, asf, frame_rate):
         self.method, self.originals, self.asf, self.frame_rate = method, originals, asf, frame_rate
-        self.results: dict = {}
+        self.results: OrderedDict = OrderedDict()
 
     def of(self, item: Item):
         """(path, result, motion) of ``item``'s original, or (None, None, None) without one; errors name the
@@ -142,10 +146,12 @@ class _OriginalScores:
                 self.results[path] = score_motion(self.method, skeleton, motion, clip=str(path)), motion
             except (NaturalnessError, OSError) as exc:
                 self.results[path] = exc
+        self.results.move_to_end(path)
         found = self.results[path]
+        while len(self.results) > self.KEPT:  # the least recently used go first
+            self.results.popitem(last=False)
         if isinstance(found, Exception):
-            message = str(found) if str(path) in str(found) else f"{path}: {found}"
-            raise ValidationError(f"its original could not be scored: {message}")
+            raise ValidationError(f"its original could not be scored: {naming(path, found)}")
         return (path, *found)
 
 

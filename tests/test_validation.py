@@ -241,3 +241,21 @@ def test_cli_originals_exit_status_and_errors(takes, models, tmp_path):
     missing = _cli("--models", models, "--originals", tmp_path / "nowhere", faint, cwd=tmp_path)
     assert missing.returncode == 2 and "expected a folder of original clips for --originals" in missing.stderr
     assert (digest(raw), digest(edited)) == before
+
+
+def test_an_original_is_read_once_for_the_edits_made_from_it_and_only_the_last_few_are_kept(takes, monkeypatch):
+    from naturalness_addon import scoring
+
+    raw, edited = takes
+    reads = []
+    real = scoring.read_clip
+    monkeypatch.setattr(scoring, "read_clip", lambda path, *a, **k: reads.append(str(path)) or real(path, *a, **k))
+    items = validation.input_items([edited / f"{NATURAL}.amc", edited / "walks" / f"{NATURAL}.amc"])[0]
+    report = validation.score_items(tiny_method(), items, originals=validation_originals(raw))
+    assert [r for r in reads if r.startswith(str(raw))] == [str(raw / f"{NATURAL}.amc.xz")]  # two edits, one read
+    assert report["summary"]["compared"] == 2
+    monkeypatch.setattr(validation._OriginalScores, "KEPT", 0)  # nothing kept: read again, results the same
+    reads.clear()
+    again = validation.score_items(tiny_method(), items, originals=validation_originals(raw))
+    assert len([r for r in reads if r.startswith(str(raw))]) == 2
+    assert [e["against"]["drop"] for e in again["items"]] == [e["against"]["drop"] for e in report["items"]]

@@ -52,8 +52,10 @@ def add_method_arguments(parser) -> None:
 
 
 def clip_error(clip, exc) -> str:
-    """An error about one clip for stderr: the clip named once (most of the project's errors name it already)."""
-    return str(exc) if str(clip) in str(exc) else f"{clip}: {exc}"
+    """An error about one clip for stderr: the clip named once (``core.errors.naming``)."""
+    from ..core.errors import naming
+
+    return naming(clip, exc)
 
 
 def method_or_error(args):

@@ -10,6 +10,11 @@ class NaturalnessError(Exception):
     """Base class of every error this add-on raises on purpose."""
 
 
+def naming(path, exc) -> str:
+    """An error's message with ``path`` named once (most of the project's errors name their file already)."""
+    return str(exc) if str(path) in str(exc) else f"{path}: {exc}"
+
+
 class ParseError(NaturalnessError, ValueError):
     """A file could not be read as the format it claims to be.
 
