@@ -1,7 +1,8 @@
 """Compare With Original: the active action judged by what it changed against the action it was edited from
-(``naturalness_addon.compare``). The active action is scored as Score Active Action scores it (its result,
-list and curve), then its original on the same armature; the bones and timeline markers then show what the
-edit made less natural, and the result says how much ("worse than walk_take1: lfemur.dynamics 4.8 lower")."""
+(``naturalness_addon.compare``). The active action is scored as Score Active Action scores it (its verdict,
+score and curve), then its original on the same armature; the bones (coloured and listed), the frame ranges
+and the timeline markers then show what the edit made less natural, and the result says how much ("worse
+than walk_take1: lfemur.dynamics 4.8 lower")."""
 from __future__ import annotations
 
 import bpy
@@ -13,24 +14,25 @@ def compare_action(context, obj, action, original, *, method_name: str = "hybrid
     store the comparison on ``action`` and show it. Returns the ``compare.Comparison``."""
     from .. import colours, compare, scoring
     from ..core.errors import NaturalnessError
-    from . import bone_colours, markers
+    from . import bone_colours, markers, results
     from .action_source import action_source
-    from .scoring_ops import score_action
+    from .scoring_ops import load_panel_method, show_result
 
     if original is None or original == action:
         raise NaturalnessError(f"expected an original action other than {action.name!r} to compare with, found "
                                f"{'none' if original is None else 'the same action'}")
-    source = action_source(obj, original)  # refused here, before anything is shown, if it cannot be read
-    edited = score_action(context, obj, action, method_name=method_name, models_folder=models_folder,
-                          false_alarms=false_alarms)
-    method = scoring.load_method(method_name, models_folder or None)
-    before = scoring.score_motion(method, source.skeleton, source.motion, clip=original.name, false_alarms=false_alarms)
-    after = action_source(obj, action)  # the frames and bones the edit changed
-    comparison = compare.compare(edited, before, changed=compare.changes(after.skeleton, after.motion, source.motion))
-    stored = action.naturalness
-    stored.against, stored.against_worse, stored.against_text = original.name, comparison.worse, comparison.text()
+    before_source = action_source(obj, original)  # refused here, before anything is shown, if it cannot be read
+    source = action_source(obj, action)
+    method = load_panel_method(method_name, models_folder)
+    edited = scoring.score_motion(method, source.skeleton, source.motion, clip=action.name, false_alarms=false_alarms)
+    before = scoring.score_motion(method, before_source.skeleton, before_source.motion, clip=original.name,
+                                  false_alarms=false_alarms)
+    comparison = compare.compare(edited, before,
+                                 changed=compare.changes(source.skeleton, source.motion, before_source.motion))
+    show_result(context, obj, action, edited, source, models_folder=models_folder)  # the verdict and curve alone
     shown = colours.flagged_bone_colours([{"bone": b["bone"], "score": b["drop"]} for b in comparison.bones],
                                          comparison.threshold)
+    results.store_comparison(action, comparison, source, colours=shown)  # the bones and frames: the comparison's
     blender_colours = {source.blender_bone(b) or b: c for b, c in shown.items()}
     bone_colours.colour_bones(obj, blender_colours)
     bone_colours.colour_puppets(obj, blender_colours)

@@ -83,10 +83,10 @@ class NATURALNESS_PT_scoring(NaturalnessSubPanel, bpy.types.Panel):
 
         region = getattr(context, "region", None)
         chars = max(24, int(region.width / (7 * context.preferences.view.ui_scale))) if region else NOTE_CHARS
-        if stored.against:  # Compare With Original: the bones and markers show the comparison
+        if stored.against:  # Compare With Original: the bones, ranges and markers show the comparison
             compared = box.column()
             compared.alert = stored.against_worse
-            for i, line in enumerate(textwrap.wrap(stored.against_text + " (bones and markers: the comparison)", chars)):
+            for i, line in enumerate(textwrap.wrap(stored.against_text + " (bones, frames and markers: the comparison)", chars)):
                 compared.label(text=line, icon=("ERROR" if stored.against_worse else "CHECKMARK") if i == 0 else "BLANK1")
         for note in results.notes(stored):  # wrapped: a label is cut at the panel's edge
             for i, line in enumerate(textwrap.wrap(note, chars)):
@@ -123,7 +123,9 @@ class NATURALNESS_PT_frames(NaturalnessSubPanel, bpy.types.Panel):
         if not len(stored.ranges):
             layout.label(text="No frame range below the threshold")
             return
-        if stored.natural:  # below the window threshold, but not enough to fail the clip
+        if stored.against:  # the comparison's ranges (Compare With Original)
+            layout.label(text=f"Where it is worse than {stored.against}", icon="ARROW_LEFTRIGHT")
+        elif stored.natural:  # below the window threshold, but not enough to fail the clip
             layout.label(text="Worth a look: the clip as a whole passes", icon="INFO")
         layout.template_list("NATURALNESS_UL_ranges", "", stored, "ranges", stored, "range_index", rows=3)
         if 0 <= stored.range_index < len(stored.ranges):  # chosen by a click or Next Flagged Range

@@ -128,6 +128,28 @@ def store(action, result, source, *, obj, models_dir: str, colours: dict, curve_
     stored.bone_index = stored.range_index = -1  # none chosen: scoring leaves the playhead where it is
 
 
+def store_comparison(action, comparison, source, *, colours: dict) -> None:
+    """Write a ``compare.Comparison`` onto ``action``, already stored (``store``): its bones and frame ranges
+    replace the action's own, so the lists show what the markers and colours show."""
+    stored = action.naturalness
+    stored.against, stored.against_worse, stored.against_text = comparison.against, comparison.worse, comparison.text()
+    stored.bones.clear()
+    stored.ranges.clear()
+    for b in comparison.bones:
+        item = stored.bones.add()
+        item.asf_bone = b["bone"]
+        item.name = source.blender_bone(b["bone"]) or b["bone"]
+        item.score = float(_finite(b["drop"]))
+        item.colour = colours.get(b["bone"], (1.0, 0.0, 0.0, 1.0))
+    for window in comparison.windows:
+        item = stored.ranges.add()
+        item.start, item.end = int(window["start"]), int(window["end"])
+        item.score = float(_finite(window["drop"]))
+        item.bones = ", ".join(source.blender_bone(b) or b for b in window["bones"])
+        item.why = f"worse than {comparison.against}"
+    stored.bone_index = stored.range_index = -1
+
+
 def clear(action) -> None:
     stored = action.naturalness
     stored.bones.clear()

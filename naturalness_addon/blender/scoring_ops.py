@@ -156,6 +156,18 @@ class _Progress:
             self.wm.progress_end()
 
 
+def load_panel_method(method_name: str, models_folder):
+    """The method the panel names: from ``models_folder`` ("": My Models with none chosen, refused; None: the
+    shipped models)."""
+    from .. import scoring
+
+    if models_folder == "":
+        from ..core.errors import NaturalnessError
+
+        raise NaturalnessError("expected a model folder for 'My Models', found none set (choose one, or train)")
+    return scoring.load_method(method_name, models_folder or None)
+
+
 def score_action(context, obj, action=None, *, method_name: str = "hybrid", models_folder=None, progress=None,
                  false_alarms: float | None = None):
     """Score ``action`` (default: the active one) of armature ``obj`` and show the result: stored on the
@@ -168,11 +180,7 @@ def score_action(context, obj, action=None, *, method_name: str = "hybrid", mode
     source = action_source(obj, action)
     action = action or obj.animation_data.action
     progress(1)
-    if models_folder == "":
-        from ..core.errors import NaturalnessError
-
-        raise NaturalnessError("expected a model folder for 'My Models', found none set (choose one, or train)")
-    method = scoring.load_method(method_name, models_folder or None)
+    method = load_panel_method(method_name, models_folder)
     progress(2)
     result = scoring.score_motion(method, source.skeleton, source.motion, clip=action.name, false_alarms=false_alarms)
     progress(3)

@@ -52,6 +52,17 @@ def test_an_edit_is_shown_worse_than_its_original_at_the_edited_bone_and_frames(
     assert set(bone_colours.coloured_bones(obj)) == {"lfemur"}
     spans = markers.flagged_frames(context.scene)
     assert spans and all(901 <= a <= b <= 904 for a, b in spans)  # the frames the edit changed
+    # the lists show what the colours and markers show: the comparison's bones and ranges
+    assert [b.name for b in stored.bones] == ["lfemur"] and stored.bones[0].score < -1.27
+    assert [(r.start, r.end) for r in stored.ranges] == spans
+    assert all(r.why == f"worse than {original.name}" and "lfemur" in r.bones for r in stored.ranges)
+    from naturalness_addon.blender import panel_scoring
+    from tests.blender.test_scoring_workflow import _draw
+
+    labels = [c[2].get("text", "") for cls in (panel_scoring.NATURALNESS_PT_scoring, panel_scoring.NATURALNESS_PT_frames)
+              for c in _draw(cls, context) if c[0] == "label"]
+    assert f"Where it is worse than {original.name}" in labels and "Worth a look: the clip as a whole passes" not in labels
+    assert any("bones, frames and markers: the comparison" in t or t.startswith("worse than") for t in labels)
     s.original_action = edited
     assert not bpy.ops.naturalness.compare.poll()  # the same action is no original
     obj.animation_data.action = original  # the original against a copy of itself: no worse
