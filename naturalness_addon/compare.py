@@ -32,6 +32,7 @@ import numpy as np
 
 from . import ensemble
 from .core.errors import NaturalnessError
+from .core.runs import true_runs
 from .evidence import JUMP
 from .features import groups as fgroups
 
@@ -90,14 +91,6 @@ def changes(skeleton, edited_motion, original_motion, *, degrees: float = CHANGE
     return Changes(frame_numbers=np.asarray(edited_motion.frame_numbers), bones=out)
 
 
-def _runs(numbers: np.ndarray, mask: np.ndarray) -> list[tuple[int, int]]:
-    idx = np.flatnonzero(mask)
-    if not idx.size:
-        return []
-    cuts = np.flatnonzero(np.diff(idx) > 1)
-    return [(int(numbers[a]), int(numbers[b])) for a, b in zip(np.r_[idx[0], idx[cuts + 1]], np.r_[idx[cuts], idx[-1]])]
-
-
 def _within_changes(windows: list[dict], found: Changes) -> list[dict]:
     """Each range cut to the frames the edit changed on its bones (on any changed bone if none of its own
     changed); a range on no changed frame is kept as it is."""
@@ -106,7 +99,8 @@ def _within_changes(windows: list[dict], found: Changes) -> list[dict]:
     for w in windows:
         own = [b for b in w["bones"] if b in found.bones]
         inside = (numbers >= w["start"]) & (numbers <= w["end"]) & found.frames(own or list(found.bones))
-        for start, end in _runs(numbers, inside) or [(w["start"], w["end"])]:
+        runs = [(int(numbers[a]), int(numbers[b - 1])) for a, b in true_runs(inside)]
+        for start, end in runs or [(w["start"], w["end"])]:
             if not any((o["start"], o["end"]) == (start, end) for o in out):
                 out.append({"start": start, "end": end, "drop": w["drop"], "bones": own or list(w["bones"])})
     return sorted(out, key=lambda r: r["start"])
