@@ -2,7 +2,7 @@
 
 The draw handler is added only where a window can exist: ``bpy.app.background`` (``blender -b``, the bpy
 module in tests) never touches ``gpu``. Geometry comes from ``limit_widgets`` (cached per joint), placed
-in each joint's dof frame at the current pose (``scoring_ops.widget_frame``).
+in each joint's dof frame at the current pose (``limit_ops.widget_frame``).
 """
 from __future__ import annotations
 
@@ -28,7 +28,8 @@ def batches(context):
     """(triangles, lines): each (positions (N, 3) world space, colours (N, 4)) for the selected joints."""
     from .action_source import is_imported
     from .live_readout import cached_limits, rest_of, selected_joints
-    from .scoring_ops import limits_path, local_direction, widget_frame
+    from .limit_ops import local_direction, widget_frame
+    from .scoring_ops import limits_path
 
     s = context.scene.naturalness_scoring
     obj = context.active_object

@@ -13,7 +13,8 @@ import bpy
 
 #: Blender-layer modules with something to register, in order (panels after the operators they call).
 MODULES = ("operators_io", "panel",
-           "results", "scoring_ops", "smooth_jumps", "compare_ops", "panel_scoring", "limit_overlay",
+           "results", "scoring_ops", "training_ops", "limit_ops", "smooth_jumps", "compare_ops", "panel_scoring",
+           "limit_overlay",
            "cli_command")  # the scoring workflow
 MODULES += ("summary_ops",)  # summary images (thesis 4.5)
 

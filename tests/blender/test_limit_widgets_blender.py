@@ -11,7 +11,7 @@ from mathutils import Quaternion
 
 import naturalness_addon
 from naturalness_addon import limit_widgets as lw
-from naturalness_addon.blender import import_asf_amc, limit_overlay, live_readout, registration, render, scoring_ops
+from naturalness_addon.blender import import_asf_amc, limit_ops, limit_overlay, live_readout, registration, render
 from naturalness_addon.core.rotations import quat_to_matrix
 from naturalness_addon.stats.twist_swing import recompose
 from tests.conftest import load_trial
@@ -62,7 +62,7 @@ def _quat(m):
 def test_widget_meshes_sit_at_the_joints_point_along_the_bone_and_follow_the_parent(rig):
     context, obj, limits = rig
     assert bpy.ops.naturalness.make_limit_widgets() == {"FINISHED"}
-    widgets = {o["naturalness_joint"]: o for o in bpy.data.objects if o.get(scoring_ops.WIDGET_TAG) == obj.name}
+    widgets = {o["naturalness_joint"]: o for o in bpy.data.objects if o.get(limit_ops.WIDGET_TAG) == obj.name}
     assert {"lhumerus", "ltibia", "lwrist", "head"} <= set(widgets)
     humerus = widgets["lhumerus"]
     assert humerus.parent is obj and humerus.parent_type == "BONE" and humerus.parent_bone == "lclavicle"
@@ -70,7 +70,7 @@ def test_widget_meshes_sit_at_the_joints_point_along_the_bone_and_follow_the_par
     colours = np.empty(len(humerus.data.vertices) * 4, dtype=np.float32)
     humerus.data.color_attributes["density"].data.foreach_get("color", colours)
     joint = limits["range_of_motion"]["joints"]["lhumerus"]
-    direction = scoring_ops.local_direction(live_readout.rest_of(obj), "lhumerus")
+    direction = limit_ops.local_direction(live_readout.rest_of(obj), "lhumerus")
     want = np.concatenate([w.colours for w in lw.joint_widgets("lhumerus", joint, direction=direction)])
     np.testing.assert_allclose(colours.reshape(-1, 4), want, atol=1e-6)
     # pose the humerus at its mean swing: the bone points at the shell's centre vertex
@@ -89,12 +89,12 @@ def test_widget_meshes_sit_at_the_joints_point_along_the_bone_and_follow_the_par
                                atol=1e-5)
     # making them again replaces them
     assert bpy.ops.naturalness.make_limit_widgets() == {"FINISHED"}
-    assert sum(o.get(scoring_ops.WIDGET_TAG) == obj.name for o in bpy.data.objects) == len(widgets)
+    assert sum(o.get(limit_ops.WIDGET_TAG) == obj.name for o in bpy.data.objects) == len(widgets)
 
 
 def test_widgets_render_in_their_density_colours(rig, tmp_path):
     context, obj, limits = rig
-    made = scoring_ops.make_limit_widgets(context, obj, limits, names=["lhumerus", "rhumerus", "lfemur", "rfemur"])
+    made = limit_ops.make_limit_widgets(context, obj, limits, names=["lhumerus", "rhumerus", "lfemur", "rfemur"])
     render.setup_stage(context.scene, made)
     # Eevee: the material reads the density attribute (Workbench's material mode shows only diffuse_color)
     out = render.render_still(context.scene, tmp_path / "widgets.png", engine="eevee", resolution=(96, 96), samples=1)
@@ -117,7 +117,7 @@ def test_hard_limits_clamp_at_the_1st_and_99th_percentiles(rig):
         obj.pose.bones[name].rotation_mode = mapping.order if mapping else "QUATERNION"
     assert bpy.ops.naturalness.apply_hard_limits() == {"FINISHED"}
     knee = obj.pose.bones["ltibia"]
-    constraint = knee.constraints[scoring_ops.LIMIT_NAME]
+    constraint = knee.constraints[limit_ops.LIMIT_NAME]
     mapping = arm.euler_mapping(rest.bones["ltibia"])
     lo, hi = sorted(mapping.signs[0] * v for v in lw.hard_limits(limits)["ltibia"]["rx"])
     letter = "xyz"[mapping.axes[0]]
