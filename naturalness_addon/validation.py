@@ -285,7 +285,7 @@ def run(paths, *, method_name: str, models_dir=None, asf=None, report_path=None,
     ``report_path`` if given, return the exit status. ``frame_rate``: the AMC clips' (they do not record it);
     ``false_alarms``: thresholds that fail that share of the method's natural validation clips (0.01 for 1%);
     ``originals``: a folder of the clips the inputs were edited from (``originals``); ``items``: items to score
-    instead of reading ``paths`` (Blender's open file), which are then only the report's inputs."""
+    instead of reading ``paths`` (Blender's open file), whose ``paths`` are then only named in the report."""
     from .operating_point import at_false_alarms
     from .originals import Originals
     from .scoring import load_method

@@ -165,11 +165,10 @@ class NATURALNESS_OT_validate_file(bpy.types.Operator):
 
         try:
             from ..operating_point import at_false_alarms
+            from ..originals import Originals
             from ..scoring import load_method
 
             s = settings(context)
-            from ..originals import Originals
-
             method = at_false_alarms(load_method(s.method, models_dir(s) or None), false_alarm_share(s))
             folder = self.originals or s.validate_originals
             originals = Originals(bpy.path.abspath(folder)) if folder else None
@@ -178,7 +177,7 @@ class NATURALNESS_OT_validate_file(bpy.types.Operator):
         except Exception as exc:  # noqa: BLE001
             return _fail(self, exc)
         summary = report["summary"]
-        compared = f", {summary['worse']} of {summary['compared']} worse than their originals" if originals else ""
+        compared = f", {summary['worse']} of {summary['compared']} worse than their originals" if originals is not None else ""
         self.report({"INFO"}, f"{summary['natural']} natural, {summary['unnatural']} unnatural, "
                               f"{summary['errors']} errors{compared} -> {path}")
         return {"FINISHED"}
