@@ -22,6 +22,8 @@ which frames), the comparison keeps only the bones the edit changed and, inside 
 the frames it changed on them: the edit's own frames, where the windows are 2 s. On the suites' defects
 (test / validation / second draw) window IoU 0.397 / 0.378 / 0.376 -> 0.537 / 0.523 / 0.524, the share of
 the bones named that were altered 0.84 / 0.81 / 0.85 -> 0.91 / 0.92 / 0.92 (session 16).
+An edit that is a stretch of its original (a trimmed export keeps the take's frame numbers) is judged
+against the same stretch of the original (``judge``), so that its windows, frames and changes line up.
 Pure Python and NumPy, no bpy.
 """
 from __future__ import annotations
@@ -31,6 +33,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import ensemble
+from .core.cmu import JOINTS
 from .core.errors import NaturalnessError
 from .core.runs import true_runs
 from .evidence import JUMP
@@ -182,3 +185,49 @@ def compare(edited, original, *, threshold: float = DROP_THRESHOLD, changed: Cha
     return Comparison(against=original.clip, drop=drop, member=member, worse=worse, threshold=threshold,
                       bones=bones, windows=windows, notes=notes,
                       changed=sorted(changed.bones) if changed is not None else [])
+
+
+def original_stretch(edited_motion, original_motion):
+    """The original over the edit's frames when the edit is a shorter stretch of it (the same frame numbers,
+    one run of them), else None (the same frames: nothing to cut; or frames the original does not hold)."""
+    edited, original = np.asarray(edited_motion.frame_numbers), np.asarray(original_motion.frame_numbers)
+    if not 0 < len(edited) < len(original) or edited_motion.frame_rate != original_motion.frame_rate:
+        return None
+    start = np.flatnonzero(original == edited[0])
+    if not start.size or start[0] + len(edited) > len(original):
+        return None
+    a = int(start[0])
+    if not np.array_equal(original[a:a + len(edited)], edited):
+        return None
+    return original_motion.take(slice(a, a + len(edited)))
+
+
+def judge(edited, skeleton, edited_motion, original, original_motion, rescore, *,
+          threshold: float = DROP_THRESHOLD) -> Comparison:
+    """``compare`` an edit (its result and motion on ``skeleton``) with its original (result and motion), with
+    the frames the edit changed; an edit that is a stretch of its original against that stretch, scored by
+    ``rescore(motion) -> ScoreResult`` (the caller's method, the original's clip name)."""
+    stretch = original_stretch(edited_motion, original_motion)
+    note = None
+    if stretch is not None:
+        frames = np.asarray(stretch.frame_numbers)
+        found = changes(skeleton, edited_motion, stretch)
+        if _lines_up(found):
+            comparison = compare(edited, rescore(stretch), threshold=threshold, changed=found)
+            comparison.notes.append(f"compared with the original's frames {frames[0]}-{frames[-1]}, the edit's")
+            return comparison
+        note = (f"the original's frames {frames[0]}-{frames[-1]} do not hold the edit (every joint differs on most "
+                "of them: renumbered?)")
+    comparison = compare(edited, original, threshold=threshold, changed=changes(skeleton, edited_motion, original_motion))
+    if note:
+        comparison.notes.insert(0, note)
+    return comparison
+
+
+def _lines_up(found: Changes | None) -> bool:
+    """Whether a stretch of the original holds the edit: one of the joints the models read is the same on at
+    least half the frames (an edit leaves most of a take alone; a stretch at the wrong frames differs nearly
+    everywhere; fingers and clavicles, often never moving, say nothing)."""
+    if found is None:
+        return False
+    return any(b not in found.bones or found.bones[b].mean() < 0.5 for b in ("root",) + JOINTS)

@@ -133,17 +133,17 @@ class _OriginalScores:
         self.results: OrderedDict = OrderedDict()
 
     def of(self, item: Item):
-        """(path, result, motion) of ``item``'s original, or (None, None, None) without one; errors name the
-        original."""
+        """(path, result, skeleton, motion) of ``item``'s original, or (None, None, None, None) without one;
+        errors name the original."""
         from .scoring import read_clip, score_motion
 
         path = self.originals.find(item.key)
         if path is None:
-            return None, None, None
+            return None, None, None, None
         if path not in self.results:
             try:
                 skeleton, motion = read_clip(path, self.asf, frame_rate=self.frame_rate)
-                self.results[path] = score_motion(self.method, skeleton, motion, clip=str(path)), motion
+                self.results[path] = score_motion(self.method, skeleton, motion, clip=str(path)), skeleton, motion
             except (NaturalnessError, OSError) as exc:
                 self.results[path] = exc
         self.results.move_to_end(path)
@@ -160,7 +160,7 @@ def score_items(method, items: Iterable[Item], *, progress=None, errors=(), inpu
     """Score every item with ``method`` (a loaded ``ensemble.Method``); the report (see the module doc).
     ``originals``: an ``originals.Originals``; each item is then also compared with its original (read with
     ``asf`` and ``frame_rate`` like the items)."""
-    from .compare import changes, compare
+    from .compare import judge
     from .scoring import score_motion
 
     items = list(items)
@@ -179,15 +179,16 @@ def score_items(method, items: Iterable[Item], *, progress=None, errors=(), inpu
                      "flagged_bones": result["flagged_bones"], "windows": result["windows"],
                      "notes": result["notes"], "original": None, "against": None, "error": None}
             if scored_originals is not None:
-                path, original, original_motion = scored_originals.of(item)
+                path, original, original_skeleton, original_motion = scored_originals.of(item)
                 if path is None:
                     entry["notes"].append(f"no original named {item.key} under {originals.folder}: judged alone")
                 elif Path(path).resolve() == Path(item.source).resolve():
                     entry["notes"].append("it is its own original: judged alone")
                 else:
                     entry["original"] = str(path)
-                    entry["against"] = compare(scored, original,
-                                               changed=changes(skeleton, motion, original_motion)).to_json()
+                    entry["against"] = judge(scored, skeleton, motion, original, original_motion,
+                                             lambda stretch: score_motion(method, original_skeleton, stretch,
+                                                                          clip=str(path))).to_json()
             entries.append(entry)
         except (NaturalnessError, OSError) as exc:
             entries.append(_error_entry(item.name, item.source, item.kind, exc))

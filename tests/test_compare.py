@@ -83,6 +83,10 @@ def test_score_against_an_original_judges_each_edit_by_what_it_changed(walk, cmu
     assert not same["against"]["worse"] and same["against"]["drop"] == 0.0
     text = run("--against", tmp_path / "02_05.amc", tmp_path / "02_91.amc")
     assert "worse than" in text.stdout and "bones: lfemur" in text.stdout
+    write_amc(tmp_path / "02_92.amc", _popped(motion).take(slice(600, 1500)))  # a trimmed export of the edit
+    trimmed = json.loads(run("--json", "--against", tmp_path / "02_05.amc", tmp_path / "02_92.amc").stdout)["against"]
+    assert trimmed["worse"] and [(w["start"], w["end"]) for w in trimmed["windows"]] == [(901, 904)]
+    assert "compared with the original's frames 601-1500, the edit's" in trimmed["notes"]
     missing = run("--against", tmp_path / "nowhere.amc", tmp_path / "02_91.amc")
     assert missing.returncode == 2 and "error: the original:" in missing.stderr
 
@@ -116,3 +120,30 @@ def test_with_its_changes_the_comparison_names_only_what_the_edit_changed(hybrid
     assert narrowed.windows and all(300 <= w["start"] <= w["end"] <= 500 for w in narrowed.windows)
     assert all(set(w["bones"]) <= set(found.bones) for w in narrowed.windows)
     assert json.loads(json.dumps(narrowed.to_json()))["changed"] == narrowed.changed
+
+
+def test_an_edit_that_is_a_stretch_of_its_original_is_judged_against_that_stretch(hybrid, walk):
+    skeleton, motion, original = walk
+    trimmed = _popped(motion).take(slice(600, 1500))  # frames 601-1500 of the take, keeping their numbers
+    result = scoring.score_motion(hybrid, skeleton, trimmed)
+    rescored = []
+
+    def rescore(stretch):
+        rescored.append(stretch.frame_numbers[[0, -1]].tolist())
+        return scoring.score_motion(hybrid, skeleton, stretch, clip="02_05.amc")
+
+    c = compare.judge(result, skeleton, trimmed, original, motion, rescore)
+    assert rescored == [[601, 1500]] and c.against == "02_05.amc"
+    assert c.worse and [(w["start"], w["end"], w["bones"]) for w in c.windows] == [(901, 904, ["lfemur"])]
+    assert c.notes == ["compared with the original's frames 601-1500, the edit's"] and c.changed == ["lfemur"]
+    whole = compare.compare(result, original)  # without judge: compared as whole clips, no frames
+    assert whole.windows == [] and "compared as whole clips" in whole.notes[0]
+    assert compare.original_stretch(motion, motion) is None  # the same frames: nothing to cut
+    assert compare.original_stretch(trimmed, motion.take(slice(0, 1000))) is None  # frames it does not hold
+    renumbered = trimmed.copy()  # a stretch renumbered from 1: frames 1-900 of the take do not hold it
+    renumbered.frame_numbers = renumbered.frame_numbers - 600
+    rescored.clear()
+    shifted = compare.judge(scoring.score_motion(hybrid, skeleton, renumbered), skeleton, renumbered, original, motion,
+                            rescore)
+    assert rescored == [] and shifted.windows == [] and shifted.changed == []
+    assert "do not hold the edit" in shifted.notes[0] and "compared as whole clips" in shifted.notes[1]

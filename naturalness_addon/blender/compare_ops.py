@@ -27,8 +27,9 @@ def compare_action(context, obj, action, original, *, method_name: str = "hybrid
     edited = scoring.score_motion(method, source.skeleton, source.motion, clip=action.name, false_alarms=false_alarms)
     before = scoring.score_motion(method, before_source.skeleton, before_source.motion, clip=original.name,
                                   false_alarms=false_alarms)
-    comparison = compare.compare(edited, before,
-                                 changed=compare.changes(source.skeleton, source.motion, before_source.motion))
+    comparison = compare.judge(edited, source.skeleton, source.motion, before, before_source.motion,
+                               lambda stretch: scoring.score_motion(method, before_source.skeleton, stretch,
+                                                                    clip=original.name, false_alarms=false_alarms))
     show_result(context, obj, action, edited, source, models_folder=models_folder)  # the verdict and curve alone
     shown = colours.flagged_bone_colours([{"bone": b["bone"], "score": b["drop"]} for b in comparison.bones],
                                          comparison.threshold)

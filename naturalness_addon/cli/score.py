@@ -38,7 +38,7 @@ def run(args) -> int:
     import json
     import sys
 
-    from ..compare import changes, compare
+    from ..compare import judge
     from ..core.errors import NaturalnessError
     from ..scoring import read_clip, score_motion
 
@@ -62,8 +62,9 @@ def run(args) -> int:
             print(f"error: {clip_error(clip, exc)}", file=sys.stderr)
             status = 2
             continue
-        comparison = (None if original is None
-                      else compare(result, original, changed=changes(skeleton, motion, original_motion)))
+        comparison = None if original is None else judge(
+            result, skeleton, motion, original, original_motion,
+            lambda stretch: score_motion(method, original_skeleton, stretch, clip=str(args.against)))
         if args.json:
             out = result.to_json()
             if comparison is not None:
