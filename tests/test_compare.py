@@ -87,6 +87,8 @@ def test_score_against_an_original_judges_each_edit_by_what_it_changed(walk, cmu
     trimmed = json.loads(run("--json", "--against", tmp_path / "02_05.amc", tmp_path / "02_92.amc").stdout)["against"]
     assert trimmed["worse"] and [(w["start"], w["end"]) for w in trimmed["windows"]] == [(901, 904)]
     assert "compared with the original's frames 601-1500, the edit's" in trimmed["notes"]
+    text = run("--against", tmp_path / "02_05.amc", tmp_path / "02_92.amc").stdout
+    assert "(note: compared with the original's frames 601-1500, the edit's)" in text  # said in the table too
     missing = run("--against", tmp_path / "nowhere.amc", tmp_path / "02_91.amc")
     assert missing.returncode == 2 and "error: the original:" in missing.stderr
 

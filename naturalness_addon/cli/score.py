@@ -27,7 +27,7 @@ def _table_line(result, comparison=None) -> str:
     verdict = "natural" if result.natural else "UNNATURAL"
     bones = ", ".join(b["bone"] for b in result.flagged_bones[:6]) or "-"
     frames = result.frames_text()
-    notes = "".join(f" (note: {n})" for n in result.notes)
+    notes = "".join(f" (note: {n})" for n in list(result.notes) + list(comparison.notes if comparison else []))
     at = "" if result.false_alarms is None else f" at {result.false_alarms:.0%} false alarms"
     against = "" if comparison is None else f"; {comparison.text()}"
     return (f"{result.clip}: {verdict} score {result.score:.2f} (threshold {result.threshold:.2f}{at}); bones: {bones}; "
