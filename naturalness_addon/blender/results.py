@@ -132,7 +132,8 @@ def store_comparison(action, comparison, source, *, colours: dict) -> None:
     """Write a ``compare.Comparison`` onto ``action``, already stored (``store``): its bones and frame ranges
     replace the action's own, so the lists show what the markers and colours show."""
     stored = action.naturalness
-    stored.against, stored.against_worse, stored.against_text = comparison.against, comparison.worse, comparison.text()
+    stored.against, stored.against_worse = comparison.against, comparison.worse
+    stored.against_text = comparison.text() + "".join(f" (note: {n})" for n in comparison.notes)
     stored.bones.clear()
     stored.ranges.clear()
     for b in comparison.bones:

@@ -76,3 +76,20 @@ def test_an_edit_is_shown_worse_than_its_original_at_the_edited_bone_and_frames(
     assert bpy.ops.naturalness.score() == {"FINISHED"}  # scoring alone again forgets the comparison
     assert results.get(original).against == ""
     _fresh()
+
+
+def test_a_comparison_of_clips_that_do_not_line_up_says_so_in_the_panel():
+    context = _fresh()
+    subject = subject_dir()
+    obj = import_asf_amc.load(context, asf_path=subject / "02.asf",
+                              amc_paths=[subject / f"{NATURAL}.amc.xz", subject / "02_01.amc.xz"],
+                              frame_rate_mode="SET_SCENE_FPS").armature
+    s = context.scene.naturalness_scoring
+    s.model_source, s.method = "SHIPPED", "hybrid"
+    walk = obj.animation_data.action
+    other = next(a for a in bpy.data.actions if a != walk)
+    assert len(walk.frame_range) == 2 and walk.frame_range[1] != other.frame_range[1]  # takes of other lengths
+    s.original_action = other
+    assert bpy.ops.naturalness.compare() == {"FINISHED"}
+    assert "(note: the edit's windows are not the original's frames" in results.get(walk).against_text
+    _fresh()
