@@ -93,3 +93,23 @@ def test_a_comparison_of_clips_that_do_not_line_up_says_so_in_the_panel():
     assert bpy.ops.naturalness.compare() == {"FINISHED"}
     assert "(note: the edit's windows are not the original's frames" in results.get(walk).against_text
     _fresh()
+
+
+def test_the_original_may_be_the_action_of_another_armature_imported_from_the_same_skeleton():
+    context = _fresh()
+    subject = subject_dir()
+    load = dict(asf_path=subject / "02.asf", amc_paths=[subject / f"{NATURAL}.amc.xz"], frame_rate_mode="SET_SCENE_FPS")
+    take = import_asf_amc.load(context, **load).armature  # the original take, as its own armature
+    edit = import_asf_amc.load(context, **load).armature
+    assert take != edit and take.animation_data.action != edit.animation_data.action
+    for o in context.view_layer.objects:
+        o.select_set(o == edit)
+    context.view_layer.objects.active = edit
+    _, edited = _popped_copy(edit)
+    s = context.scene.naturalness_scoring
+    s.model_source, s.method, s.original_action = "SHIPPED", "hybrid", take.animation_data.action
+    assert bpy.ops.naturalness.compare() == {"FINISHED"}
+    stored = results.get(edited)
+    assert stored.against_worse and [b.name for b in stored.bones] == ["lfemur"]
+    assert all(901 <= r.start <= r.end <= 904 for r in stored.ranges)
+    _fresh()
