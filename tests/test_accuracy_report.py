@@ -240,6 +240,8 @@ def test_bench_accuracy_command_end_to_end(tmp_path, cmu_dir):
     assert against["n_defects"] > 0 and 0.0 <= against["defects_caught"] <= 1.0 and against["threshold"] == -1.27
     assert "against_source" not in data["summary"]["ens-hmm@windows"]
     assert "## Judged against the source clip" in (out / "report.md").read_text()
+    assert data["figures"]["roc_against_source"] == "roc_against_source.png" and _png_size(out / "roc_against_source.png")
+    assert against["roc_against_noise"]["fpr"][-1] == 1.0 and against["roc_against_noise"]["tpr"][-1] == 1.0
 
 
 def test_against_source_by_hand():
@@ -265,6 +267,7 @@ def test_against_source_by_hand():
     assert a["defects_caught"] == 0.5 and a["positives_flagged_by_kind"] == {"good_transition": 1.0, "small_noise": 0.0}
     assert a["window_iou"] == pytest.approx((5 / 10 + 0.0) / 2) and a["bone_hit_rate"] == 0.5
     assert a["bone_precision"] == 0.5 and a["positive_frames_flagged"] == 25 / 200
+    assert a["roc_against_noise"]["tpr"][:2] == [0.0, 1.0]  # the noise clip scores above both defects
     assert benchmark._against_source([records[0]], entries) is None  # no defect compared
 
 

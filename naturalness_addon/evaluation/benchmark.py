@@ -343,7 +343,16 @@ def _against_source(records: list[dict], entries: dict) -> dict | None:
         positive_frames += e["frames"]
         flagged_frames += len(mx.frame_set(r["against"]["windows"]))
     kinds = sorted({e["kind"] for _, e in defects})
+
+    def roc(natural):  # the comparison's ROC curve: its drop as the score, natural clips positive
+        if not natural:
+            return None
+        fpr, tpr, _ = mx.roc_curve(np.r_[np.ones(len(natural)), np.zeros(len(defects))],
+                                   np.r_[drop(natural), drop(defects)])
+        return {"fpr": fpr.tolist(), "tpr": tpr.tolist()}
+
     return {
+        "roc_against_noise": roc(noise), "roc_against_positives": roc(positives),
         "threshold": float(defects[0][0]["against"]["threshold"]), "n_defects": len(defects),
         "n_noise": len(noise), "n_positives": len(positives),
         "auc_against_noise": _auc(drop(noise), drop(defects)),

@@ -125,6 +125,17 @@ def write_report(out_dir, manifest: dict, results: dict, summary: dict, meta: di
                    "eer": (summary[m]["eer"], 1 - summary[m]["eer"])} for m in scored]
         paths["roc"] = out_dir / "roc.png"
         write_png(paths["roc"], plots.roc_figure(curves, title="ROC: natural vs unnatural clips"))
+    against = [(m, summary[m]["against_source"]) for m in scored if summary[m].get("against_source")]
+    curves = [{"label": f"{method_label(m)}, {which} ({a[key]:.2f})", "fpr": a[roc]["fpr"],
+               "tpr": a[roc]["tpr"], "width": width}
+              for m, a in against
+              for which, key, roc, width in (("noise", "auc_against_noise", "roc_against_noise", 2),
+                                             ("noise + good transitions", "auc_against_positives",
+                                              "roc_against_positives", 1)) if a.get(roc)]
+    if curves:
+        paths["roc_against_source"] = out_dir / "roc_against_source.png"
+        write_png(paths["roc_against_source"],
+                  plots.roc_figure(curves, title="ROC: each clip judged against its source clip", width=960))
     for m in scored:
         members = summary[m].get("members") or {}
         if members and "@" not in m:  # a windowed variant has its method's members
@@ -394,6 +405,10 @@ def render_markdown(manifest: dict, summary: dict, meta: dict, figures: dict) ->
                              f"{_num(a['auc_against_positives'], 3)} | {_pct1(a['defects_caught'])} | {flagged} | "
                              f"{_num(a['window_iou'], 3)} | {_pct(a['bone_hit_rate'])} | {_pct(a['bone_precision'])} | "
                              f"{_pct1(a['positive_frames_flagged'])} |")
+            if "roc_against_source" in figures:
+                lines += ["", f"![ROC against the source clip]({figures['roc_against_source']})", "",
+                          "*Each altered clip judged against its source clip: natural clips beside their source "
+                          "positive, the drop as the score.*"]
             lines += ["", "Per defect kind, AUC against invisible noise:", "",
                       "| Kind | " + " | ".join(method_label(m) for m in against) + " |", "|---|" + "---|" * len(against)]
             for k in sorted({k for a in against.values() for k in a["auc_against_noise_by_kind"]}):
