@@ -40,8 +40,18 @@ from .evidence import JUMP
 from .features import groups as fgroups
 
 #: A member's score this many standard deviations (of its training scores) lower in the edit than in its
-#: original makes the edit worse than the original (module docstring).
+#: original makes the edit worse than the original (module docstring): the hybrid's, and any method's
+#: without one of its own in ``DROP_THRESHOLDS``.
 DROP_THRESHOLD = -1.27
+#: Methods' own thresholds, each its equal error rate on the validation subjects' suite as for the hybrid's:
+#: hybrid120's members fall further for a natural change (at -1.27 it flags 71-73% of the good transitions
+#: against the hybrid's 40-67%; at -2.05, 40-60%, catching 76-81% of the defects, session 16).
+DROP_THRESHOLDS = {"hybrid120": -2.05}
+
+
+def drop_threshold(method_name: str) -> float:
+    """The comparison's threshold for results of ``method_name``."""
+    return DROP_THRESHOLDS.get(method_name, DROP_THRESHOLD)
 #: A bone the edit turned by more than this (degrees, its local rotation) on a frame was changed there: twice
 #: the suite's invisible noise (0.25 degrees a channel), far below any edit an animator sees.
 CHANGE_DEGREES = 0.5
@@ -154,12 +164,14 @@ def _narrowed(windows: list[dict], edited_ranges: list[dict]) -> list[dict]:
     return sorted(out, key=lambda r: r["start"])
 
 
-def compare(edited, original, *, threshold: float = DROP_THRESHOLD, changed: Changes | None = None) -> Comparison:
-    """``edited`` against ``original`` (two ``scoring.ScoreResult`` of one method). ``changed``: where the edit
-    differs from the original (``changes``), to name only the bones and frames it changed."""
+def compare(edited, original, *, threshold: float | None = None, changed: Changes | None = None) -> Comparison:
+    """``edited`` against ``original`` (two ``scoring.ScoreResult`` of one method), at ``threshold`` (default:
+    the method's, ``drop_threshold``). ``changed``: where the edit differs from the original (``changes``), to
+    name only the bones and frames it changed."""
     if edited.method != original.method or set(edited.models) != set(original.models):
         raise CompareError(f"expected the edit and its original scored with one method, found {edited.method!r} "
                            f"and {original.method!r}")
+    threshold = drop_threshold(edited.method) if threshold is None else threshold
     change = {g: float(edited.models[g]) - float(original.models[g]) for g in edited.models}
     member = min(change, key=change.get)
     drop = change[member]
@@ -203,7 +215,7 @@ def original_stretch(edited_motion, original_motion):
 
 
 def judge(edited, skeleton, edited_motion, original, original_motion, rescore, *,
-          threshold: float = DROP_THRESHOLD) -> Comparison:
+          threshold: float | None = None) -> Comparison:
     """``compare`` an edit (its result and motion on ``skeleton``) with its original (result and motion), with
     the frames the edit changed; an edit that is a stretch of its original against that stretch, scored by
     ``rescore(motion) -> ScoreResult`` (the caller's method, the original's clip name)."""

@@ -149,3 +149,18 @@ def test_an_edit_that_is_a_stretch_of_its_original_is_judged_against_that_stretc
                             rescore)
     assert rescored == [] and shifted.windows == [] and shifted.changed == []
     assert "do not hold the edit" in shifted.notes[0] and "compared as whole clips" in shifted.notes[1]
+
+
+def test_each_method_is_compared_at_its_own_threshold():
+    from types import SimpleNamespace
+
+    def result(method, score):
+        return SimpleNamespace(method=method, models={"lfemur.dynamics": score}, window_spans=np.zeros((0, 2), int),
+                               window_scores={"lfemur.dynamics": np.zeros(0)}, frame_numbers=np.arange(1, 11),
+                               windows=[], clip=f"{method}.amc")
+
+    for method, threshold in (("hybrid", -1.27), ("hybrid120", -2.05), ("ens-hmm", compare.DROP_THRESHOLD)):
+        c = compare.compare(result(method, -1.5), result(method, 0.0))
+        assert c.threshold == threshold == compare.drop_threshold(method) and c.drop == -1.5
+        assert c.worse is (method != "hybrid120")  # 1.5 lower: beyond the hybrid's -1.27, within hybrid120's -2.05
+    assert compare.compare(result("hybrid120", -1.5), result("hybrid120", 0.0), threshold=-1.0).worse

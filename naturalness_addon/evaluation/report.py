@@ -387,22 +387,22 @@ def render_markdown(manifest: dict, summary: dict, meta: dict, figures: dict) ->
                           f"{'; no other kind' if named else ''}.", ""]
         against = {m: scored[m]["against_source"] for m in located if scored[m].get("against_source")}
         if against:
-            first = next(iter(against.values()))
             lines += ["## Judged against the source clip (`score --against`)", "",
                       "Each altered clip scored beside the natural clip it was made from, as `score --against` and "
                       "Blender's Compare judge an edit: the statistic is the lowest change of any member's score "
-                      f"(edit less original), worse below {first['threshold']:.2f}; bones and frames are the "
+                      "(edit less original), worse below the method's threshold; bones and frames are the "
                       "comparison's, cut to what the edit changed. Another question than the clip's own score (is "
                       "this natural, with nothing to compare it to): the AUC here does not count toward the "
                       "suite's. Positives: invisible noise alone, then with the good transitions (whose motion "
                       "after the transition is another clip's).", "",
-                      "| Method | Defects | AUC against invisible noise | AUC with good transitions | Caught | "
-                      "Positives flagged | Window IoU | Bone hit | Bone precision | Positive frames flagged |",
-                      "|---|---|---|---|---|---|---|---|---|---|"]
+                      "| Method | Defects | AUC against invisible noise | AUC with good transitions | Threshold | "
+                      "Caught | Positives flagged | Window IoU | Bone hit | Bone precision | Positive frames flagged |",
+                      "|---|---|---|---|---|---|---|---|---|---|---|"]
             for m, a in against.items():
                 flagged = ", ".join(f"{k} {_pct1(v)}" for k, v in a["positives_flagged_by_kind"].items()) or "—"
                 lines.append(f"| {method_label(m)} | {a['n_defects']} | {_num(a['auc_against_noise'], 3)} | "
-                             f"{_num(a['auc_against_positives'], 3)} | {_pct1(a['defects_caught'])} | {flagged} | "
+                             f"{_num(a['auc_against_positives'], 3)} | {_num(a['threshold'])} | "
+                             f"{_pct1(a['defects_caught'])} | {flagged} | "
                              f"{_num(a['window_iou'], 3)} | {_pct(a['bone_hit_rate'])} | {_pct(a['bone_precision'])} | "
                              f"{_pct1(a['positive_frames_flagged'])} |")
             if "roc_against_source" in figures:
