@@ -12,9 +12,8 @@ def compare_action(context, obj, action, original, *, method_name: str = "hybrid
                    false_alarms: float | None = None):
     """Score ``action`` of armature ``obj`` and compare it with ``original`` (another action of ``obj``);
     store the comparison on ``action`` and show it. Returns the ``compare.Comparison``."""
-    from .. import colours, compare, scoring
+    from .. import compare, scoring
     from ..core.errors import NaturalnessError
-    from . import bone_colours, markers, results
     from .action_source import action_source
     from .scoring_ops import load_panel_method, show_result
 
@@ -30,15 +29,7 @@ def compare_action(context, obj, action, original, *, method_name: str = "hybrid
     comparison = compare.judge(edited, source.skeleton, source.motion, before, before_source.motion,
                                lambda stretch: scoring.score_motion(method, before_source.skeleton, stretch,
                                                                     clip=original.name, false_alarms=false_alarms))
-    show_result(context, obj, action, edited, source, models_folder=models_folder)  # the verdict and curve alone
-    shown = colours.flagged_bone_colours([{"bone": b["bone"], "score": b["drop"]} for b in comparison.bones],
-                                         comparison.threshold)
-    results.store_comparison(action, comparison, source, colours=shown)  # the bones and frames: the comparison's
-    blender_colours = {source.blender_bone(b) or b: c for b, c in shown.items()}
-    bone_colours.colour_bones(obj, blender_colours)
-    bone_colours.colour_puppets(obj, blender_colours)
-    markers.add_markers(context.scene, [dict(w, bones=[source.blender_bone(b) or b for b in w["bones"]],
-                                             why=f"worse than {original.name}") for w in comparison.windows])
+    show_result(context, obj, action, edited, source, models_folder=models_folder, comparison=comparison)
     return comparison
 
 

@@ -113,19 +113,27 @@ def store(action, result, source, *, obj, models_dir: str, colours: dict, curve_
             named[asf_bone] = min((w["score"] for w in result.windows if asf_bone in w["bones"]),
                                   default=result.window_threshold)
     for asf_bone, score in sorted(named.items(), key=lambda kv: kv[1]):
-        item = stored.bones.add()
-        item.asf_bone = asf_bone
-        item.name = source.blender_bone(asf_bone) or asf_bone
-        item.score = float(_finite(score))
-        item.colour = colours.get(asf_bone, (1.0, 0.0, 0.0, 1.0))
+        _add_bone(stored, asf_bone, score, source, colours)
     for window in result.windows:
-        item = stored.ranges.add()
-        item.start, item.end = int(window["start"]), int(window["end"])
-        item.score = float(_finite(window["score"]))
-        item.bones = ", ".join(source.blender_bone(b) or b for b in window["bones"])
-        item.why = window.get("why", "")
-        item.member = window.get("member") or ""
+        _add_range(stored, window, window["score"], source, why=window.get("why", ""), member=window.get("member"))
     stored.bone_index = stored.range_index = -1  # none chosen: scoring leaves the playhead where it is
+
+
+def _add_bone(stored, asf_bone: str, score: float, source, colours: dict) -> None:
+    item = stored.bones.add()
+    item.asf_bone = asf_bone
+    item.name = source.blender_bone(asf_bone) or asf_bone
+    item.score = float(_finite(score))
+    item.colour = colours.get(asf_bone, (1.0, 0.0, 0.0, 1.0))
+
+
+def _add_range(stored, window: dict, score: float, source, *, why: str, member) -> None:
+    item = stored.ranges.add()
+    item.start, item.end = int(window["start"]), int(window["end"])
+    item.score = float(_finite(score))
+    item.bones = ", ".join(source.blender_bone(b) or b for b in window["bones"])
+    item.why = why
+    item.member = member or ""
 
 
 def store_comparison(action, comparison, source, *, colours: dict) -> None:
@@ -137,17 +145,9 @@ def store_comparison(action, comparison, source, *, colours: dict) -> None:
     stored.bones.clear()
     stored.ranges.clear()
     for b in comparison.bones:
-        item = stored.bones.add()
-        item.asf_bone = b["bone"]
-        item.name = source.blender_bone(b["bone"]) or b["bone"]
-        item.score = float(_finite(b["drop"]))
-        item.colour = colours.get(b["bone"], (1.0, 0.0, 0.0, 1.0))
+        _add_bone(stored, b["bone"], b["drop"], source, colours)
     for window in comparison.windows:
-        item = stored.ranges.add()
-        item.start, item.end = int(window["start"]), int(window["end"])
-        item.score = float(_finite(window["drop"]))
-        item.bones = ", ".join(source.blender_bone(b) or b for b in window["bones"])
-        item.why = f"worse than {comparison.against}"
+        _add_range(stored, window, window["drop"], source, why=f"worse than {comparison.against}", member=None)
     stored.bone_index = stored.range_index = -1
 
 

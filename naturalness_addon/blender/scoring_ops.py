@@ -186,15 +186,24 @@ def score_action(context, obj, action=None, *, method_name: str = "hybrid", mode
     return result
 
 
-def show_result(context, obj, action, result, source, *, models_folder=None) -> None:
+def show_result(context, obj, action, result, source, *, models_folder=None, comparison=None) -> None:
+    """Store ``result`` on ``action`` and show it: bones coloured, ranges as markers, the per-frame curve. With
+    a ``compare.Comparison``, the bones and ranges shown and listed are the comparison's (the verdict, score
+    and curve stay the action's own)."""
     from .. import colours
     from . import bone_colours, markers, results
 
     asf_colours = colours.result_bone_colours(result)
-    blender_colours = {source.blender_bone(b): c for b, c in asf_colours.items() if source.blender_bone(b)}
-    windows = [dict(w, bones=[source.blender_bone(b) or b for b in w["bones"]]) for w in result.windows]
+    shown = result.windows
     results.store(action, result, source, obj=obj, models_dir=models_folder or "", colours=asf_colours,
                   curve_property=markers.CURVE_PROPERTY)
+    if comparison is not None:
+        asf_colours = colours.flagged_bone_colours([{"bone": b["bone"], "score": b["drop"]} for b in comparison.bones],
+                                                   comparison.threshold)
+        results.store_comparison(action, comparison, source, colours=asf_colours)
+        shown = [dict(w, why=f"worse than {comparison.against}") for w in comparison.windows]
+    blender_colours = {source.blender_bone(b): c for b, c in asf_colours.items() if source.blender_bone(b)}
+    windows = [dict(w, bones=[source.blender_bone(b) or b for b in w["bones"]]) for w in shown]
     bone_colours.colour_bones(obj, blender_colours)
     bone_colours.colour_puppets(obj, blender_colours)
     markers.add_markers(context.scene, windows)
