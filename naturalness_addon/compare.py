@@ -48,10 +48,6 @@ DROP_THRESHOLD = -1.27
 #: against the hybrid's 40-67%; at -2.05, 40-60%, catching 76-81% of the defects, session 16).
 DROP_THRESHOLDS = {"hybrid120": -2.05}
 
-
-def drop_threshold(method_name: str) -> float:
-    """The comparison's threshold for results of ``method_name``."""
-    return DROP_THRESHOLDS.get(method_name, DROP_THRESHOLD)
 #: A bone the edit turned by more than this (degrees, its local rotation) on a frame was changed there: twice
 #: the suite's invisible noise (0.25 degrees a channel), far below any edit an animator sees.
 CHANGE_DEGREES = 0.5
@@ -61,6 +57,11 @@ CHANGE_METRES = 0.01
 
 class CompareError(NaturalnessError, ValueError):
     """Two results that cannot be compared (scored with different methods)."""
+
+
+def drop_threshold(method_name: str) -> float:
+    """The comparison's threshold for results of ``method_name``."""
+    return DROP_THRESHOLDS.get(method_name, DROP_THRESHOLD)
 
 
 @dataclass

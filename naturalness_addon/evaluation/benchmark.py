@@ -95,6 +95,7 @@ def score_suite(manifest: dict, scorers: dict[str, Callable], progress=None,
     seconds, or the error that stopped it (a clip too short for the models, say). ``frame_rate``: bring
     every clip to that rate first (``core.resample.to_rate``; a 24 fps scene, say): frame numbers stay the
     source's, so the ground truth still applies."""
+    from ..compare import changes
     from ..core.resample import to_rate
 
     results: dict[str, list[dict]] = {name: [] for name in scorers}
@@ -108,8 +109,6 @@ def score_suite(manifest: dict, scorers: dict[str, Callable], progress=None,
         if entry["kind"] == "natural":
             sources[_source_key(entry)] = (motion, {})
         elif source is not None:  # the suite writes every natural clip before the clips altered from it
-            from ..compare import changes
-
             changed = changes(skeleton, motion, source[0])
         for name, scorer in scorers.items():
             started = time.perf_counter()
