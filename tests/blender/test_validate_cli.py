@@ -168,5 +168,10 @@ def test_validate_all_actions_operator_writes_the_report(blend, tmp_path):
     s.validate_originals = ""
     with pytest.raises(RuntimeError, match="expected a folder of original clips"):
         bpy.ops.naturalness.validate_file(filepath=str(out), originals=str(tmp_path / "nowhere"))
+    written = out.read_bytes()
+    s.user_models_dir = ""  # My Models with no folder: refused, not scored with the shipped models
+    with pytest.raises(RuntimeError, match="expected a model folder for 'My Models', found none set"):
+        bpy.ops.naturalness.validate_file(filepath=str(out))
+    assert out.read_bytes() == written  # the last report is untouched
     bpy.ops.wm.read_factory_settings(use_empty=True)
     assert not bpy.ops.naturalness.validate_file.poll()  # nothing to validate in an empty file
