@@ -45,8 +45,11 @@ def default_models_dir() -> Path:
 _CACHE: dict[tuple[str, float], ensemble.Method] = {}
 
 
-def load_method(name: str = DEFAULT_METHOD, models_dir=None) -> ensemble.Method:
-    """The trained method ``name`` (one of ``ensemble.METHODS``) from ``models_dir`` (cached per file)."""
+def load_method(name: str = DEFAULT_METHOD, models_dir=None, *, false_alarms: float | None = None) -> ensemble.Method:
+    """The trained method ``name`` (one of ``ensemble.METHODS``) from ``models_dir`` (cached per file), its
+    thresholds at ``false_alarms`` of its natural validation clips failed (None: the file's)."""
+    from .operating_point import at_false_alarms
+
     if name not in ensemble.METHODS:
         raise NaturalnessError(f"expected a method among {', '.join(ensemble.METHODS)}, found {name!r}")
     path = ensemble.method_path(Path(models_dir) if models_dir else default_models_dir(), name)
@@ -56,7 +59,7 @@ def load_method(name: str = DEFAULT_METHOD, models_dir=None) -> ensemble.Method:
     key = (str(path.resolve()), path.stat().st_mtime)
     if key not in _CACHE:
         _CACHE[key] = ensemble.load(path)
-    return _CACHE[key]
+    return at_false_alarms(_CACHE[key], false_alarms)
 
 
 @dataclass

@@ -287,13 +287,12 @@ def run(paths, *, method_name: str, models_dir=None, asf=None, report_path=None,
     ``false_alarms``: thresholds that fail that share of the method's natural validation clips (0.01 for 1%);
     ``originals``: a folder of the clips the inputs were edited from (``originals``); ``items``: items to score
     instead of reading ``paths`` (Blender's open file), whose ``paths`` are then only named in the report."""
-    from .operating_point import at_false_alarms
     from .originals import Originals
     from .scoring import load_method
 
     out = out or sys.stdout
     try:
-        method = at_false_alarms(load_method(method_name, models_dir), false_alarms)
+        method = load_method(method_name, models_dir, false_alarms=false_alarms)
         originals = Originals(originals) if originals is not None else None
     except NaturalnessError as exc:
         print(f"error: {exc}", file=sys.stderr)

@@ -49,6 +49,15 @@ def test_a_share_of_false_alarms_moves_both_thresholds_and_leaves_the_loaded_met
     assert np.interp(more.window_threshold, recorded, windows) == pytest.approx(0.2, abs=1e-3)
 
 
+def test_a_method_is_loaded_at_a_share_of_false_alarms_without_moving_the_cached_one(hybrid):
+    moved = scoring.load_method("hybrid", REPO / "models", false_alarms=0.01)
+    assert moved.false_alarms == 0.01 and moved.threshold == operating_point.at_false_alarms(hybrid, 0.01).threshold
+    again = scoring.load_method("hybrid", REPO / "models")
+    assert again is hybrid and again.false_alarms is None and again.threshold > moved.threshold
+    with pytest.raises(operating_point.OperatingPointError, match="expected a share of natural clips to fail"):
+        scoring.load_method("hybrid", REPO / "models", false_alarms=0.7)
+
+
 def test_the_clip_threshold_lies_between_natural_scores_so_that_the_share_fails():
     scores = np.arange(100.0)[::-1]
     for share in (0.004, 0.01, 0.05, 0.2, 0.49):

@@ -164,11 +164,10 @@ class NATURALNESS_OT_validate_file(bpy.types.Operator):
         from .scoring_ops import _fail, false_alarm_share, load_panel_method, models_dir, settings
 
         try:
-            from ..operating_point import at_false_alarms
             from ..originals import Originals
 
             s = settings(context)  # My Models without a folder is refused, as Score and Compare refuse it
-            method = at_false_alarms(load_panel_method(s.method, models_dir(s)), false_alarm_share(s))
+            method = load_panel_method(s.method, models_dir(s), false_alarms=false_alarm_share(s))
             folder = self.originals or s.validate_originals
             originals = Originals(bpy.path.abspath(folder)) if folder else None
             report = validation.score_items(method, current_file_items(), originals=originals)

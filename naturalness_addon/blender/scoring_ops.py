@@ -153,16 +153,16 @@ class _Progress:
             self.wm.progress_end()
 
 
-def load_panel_method(method_name: str, models_folder):
+def load_panel_method(method_name: str, models_folder, *, false_alarms: float | None = None):
     """The method the panel names: from ``models_folder`` ("": My Models with none chosen, refused; None: the
-    shipped models)."""
+    shipped models), its thresholds at ``false_alarms`` (None: the file's)."""
     from .. import scoring
 
     if models_folder == "":
         from ..core.errors import NaturalnessError
 
         raise NaturalnessError("expected a model folder for 'My Models', found none set (choose one, or train)")
-    return scoring.load_method(method_name, models_folder or None)
+    return scoring.load_method(method_name, models_folder or None, false_alarms=false_alarms)
 
 
 def score_action(context, obj, action=None, *, method_name: str = "hybrid", models_folder=None, progress=None,

@@ -64,11 +64,10 @@ def method_or_error(args):
     import sys
 
     from ..core.errors import NaturalnessError
-    from ..operating_point import at_false_alarms
     from ..scoring import load_method
 
     try:
-        return at_false_alarms(load_method(args.method, args.models), getattr(args, "false_alarms", None))
+        return load_method(args.method, args.models, false_alarms=getattr(args, "false_alarms", None))
     except NaturalnessError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return None
