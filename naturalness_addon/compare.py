@@ -40,13 +40,9 @@ from .evidence import JUMP
 from .features import groups as fgroups
 
 #: A member's score this many standard deviations (of its training scores) lower in the edit than in its
-#: original makes the edit worse than the original (module docstring): the hybrid's, and any method's
-#: without one of its own in ``DROP_THRESHOLDS``.
+#: original makes the edit worse than the original, for a method file that records no threshold of its own
+#: (``operating_point.drop_threshold``; `train --comparison-only` records one): the shipped hybrid's.
 DROP_THRESHOLD = -1.27
-#: Methods' own thresholds, each its equal error rate on the validation subjects' suite as for the hybrid's:
-#: hybrid120's members fall further for a natural change (at -1.27 it flags 71-73% of the good transitions
-#: against the hybrid's 40-67%; at -2.05, 40-60%, catching 76-81% of the defects, session 16).
-DROP_THRESHOLDS = {"hybrid120": -2.05}
 
 #: A bone the edit turned by more than this (degrees, its local rotation) on a frame was changed there: twice
 #: the suite's invisible noise (0.25 degrees a channel), far below any edit an animator sees.
@@ -59,9 +55,14 @@ class CompareError(NaturalnessError, ValueError):
     """Two results that cannot be compared (scored with different methods)."""
 
 
-def drop_threshold(method_name: str) -> float:
-    """The comparison's threshold for results of ``method_name``."""
-    return DROP_THRESHOLDS.get(method_name, DROP_THRESHOLD)
+def drop_threshold(edited) -> tuple[float, str | None]:
+    """(threshold, note) for comparing the result ``edited``: its method file's (at its share of false alarms),
+    else ``DROP_THRESHOLD`` with a note that says so."""
+    own = getattr(edited, "drop_threshold", None)
+    if own is not None:
+        return float(own), None
+    return DROP_THRESHOLD, (f"{edited.method}'s model file records no comparison threshold: compared at the shipped "
+                            f"hybrid's, {DROP_THRESHOLD:g} (`train --comparison-only` records one)")
 
 
 @dataclass
@@ -167,18 +168,20 @@ def _narrowed(windows: list[dict], edited_ranges: list[dict]) -> list[dict]:
 
 def compare(edited, original, *, threshold: float | None = None, changed: Changes | None = None) -> Comparison:
     """``edited`` against ``original`` (two ``scoring.ScoreResult`` of one method), at ``threshold`` (default:
-    the method's, ``drop_threshold``). ``changed``: where the edit differs from the original (``changes``), to
+    the edit's result's, ``drop_threshold``). ``changed``: where the edit differs from the original (``changes``), to
     name only the bones and frames it changed."""
     if edited.method != original.method or set(edited.models) != set(original.models):
         raise CompareError(f"expected the edit and its original scored with one method, found {edited.method!r} "
                            f"and {original.method!r}")
-    threshold = drop_threshold(edited.method) if threshold is None else threshold
+    windows, notes = [], []
+    if threshold is None:
+        threshold, note = drop_threshold(edited)
+        notes += [note] if note else []
     change = {g: float(edited.models[g]) - float(original.models[g]) for g in edited.models}
     member = min(change, key=change.get)
     drop = change[member]
     worse = drop < threshold
     bones = [{"bone": b, "drop": d} for b, d in ensemble.flag_bones(change, threshold)] if worse else []
-    windows, notes = [], []
     if not np.array_equal(edited.window_spans, original.window_spans):  # shapes too
         notes.append(f"the edit's windows are not the original's frames ({len(edited.frame_numbers)} and "
                      f"{len(original.frame_numbers)} frames): compared as whole clips, without frame ranges")

@@ -91,3 +91,41 @@ def natural_failed(method) -> float | None:
     if not natural:
         return None
     return float(np.mean(np.asarray(natural, dtype=np.float64) < method.threshold))
+
+
+# ------------------------------------------------------------------------ the comparison with an original
+def recorded_comparison(harmless, defects, suite: dict) -> dict:
+    """What ``drop_threshold`` needs, for a method file's header: the comparison's statistic (``compare``: the
+    lowest change of a member's score, edit less original) of the validation subjects' accuracy suite, for
+    its harmless edits (invisible noise, good transitions) and its defects, each against its own source
+    clip, sorted; their equal error threshold; and which suite (``suite``: subjects, seed, counts)."""
+    from .ensemble import equal_error_threshold
+
+    threshold, accuracy = equal_error_threshold(harmless, defects)
+    return {"harmless_drops": sorted(map(float, harmless)), "defect_drops": sorted(map(float, defects)),
+            "threshold": threshold, "eer_accuracy": accuracy, "suite": dict(suite)}
+
+
+def _comparison(method) -> dict:
+    return (method.info.get("validation") or {}).get("comparison") or {}
+
+
+def drop_threshold(method) -> float | None:
+    """The comparison's threshold for results of ``method``: the equal error rate its file records, or, for
+    a method at a share of false alarms (``at_false_alarms``), the drop below which that share of the
+    harmless edits fall (rounded to whole edits). None for a file that records no comparison."""
+    recorded = _comparison(method)
+    if not recorded.get("harmless_drops"):
+        return None
+    if method.false_alarms is None:
+        return float(recorded["threshold"])
+    return clip_threshold(recorded["harmless_drops"], method.false_alarms)
+
+
+def comparison_caught(method) -> float | None:
+    """The share of the validation suite's defects the comparison calls worse than their sources at
+    ``method``'s threshold (None for a file that records no comparison)."""
+    threshold = drop_threshold(method)
+    if threshold is None:
+        return None
+    return float(np.mean(np.asarray(_comparison(method)["defect_drops"], dtype=np.float64) < threshold))

@@ -90,6 +90,9 @@ class ScoreResult:
     #: None: the method file's thresholds; else the share of its natural validation clips they fail
     #: (``operating_point.at_false_alarms``)
     false_alarms: float | None = None
+    #: the comparison's threshold for this result against an original's (``compare``): the method file's, at
+    #: its share of false alarms (``operating_point.drop_threshold``); None for a file that records none
+    drop_threshold: float | None = None
 
     def frames_text(self, limit: int = 6) -> str:
         """The flagged ranges for a one-line report, each with what gives it away: "65-304 (the right foot
@@ -265,7 +268,7 @@ def score_motion(method: ensemble.Method | str, skeleton, motion, *, clip: str |
         curve=ensemble.frame_curve(features.clip_frames, raw.window_spans, window_score),
         window_spans=raw.window_spans, window_scores={g: z_windows[i] for i, g in enumerate(groups)},
         split_frames=list(features.split_frames), notes=notes, score_without_jumps=without,
-        false_alarms=method.false_alarms)
+        false_alarms=method.false_alarms, drop_threshold=operating_point.drop_threshold(method))
 
 
 def find_asf(clip) -> Path:

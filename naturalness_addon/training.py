@@ -559,6 +559,71 @@ def rethreshold(models_dir, data_dir, methods, *, seed: int | None = None, log=N
     return out
 
 
+def calibrate_comparison(models_dir, data_dir, methods, *, suite_config=None, suite_dir=None, log=None,
+                         progress=None) -> dict[str, dict]:
+    """Record in trained method files the comparison's threshold (``compare``; ``operating_point.drop_threshold``):
+    the accuracy suite of each file's own validation subjects is built (``evaluation.suite``, its default
+    seed, in a temporary folder: its clips derive from the corpus), every clip scored and each altered clip
+    compared with its natural source; the drops of the harmless edits (invisible noise, good transitions) and
+    of the defects, and their equal error threshold, go into the file's header (rewritten atomically; no
+    model is refitted). ``suite_config``: an ``evaluation.suite.SuiteConfig`` (its subjects are the file's);
+    ``suite_dir``: a suite already built (`bench accuracy --out`), which must be of those subjects."""
+    import dataclasses
+    import tempfile
+
+    from .evaluation import benchmark
+    from .evaluation import suite as suite_mod
+    from .scoring import score_motion
+
+    log = log or (lambda message: print(message, file=sys.stderr, flush=True))
+    base = suite_config or suite_mod.SuiteConfig()
+    out = {}
+    with tempfile.TemporaryDirectory(prefix="naturalness-comparison-") as tmp:
+        manifests: dict[tuple[str, ...], dict] = {}
+        for name in methods:
+            path = ensemble.method_path(models_dir, name)
+            method = ensemble.load(path)
+            subjects = tuple(method.info.get("split", {}).get("validation", ()))
+            if not subjects:
+                raise NaturalnessError(f"{path}: expected the training split in the file's header, found none")
+            if subjects not in manifests:
+                if suite_dir is not None:
+                    built = Path(suite_dir)
+                else:
+                    config = dataclasses.replace(base, subjects=subjects)
+                    log(f"building the accuracy suite of the validation subjects {', '.join(subjects)} "
+                        f"(seed {config.seed})")
+                    built = Path(tmp) / f"suite-{len(manifests)}"
+                    suite_mod.generate_suite(data_dir, built, config)
+                manifests[subjects] = suite_mod.load_manifest(built)
+            manifest = manifests[subjects]
+            if tuple(manifest["subjects"]) != subjects:  # never the test subjects: they would be calibrated on
+                raise NaturalnessError(f"{path}: expected a suite of its validation subjects {', '.join(subjects)}, "
+                                       f"found one of {', '.join(manifest['subjects'])} ({manifest['_root']})")
+            records = benchmark.score_suite(manifest, {name: lambda sk, mo, m=method: score_motion(m, sk, mo)},
+                                            progress=progress)[name]
+            kinds = {c["id"]: c for c in manifest["clips"]}
+            compared = [(r["against"]["drop"], kinds[r["id"]]) for r in records if r.get("against")]
+            harmless = [d for d, c in compared if c["natural"]]
+            defects = [d for d, c in compared if not c["natural"]]
+            if not harmless or not defects:
+                raise NaturalnessError(f"{name}: expected harmless edits and defects compared with their sources, "
+                                       f"found {len(harmless)} and {len(defects)}")
+            counts = {}
+            for _, c in compared:
+                if c["natural"]:
+                    counts[c["kind"]] = counts.get(c["kind"], 0) + 1
+            suite_info = {"subjects": list(subjects), "seed": manifest["config"]["seed"], "harmless": counts,
+                          "defects": len(defects)}
+            method.info.setdefault("validation", {})["comparison"] = operating_point.recorded_comparison(
+                harmless, defects, suite_info)
+            method.save(path)
+            out[name] = method.info["validation"]["comparison"]
+            log(f"{name}: comparison threshold {out[name]['threshold']:.3f} ({len(defects)} defects against "
+                f"{len(harmless)} harmless edits, accuracy {out[name]['eer_accuracy']:.3f})")
+    return out
+
+
 # ---------------------------------------------------------------------------------------- model card
 def _range_lines(methods) -> list[str]:
     """The hinge and twist ranges the range-of-motion members learned (from the first method that holds them)."""
@@ -700,8 +765,26 @@ def model_card(models_dir) -> str:
     lines += ["", "\"worst window\" scores each excerpt by its lowest window instead of as a whole (thesis §3.4);",
               "under the selfref rule the clip-score columns are slightly optimistic: its statistics (means and",
               "standard deviations) come from the same natural validation excerpts;",
-              "\"window AUC\" compares natural windows with windows lying mostly inside a corruption.", "",
-              "## Limitations", "",
+              "\"window AUC\" compares natural windows with windows lying mostly inside a corruption.", ""]
+    compared = [(m, m.info["validation"]["comparison"]) for m in methods
+                if (m.info.get("validation") or {}).get("comparison")]
+    if compared:
+        lines += ["## The comparison with an original (`score --against`, `validate --originals`, Compare)", "",
+                  "An edit is worse than its original where a member's score fell by more than the comparison's",
+                  "threshold (`naturalness_addon/compare.py`). Each file below records it: the equal error rate of",
+                  "its validation subjects' accuracy suite (`bench accuracy --subjects ...`), defects against harmless",
+                  "edits (invisible noise, good transitions), each against its own source clip, with the drops behind",
+                  "it, so that `--false-alarms` moves it too: to where that share of the harmless edits is called",
+                  "worse (`train --comparison-only` records it; other files use the shipped hybrid's).", "",
+                  "| method | threshold | defects | harmless edits | EER accuracy | suite (subjects, seed) |",
+                  "|---|---|---|---|---|---|"]
+        for m, c in compared:
+            suite = c.get("suite", {})
+            harmless = ", ".join(f"{n} {k.replace('_', ' ')}" for k, n in sorted(suite.get("harmless", {}).items()))
+            lines.append(f"| {m.name} | {c['threshold']:.3f} | {len(c['defect_drops'])} | {harmless} | "
+                         f"{c['eer_accuracy']:.3f} | {', '.join(suite.get('subjects', []))}, {suite.get('seed')} |")
+        lines.append("")
+    lines += ["## Limitations", "",
               "- These corruptions are hard for the thesis's recipe: a limb stuck at another real pose looks natural",
               "  to every joint and limb model (AUC about 0.5), and a few seconds of defect in an 8 s excerpt moves",
               "  the whole-excerpt score little. An equal-error threshold on such data also rejects a large share of",

@@ -151,16 +151,30 @@ def test_an_edit_that_is_a_stretch_of_its_original_is_judged_against_that_stretc
     assert "do not hold the edit" in shifted.notes[0] and "compared as whole clips" in shifted.notes[1]
 
 
-def test_each_method_is_compared_at_its_own_threshold():
+def test_each_result_is_compared_at_its_method_files_threshold_and_an_uncalibrated_one_says_so():
     from types import SimpleNamespace
 
-    def result(method, score):
+    def result(method, score, threshold):
         return SimpleNamespace(method=method, models={"lfemur.dynamics": score}, window_spans=np.zeros((0, 2), int),
                                window_scores={"lfemur.dynamics": np.zeros(0)}, frame_numbers=np.arange(1, 11),
-                               windows=[], clip=f"{method}.amc")
+                               windows=[], clip=f"{method}.amc", drop_threshold=threshold)
 
-    for method, threshold in (("hybrid", -1.27), ("hybrid120", -2.05), ("ens-hmm", compare.DROP_THRESHOLD)):
-        c = compare.compare(result(method, -1.5), result(method, 0.0))
-        assert c.threshold == threshold == compare.drop_threshold(method) and c.drop == -1.5
+    for method, threshold in (("hybrid", -1.273), ("hybrid120", -2.049), ("ens-hmm", None)):
+        c = compare.compare(result(method, -1.5, threshold), result(method, 0.0, threshold))
+        assert c.threshold == (compare.DROP_THRESHOLD if threshold is None else threshold) and c.drop == -1.5
         assert c.worse is (method != "hybrid120")  # 1.5 lower: beyond the hybrid's -1.27, within hybrid120's -2.05
-    assert compare.compare(result("hybrid120", -1.5), result("hybrid120", 0.0), threshold=-1.0).worse
+        assert any("records no comparison threshold" in n for n in c.notes) is (threshold is None)
+    assert compare.compare(result("hybrid120", -1.5, -2.049), result("hybrid120", 0.0, -2.049), threshold=-1.0).worse
+
+
+def test_the_shipped_files_thresholds_reach_the_comparison_and_move_with_the_false_alarms(hybrid, walk):
+    skeleton, motion, original = walk
+    recorded = hybrid.info["validation"]["comparison"]
+    assert original.drop_threshold == recorded["threshold"] == pytest.approx(-1.27, abs=0.005)
+    edited = scoring.score_motion(hybrid, skeleton, _popped(motion, degrees=12.0))
+    assert compare.compare(edited, original).threshold == recorded["threshold"]
+    few = [scoring.score_motion(hybrid, skeleton, m, false_alarms=0.05) for m in (_popped(motion, degrees=12.0), motion)]
+    c = compare.compare(*few)
+    assert c.threshold == few[0].drop_threshold < recorded["threshold"]  # fewer harmless edits called worse
+    harmless = np.asarray(recorded["harmless_drops"])
+    assert np.mean(harmless < c.threshold) == pytest.approx(0.05, abs=0.5 / harmless.size + 1e-9)

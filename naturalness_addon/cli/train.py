@@ -27,6 +27,12 @@ def add_arguments(parser) -> None:
     parser.add_argument("--model-card", action="store_true", help="rewrite MODEL_CARD.md in --out afterwards")
     parser.add_argument("--thresholds-only", action="store_true",
                         help="do not fit: recompute the thresholds of the method files already in --out")
+    parser.add_argument("--comparison-only", action="store_true",
+                        help="do not fit: record the comparison's threshold (score --against) in the method files "
+                             "already in --out, on an accuracy suite of their validation subjects")
+    parser.add_argument("--suite", default=None, metavar="DIR",
+                        help="with --comparison-only: a suite of the validation subjects already built "
+                             "(bench accuracy --subjects ... --out), instead of building one")
 
 
 def run(args) -> int:
@@ -39,6 +45,8 @@ def run(args) -> int:
     try:
         if args.thresholds_only:
             training.rethreshold(args.out, args.data, args.methods, seed=args.seed)
+        elif args.comparison_only:
+            training.calibrate_comparison(args.out, args.data, args.methods, suite_dir=args.suite)
         else:
             training.train(args.data, args.methods, args.out, jobs=args.jobs, profile=profile,
                            seed=training.DEFAULT_SEED if args.seed is None else args.seed,
