@@ -5,17 +5,21 @@ it is natural, against every natural motion of the training subjects; scoring it
 what the edit changed, against the same person's same motion. Each member's score (a z-score on the
 training data, ``scoring.ScoreResult.models``) of the edit less the original's: the lowest of those
 changes is the comparison's statistic, and an edit is worse than its original where some member fell by
-more than ``DROP_THRESHOLD``. Where both clips have the same windows (the same frames: an edit in place),
-the windows whose members fell that far say when (narrowed to a jump's or a turned limb's frames where the
-edit's own ranges are), and the members' joints which bones.
+more than the comparison's threshold. Where both clips have the same windows (the same frames: an edit in
+place), the windows whose members fell that far say when (narrowed to a jump's or a turned limb's frames
+where the edit's own ranges are), and the members' joints which bones.
 
-``DROP_THRESHOLD`` is the equal error rate, on the validation subjects' suite (`bench accuracy --subjects 29
-61`), of the suite's defects against its invisible noise and good transitions, each against its own
-source clip. On the test subjects' suite at that threshold: invisible noise never flagged, 13.6% of
+The threshold is the method file's (``ScoreResult.drop_threshold``, ``operating_point.drop_threshold``): the
+equal error rate, on its validation subjects' accuracy suite, of the suite's defects against its harmless
+edits (invisible noise and good transitions), each against its own source clip (`train --comparison-only`
+records it with the drops behind it; the hybrid's is -1.27, hybrid120's -2.05: its members fall further
+for a natural change). At a share of false alarms (``--false-alarms``) it moves to where that share of the
+harmless edits fall. A file without one is compared at ``DROP_THRESHOLD``, the shipped hybrid's, and the
+comparison says so. On the test subjects' suite at the hybrid's: invisible noise never flagged, 13.6% of
 noise and good transitions together, 77.9% of the defects caught (the clip alone, at its shipped threshold:
 54.9%); AUC 0.957 against invisible noise alone, where the clip's own score reaches 0.849
-(docs/accuracy-notes.md, session 15). A good transition is flagged more often than noise: the motion after
-it is another clip's, natural but different, which a comparison cannot tell from an edit by size alone.
+(docs/accuracy-notes.md, sessions 15-17). A good transition is flagged more often than noise: the motion
+after it is another clip's, natural but different, which a comparison cannot tell from an edit by size alone.
 
 Given the two motions too (``changes``: which bones the edit turned by more than ``CHANGE_DEGREES``, and on
 which frames), the comparison keeps only the bones the edit changed and, inside each window that fell, only

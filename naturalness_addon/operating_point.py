@@ -8,7 +8,10 @@ clip it fails, may want fewer natural clips failed still; an animator looking fo
 look, more defects caught. ``at_false_alarms(method, 0.05)`` is the same method with both thresholds moved: the clip threshold
 where 5% of the natural validation clips score lower, the window threshold where 5% of their 2 s windows
 do (fewer flagged ranges on natural motion too). What it costs is said with it: the share of the
-validation defects still caught (``caught``). Pure NumPy, no bpy.
+validation defects still caught (``caught``). The comparison of an edit with its original moves with it:
+its threshold (``drop_threshold``) goes to where that share of the validation suite's harmless edits (invisible
+noise, good transitions) are called worse than their sources, from the drops a file records (`train
+--comparison-only`). Pure NumPy, no bpy.
 """
 from __future__ import annotations
 
