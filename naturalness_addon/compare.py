@@ -226,7 +226,8 @@ def judge(edited, skeleton, edited_motion, original, original_motion, rescore, *
           threshold: float | None = None) -> Comparison:
     """``compare`` an edit (its result and motion on ``skeleton``) with its original (result and motion), with
     the frames the edit changed; an edit that is a stretch of its original against that stretch, scored by
-    ``rescore(motion) -> ScoreResult`` (the caller's method, the original's clip name)."""
+    ``rescore(motion) -> ScoreResult`` (the caller's method, the original's clip name). ``original`` None: the
+    original is scored by ``rescore`` too, only if the edit is not a stretch of it (one score, not two)."""
     stretch = original_stretch(edited_motion, original_motion)
     note = None
     if stretch is not None:
@@ -238,6 +239,7 @@ def judge(edited, skeleton, edited_motion, original, original_motion, rescore, *
             return comparison
         note = (f"the original's frames {frames[0]}-{frames[-1]} do not hold the edit (every joint differs on most "
                 "of them: renumbered?)")
+    original = rescore(original_motion) if original is None else original
     comparison = compare(edited, original, threshold=threshold, changed=changes(skeleton, edited_motion, original_motion))
     if note:
         comparison.notes.insert(0, note)

@@ -149,6 +149,14 @@ def test_an_edit_that_is_a_stretch_of_its_original_is_judged_against_that_stretc
                             rescore)
     assert rescored == [] and shifted.windows == [] and shifted.changed == []
     assert "do not hold the edit" in shifted.notes[0] and "compared as whole clips" in shifted.notes[1]
+    # without the original's result, it is scored once: only the stretch, or the whole take when needed
+    rescored.clear()
+    assert compare.judge(result, skeleton, trimmed, None, motion, rescore).windows == c.windows
+    assert rescored == [[601, 1500]]
+    rescored.clear()
+    edited = scoring.score_motion(hybrid, skeleton, _popped(motion))
+    assert compare.judge(edited, skeleton, _popped(motion), None, motion, rescore).worse
+    assert rescored == [[int(motion.frame_numbers[0]), int(motion.frame_numbers[-1])]]
 
 
 def test_each_result_is_compared_at_its_method_files_threshold_and_an_uncalibrated_one_says_so():

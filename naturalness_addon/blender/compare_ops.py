@@ -24,11 +24,10 @@ def compare_action(context, obj, action, original, *, method_name: str = "hybrid
     source = action_source(obj, action)
     method = load_panel_method(method_name, models_folder)
     edited = scoring.score_motion(method, source.skeleton, source.motion, clip=action.name, false_alarms=false_alarms)
-    before = scoring.score_motion(method, before_source.skeleton, before_source.motion, clip=original.name,
-                                  false_alarms=false_alarms)
-    comparison = compare.judge(edited, source.skeleton, source.motion, before, before_source.motion,
-                               lambda stretch: scoring.score_motion(method, before_source.skeleton, stretch,
-                                                                    clip=original.name, false_alarms=false_alarms))
+    # the original is scored once: whole, or only the stretch a trimmed edit holds
+    comparison = compare.judge(edited, source.skeleton, source.motion, None, before_source.motion,
+                               lambda motion: scoring.score_motion(method, before_source.skeleton, motion,
+                                                                   clip=original.name, false_alarms=false_alarms))
     show_result(context, obj, action, edited, source, models_folder=models_folder, comparison=comparison)
     return comparison
 
