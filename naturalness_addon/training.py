@@ -529,6 +529,16 @@ def _reusable(out_dir, name: str, reference, split, profile: str, log) -> ensemb
     return method if same else None
 
 
+def _method_file(models_dir, name: str) -> tuple[Path, ensemble.Method, tuple[str, ...]]:
+    """(path, method, its validation subjects) of a trained method file, read from its header."""
+    path = ensemble.method_path(models_dir, name)
+    method = ensemble.load(path)
+    subjects = tuple(method.info.get("split", {}).get("validation", ()))
+    if not subjects:
+        raise NaturalnessError(f"{path}: expected the training split in the file's header, found none")
+    return path, method, subjects
+
+
 def rethreshold(models_dir, data_dir, methods, *, seed: int | None = None, log=None,
                 combination: str | None = None) -> dict[str, dict]:
     """Recompute the thresholds of trained method files on their own validation subjects (same split as at
@@ -541,11 +551,7 @@ def rethreshold(models_dir, data_dir, methods, *, seed: int | None = None, log=N
     clips = discover(data_dir)
     cache: dict[tuple, list[ValidationItem]] = {}
     for name in methods:
-        path = ensemble.method_path(models_dir, name)
-        method = ensemble.load(path)
-        subjects = tuple(method.info.get("split", {}).get("validation", ()))
-        if not subjects:
-            raise NaturalnessError(f"{path}: expected the training split in the file's header, found none")
+        path, method, subjects = _method_file(models_dir, name)
         use_seed = int(method.info.get("split_seed", DEFAULT_SEED) if seed is None else seed)
         key = (subjects, use_seed, method.reference.tobytes(), method.uses_capture_rate)
         if key not in cache:
@@ -581,11 +587,7 @@ def calibrate_comparison(models_dir, data_dir, methods, *, suite_config=None, su
     with tempfile.TemporaryDirectory(prefix="naturalness-comparison-") as tmp:
         manifests: dict[tuple[str, ...], dict] = {}
         for name in methods:
-            path = ensemble.method_path(models_dir, name)
-            method = ensemble.load(path)
-            subjects = tuple(method.info.get("split", {}).get("validation", ()))
-            if not subjects:
-                raise NaturalnessError(f"{path}: expected the training split in the file's header, found none")
+            path, method, subjects = _method_file(models_dir, name)
             if subjects not in manifests:
                 if suite_dir is not None:
                     built = Path(suite_dir)
