@@ -79,3 +79,26 @@ def test_the_comparison_is_calibrated_on_a_suite_of_the_files_validation_subject
     with pytest.raises(NaturalnessError, match="expected a suite of its validation subjects 02, found one of 49"):
         training.calibrate_comparison(models, cmu_dir, ["ens-hmm"], suite_dir=other, log=said.append)
     assert path.read_bytes() == written
+
+
+def test_train_comparison_only_takes_a_built_suite_and_refuses_one_of_other_subjects(tmp_path, cmu_dir, capsys):
+    from naturalness_addon.__main__ import main
+
+    models = tmp_path / "models"
+    path = save_tiny_method(models)
+    method = ensemble.load(path)
+    method.info["split"] = {"train": ["08", "09"], "validation": ["49"], "test": ["02"]}
+    method.save(path)
+    built = tmp_path / "suite"
+    suite_mod.generate_suite(cmu_dir, built, suite_mod.SuiteConfig.quick(subjects=("49",), kinds=("pops",), n_sources=2))
+    argv = ["train", "--comparison-only", "--methods", "ens-hmm", "--out", str(models), "--data", str(cmu_dir)]
+    assert main(argv + ["--suite", str(built)]) == 0
+    recorded = ensemble.load(path).info["validation"]["comparison"]
+    assert recorded["suite"]["subjects"] == ["49"] and len(recorded["defect_drops"]) == 2
+    method = ensemble.load(path)
+    method.info["split"]["validation"] = ["02"]  # the suite is now of another file's subjects
+    method.save(path)
+    written = path.read_bytes()
+    assert main(argv + ["--suite", str(built)]) == 2
+    assert "expected a suite of its validation subjects 02, found one of 49" in capsys.readouterr().err
+    assert path.read_bytes() == written
