@@ -35,6 +35,9 @@ from .features import quaternion_features as qf
 from .features.pca import FULL_BODY_VARIANCE, GROUP_VARIANCE, PCA
 
 DEFAULT_SEED = 20061
+#: Methods whose files ``train`` gives the comparison's threshold (``calibrate_comparison``): the default and
+#: its capture-rate variant; any other with `train --comparison-only`.
+COMPARISON_METHODS = ("hybrid", "hybrid120")
 TEST_SHARE = 0.2
 VALIDATION_SHARE = 0.1
 CORRUPTIONS = ("noise", "frozen", "time_warp")
@@ -450,8 +453,12 @@ def set_thresholds(method: ensemble.Method, items: list[ValidationItem], progres
 
 # --------------------------------------------------------------------------------------------- train
 def train(data_dir, methods, out_dir, *, jobs: int = -1, profile: str = "default", seed: int = DEFAULT_SEED,
-          max_clips_per_subject: int | None = None, progress=stderr_progress, log=None) -> dict[str, Path]:
-    """Train ``methods`` on the clips under ``data_dir``; write ``<out_dir>/<method>.npz``; return the paths."""
+          max_clips_per_subject: int | None = None, progress=stderr_progress, log=None, comparison: bool = True,
+          comparison_config=None) -> dict[str, Path]:
+    """Train ``methods`` on the clips under ``data_dir``; write ``<out_dir>/<method>.npz``; return the paths.
+    With ``comparison``, the files of ``COMPARISON_METHODS`` trained also record the comparison's threshold
+    (``calibrate_comparison``, on a suite of ``comparison_config``) where the data lets a suite be built
+    (the CMU layout); where it does not, the log says why and the files are kept without it."""
     log = log or (lambda message: print(message, file=sys.stderr, flush=True))
     unknown = [m for m in methods if m not in ensemble.METHODS]
     if unknown:
@@ -509,6 +516,13 @@ def train(data_dir, methods, out_dir, *, jobs: int = -1, profile: str = "default
         log(f"{name}: threshold {method.threshold:.3f}, validation AUC {results['auc']:.3f} "
             f"(window AUC {results['window_auc']:.3f}), {method.n_parameters} parameters, "
             f"{time.time() - t0:.0f} s -> {path} ({path.stat().st_size / 1e6:.2f} MB)")
+    compared = [n for n in methods if n in COMPARISON_METHODS]
+    if comparison and compared:
+        try:
+            calibrate_comparison(out_dir, data_dir, compared, suite_config=comparison_config, log=log, progress=progress)
+        except NaturalnessError as exc:
+            log(f"the comparison's threshold is not recorded ({exc}); comparisons with {', '.join(compared)} use the "
+                f"shipped hybrid's")
     log(f"done in {time.time() - started:.0f} s")
     return written
 

@@ -142,3 +142,33 @@ def test_the_shipped_model_card_is_the_one_the_shipped_files_give():
     assert ("one Gaussian each, gravity for flights, a range for knees and elbows, a twist range for shoulders "
             "and hips (ours)") in rows["dynamics"]
     assert "one Gaussian each (ours)" in rows["dynamics120"] and "gravity" not in rows["dynamics120"]
+
+
+def test_training_the_default_records_its_comparison_threshold_where_a_suite_can_be_built(cmu_dir, tmp_path):
+    from naturalness_addon import operating_point
+    from naturalness_addon.evaluation.suite import SuiteConfig
+
+    layout, flat_folder = tmp_path / "cmu" / "subjects", tmp_path / "flat_clips"  # subjects/NN/, or all in one
+    flat_folder.mkdir()
+    for subject in ("02", "05", "08", "13", "16", "127"):
+        (layout / subject).mkdir(parents=True)
+        for path in [cmu_dir / "subjects" / subject / f"{subject}.asf",
+                     *sorted((cmu_dir / "subjects" / subject).glob("*.amc.xz"))[:2]]:
+            (layout / subject / path.name).symlink_to(path)
+            (flat_folder / path.name).symlink_to(path)
+    options = dict(profile="quick", jobs=1, progress=None, comparison_config=SuiteConfig.quick(kinds=("pops",), n_sources=2))
+    messages = []
+    written = training.train(layout.parent, ["hybrid"], tmp_path / "out", log=messages.append, **options)
+    method = ensemble.load(written["hybrid"])
+    recorded = method.info["validation"]["comparison"]
+    assert recorded["suite"]["subjects"] == method.info["split"]["validation"] and len(recorded["defect_drops"]) == 2
+    assert operating_point.drop_threshold(method) == recorded["threshold"]
+    assert any(m.startswith("hybrid: comparison threshold") for m in messages)
+    # a flat folder of the user's own clips holds no suite: the file is kept without one, and the log says why
+    messages.clear()
+    flat = training.train(flat_folder, ["hybrid"], tmp_path / "flat", log=messages.append, **options)
+    assert "comparison" not in ensemble.load(flat["hybrid"]).info["validation"]
+    assert any("comparison's threshold is not recorded" in m and "subjects" in m for m in messages)
+    messages.clear()
+    training.train(layout.parent, ["hybrid"], tmp_path / "off", log=messages.append, comparison=False, **options)
+    assert not any("comparison" in m for m in messages)
