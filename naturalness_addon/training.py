@@ -791,7 +791,8 @@ def model_card(models_dir) -> str:
                   "its validation subjects' accuracy suite (`bench accuracy --subjects ...`), defects against harmless",
                   "edits (invisible noise, good transitions), each against its own source clip, with the drops behind",
                   "it, so that `--false-alarms` moves it too: to where that share of the harmless edits is called",
-                  "worse (`train --comparison-only` records it; other files use the shipped hybrid's).", "",
+                  "worse (`train` records it for hybrid and hybrid120, `train --comparison-only` for any file; files",
+                  "without one are compared at the shipped hybrid's).", "",
                   "| method | threshold | defects | harmless edits | EER accuracy | suite (subjects, seed) |",
                   "|---|---|---|---|---|---|"]
         for m, c in compared:
