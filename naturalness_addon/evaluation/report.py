@@ -390,7 +390,9 @@ def render_markdown(manifest: dict, summary: dict, meta: dict, figures: dict) ->
             lines += ["## Judged against the source clip (`score --against`)", "",
                       "Each altered clip scored beside the natural clip it was made from, as `score --against` and "
                       "Blender's Compare judge an edit: the statistic is the lowest change of any member's score "
-                      "(edit less original), worse below the method's threshold; bones and frames are the "
+                      "(edit less original), worse below the method's threshold (its model file's: the equal error "
+                      "rate of its validation subjects' suite, or, at a share of false alarms, where that share of "
+                      "that suite's harmless edits fall; `train --comparison-only`); bones and frames are the "
                       "comparison's, cut to what the edit changed. Another question than the clip's own score (is "
                       "this natural, with nothing to compare it to): the AUC here does not count toward the "
                       "suite's. Positives: invisible noise alone, then with the good transitions (whose motion "
