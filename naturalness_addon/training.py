@@ -518,11 +518,7 @@ def train(data_dir, methods, out_dir, *, jobs: int = -1, profile: str = "default
             f"{time.time() - t0:.0f} s -> {path} ({path.stat().st_size / 1e6:.2f} MB)")
     compared = [n for n in methods if n in COMPARISON_METHODS]
     if comparison and compared:
-        try:
-            calibrate_comparison(out_dir, data_dir, compared, suite_config=comparison_config, log=log, progress=progress)
-        except NaturalnessError as exc:
-            log(f"the comparison's threshold is not recorded ({exc}); comparisons with {', '.join(compared)} use the "
-                f"shipped hybrid's")
+        _record_comparison(out_dir, data_dir, compared, comparison_config, log, progress)
     log(f"done in {time.time() - started:.0f} s")
     return written
 
@@ -554,14 +550,16 @@ def _method_file(models_dir, name: str) -> tuple[Path, ensemble.Method, tuple[st
 
 
 def rethreshold(models_dir, data_dir, methods, *, seed: int | None = None, log=None,
-                combination: str | None = None) -> dict[str, dict]:
+                combination: str | None = None, comparison_config=None) -> dict[str, dict]:
     """Recompute the thresholds of trained method files on their own validation subjects (same split as at
     training, read from the file), e.g. after the corruptions changed; rewrites the files atomically, with
     the validation scores behind the thresholds (``operating_point.recorded``). The score rule is the file's
     own unless ``combination`` names another; its validation statistics are recomputed first, so the
-    thresholds are on its scale. No model is refitted."""
+    thresholds are on its scale. No model is refitted. A file that recorded the comparison's threshold has it
+    recorded again on the new scores (``calibrate_comparison``, on a suite of ``comparison_config``)."""
     log = log or (lambda message: print(message, file=sys.stderr, flush=True))
     out = {}
+    compared = []
     clips = discover(data_dir)
     cache: dict[tuple, list[ValidationItem]] = {}
     for name in methods:
@@ -571,12 +569,26 @@ def rethreshold(models_dir, data_dir, methods, *, seed: int | None = None, log=N
         if key not in cache:
             loaded = load_clips([c for c in clips if c.subject in subjects])
             cache[key] = validation_items(loaded, method.reference, use_seed, capture_rate=method.uses_capture_rate)
+        if (method.info.get("validation") or {}).get("comparison"):
+            compared.append(name)  # its drops are on the old scores: recorded again below
         set_combination(method, cache[key], combination or method.combination)
         out[name] = set_thresholds(method, cache[key])
         method.save(path)
         log(f"{name} ({method.combination} rule): threshold {method.threshold:.3f} (AUC {out[name]['auc']:.3f}), window threshold "
             f"{method.window_threshold:.3f} (AUC {out[name]['window_auc']:.3f})")
+    if compared:
+        _record_comparison(models_dir, data_dir, compared, comparison_config, log, None)
     return out
+
+
+def _record_comparison(models_dir, data_dir, methods, config, log, progress) -> None:
+    """``calibrate_comparison`` where the data lets a suite be built; else the log says why (the files are
+    complete without it: their comparisons use the shipped hybrid's threshold, and say so)."""
+    try:
+        calibrate_comparison(models_dir, data_dir, methods, suite_config=config, log=log, progress=progress)
+    except NaturalnessError as exc:
+        log(f"the comparison's threshold is not recorded ({exc}); comparisons with {', '.join(methods)} use the "
+            f"shipped hybrid's")
 
 
 def calibrate_comparison(models_dir, data_dir, methods, *, suite_config=None, suite_dir=None, log=None,

@@ -102,3 +102,19 @@ def test_train_comparison_only_takes_a_built_suite_and_refuses_one_of_other_subj
     assert main(argv + ["--suite", str(built)]) == 2
     assert "expected a suite of its validation subjects 02, found one of 49" in capsys.readouterr().err
     assert path.read_bytes() == written
+
+
+def test_thresholds_recomputed_record_the_comparison_again_on_the_new_scores(tmp_path, cmu_dir):
+    models = tmp_path / "models"
+    path = save_tiny_method(models)
+    method = ensemble.load(path)
+    method.info["split"] = {"train": ["08", "09"], "validation": ["49"], "test": ["02"]}
+    method.save(path)
+    config = suite_mod.SuiteConfig.quick(subjects=("49",), kinds=("pops",), n_sources=2)
+    training.calibrate_comparison(models, cmu_dir, ["ens-hmm"], suite_config=config, log=lambda m: None)
+    said = []
+    training.rethreshold(models, cmu_dir, ["ens-hmm"], log=said.append, comparison_config=config)
+    again = ensemble.load(path)
+    recorded = again.info["validation"]["comparison"]
+    assert "operating" in again.info["validation"] and len(recorded["defect_drops"]) == 2
+    assert any(m.startswith("ens-hmm: comparison threshold") for m in said)
