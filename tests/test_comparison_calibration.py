@@ -19,8 +19,8 @@ def _arrays(path):
         return {k: npz[k].copy() for k in npz.files if k != "header"}
 
 
-@pytest.mark.parametrize("name", ["hybrid", "hybrid120"])
-def test_the_shipped_files_record_the_comparison_their_threshold_comes_from(name):
+@pytest.mark.parametrize("name", sorted(p.stem for p in (REPO / "models").glob("*.npz")))
+def test_every_shipped_file_records_the_comparison_its_threshold_comes_from(name):
     method = ensemble.load(ensemble.method_path(REPO / "models", name))
     recorded = method.info["validation"]["comparison"]
     harmless, defects = recorded["harmless_drops"], recorded["defect_drops"]
@@ -30,11 +30,14 @@ def test_the_shipped_files_record_the_comparison_their_threshold_comes_from(name
     assert ensemble.equal_error_threshold(harmless, defects)[0] == pytest.approx(recorded["threshold"], abs=1e-12)
     assert operating_point.drop_threshold(method) == recorded["threshold"]
     # fewer false alarms: a lower threshold, fewer harmless edits and fewer defects called worse
-    few, more = (operating_point.at_false_alarms(method, s) for s in (0.01, 0.3))
-    assert operating_point.drop_threshold(few) < recorded["threshold"] < operating_point.drop_threshold(more)
-    assert operating_point.comparison_caught(few) < operating_point.comparison_caught(method) < \
-        operating_point.comparison_caught(more)
-    assert np.mean(np.asarray(harmless) < operating_point.drop_threshold(more)) == pytest.approx(0.3, abs=0.51 / len(harmless))  # whole edits
+    few, more = (operating_point.at_false_alarms(method, s) for s in (0.05, 0.3))
+    assert operating_point.drop_threshold(few) < operating_point.drop_threshold(more)
+    assert operating_point.comparison_caught(few) <= operating_point.comparison_caught(more)
+    for moved, share in ((few, 0.05), (more, 0.3)):  # that share of the harmless edits, in whole edits
+        assert np.mean(np.asarray(harmless) < operating_point.drop_threshold(moved)) == pytest.approx(
+            share, abs=0.51 / len(harmless))
+    if name == "hybrid":  # its equal error rate calls about a fifth of the harmless edits worse
+        assert operating_point.drop_threshold(few) < recorded["threshold"] < operating_point.drop_threshold(more)
 
 
 def test_a_file_without_a_recorded_comparison_has_no_threshold_of_its_own(tmp_path):
