@@ -35,9 +35,6 @@ from .features import quaternion_features as qf
 from .features.pca import FULL_BODY_VARIANCE, GROUP_VARIANCE, PCA
 
 DEFAULT_SEED = 20061
-#: Methods whose files ``train`` gives the comparison's threshold (``calibrate_comparison``): the default and
-#: its capture-rate variant; any other with `train --comparison-only`.
-COMPARISON_METHODS = ("hybrid", "hybrid120")
 TEST_SHARE = 0.2
 VALIDATION_SHARE = 0.1
 CORRUPTIONS = ("noise", "frozen", "time_warp")
@@ -457,7 +454,7 @@ def train(data_dir, methods, out_dir, *, jobs: int = -1, profile: str = "default
           comparison_config=None) -> dict[str, Path]:
     """Train ``methods`` on the clips under ``data_dir``; write ``<out_dir>/<method>.npz``; return the paths.
     With ``comparison``, the files of ``COMPARISON_METHODS`` trained also record the comparison's threshold
-    (``calibrate_comparison``, on a suite of ``comparison_config``) where the data lets a suite be built
+    (``comparison_calibration``, on a suite of ``comparison_config``) where the data lets a suite be built
     (the CMU layout); where it does not, the log says why and the files are kept without it."""
     log = log or (lambda message: print(message, file=sys.stderr, flush=True))
     unknown = [m for m in methods if m not in ensemble.METHODS]
@@ -516,9 +513,11 @@ def train(data_dir, methods, out_dir, *, jobs: int = -1, profile: str = "default
         log(f"{name}: threshold {method.threshold:.3f}, validation AUC {results['auc']:.3f} "
             f"(window AUC {results['window_auc']:.3f}), {method.n_parameters} parameters, "
             f"{time.time() - t0:.0f} s -> {path} ({path.stat().st_size / 1e6:.2f} MB)")
+    from .comparison_calibration import COMPARISON_METHODS, record_comparison
+
     compared = [n for n in methods if n in COMPARISON_METHODS]
     if comparison and compared:
-        _record_comparison(out_dir, data_dir, compared, comparison_config, log, progress)
+        record_comparison(out_dir, data_dir, compared, comparison_config, log, progress)
     log(f"done in {time.time() - started:.0f} s")
     return written
 
@@ -539,7 +538,7 @@ def _reusable(out_dir, name: str, reference, split, profile: str, log) -> ensemb
     return method if same else None
 
 
-def _method_file(models_dir, name: str) -> tuple[Path, ensemble.Method, tuple[str, ...]]:
+def method_file(models_dir, name: str) -> tuple[Path, ensemble.Method, tuple[str, ...]]:
     """(path, method, its validation subjects) of a trained method file, read from its header."""
     path = ensemble.method_path(models_dir, name)
     method = ensemble.load(path)
@@ -556,14 +555,14 @@ def rethreshold(models_dir, data_dir, methods, *, seed: int | None = None, log=N
     the validation scores behind the thresholds (``operating_point.recorded``). The score rule is the file's
     own unless ``combination`` names another; its validation statistics are recomputed first, so the
     thresholds are on its scale. No model is refitted. A file that recorded the comparison's threshold has it
-    recorded again on the new scores (``calibrate_comparison``, on a suite of ``comparison_config``)."""
+    recorded again on the new scores (``comparison_calibration``, on a suite of ``comparison_config``)."""
     log = log or (lambda message: print(message, file=sys.stderr, flush=True))
     out = {}
     compared = []
     clips = discover(data_dir)
     cache: dict[tuple, list[ValidationItem]] = {}
     for name in methods:
-        path, method, subjects = _method_file(models_dir, name)
+        path, method, subjects = method_file(models_dir, name)
         use_seed = int(method.info.get("split_seed", DEFAULT_SEED) if seed is None else seed)
         key = (subjects, use_seed, method.reference.tobytes(), method.uses_capture_rate)
         if key not in cache:
@@ -577,78 +576,9 @@ def rethreshold(models_dir, data_dir, methods, *, seed: int | None = None, log=N
         log(f"{name} ({method.combination} rule): threshold {method.threshold:.3f} (AUC {out[name]['auc']:.3f}), window threshold "
             f"{method.window_threshold:.3f} (AUC {out[name]['window_auc']:.3f})")
     if compared:
-        _record_comparison(models_dir, data_dir, compared, comparison_config, log, None)
-    return out
+        from .comparison_calibration import record_comparison
 
-
-def _record_comparison(models_dir, data_dir, methods, config, log, progress) -> None:
-    """``calibrate_comparison`` where the data lets a suite be built; else the log says why (the files are
-    complete without it: their comparisons use the shipped hybrid's threshold, and say so)."""
-    try:
-        calibrate_comparison(models_dir, data_dir, methods, suite_config=config, log=log, progress=progress)
-    except NaturalnessError as exc:
-        log(f"the comparison's threshold is not recorded ({exc}); comparisons with {', '.join(methods)} use the "
-            f"shipped hybrid's")
-
-
-def calibrate_comparison(models_dir, data_dir, methods, *, suite_config=None, suite_dir=None, log=None,
-                         progress=None) -> dict[str, dict]:
-    """Record in trained method files the comparison's threshold (``compare``; ``operating_point.drop_threshold``):
-    the accuracy suite of each file's own validation subjects is built (``evaluation.suite``, its default
-    seed, in a temporary folder: its clips derive from the corpus), every clip scored and each altered clip
-    compared with its natural source; the drops of the harmless edits (invisible noise, good transitions) and
-    of the defects, and their equal error threshold, go into the file's header (rewritten atomically; no
-    model is refitted). ``suite_config``: an ``evaluation.suite.SuiteConfig`` (its subjects are the file's);
-    ``suite_dir``: a suite already built (`bench accuracy --out`), which must be of those subjects."""
-    import dataclasses
-    import tempfile
-
-    from .evaluation import benchmark
-    from .evaluation import suite as suite_mod
-    from .scoring import score_motion
-
-    log = log or (lambda message: print(message, file=sys.stderr, flush=True))
-    base = suite_config or suite_mod.SuiteConfig()
-    out = {}
-    with tempfile.TemporaryDirectory(prefix="naturalness-comparison-") as tmp:
-        manifests: dict[tuple[str, ...], dict] = {}
-        for name in methods:
-            path, method, subjects = _method_file(models_dir, name)
-            if subjects not in manifests:
-                if suite_dir is not None:
-                    built = Path(suite_dir)
-                else:
-                    config = dataclasses.replace(base, subjects=subjects)
-                    log(f"building the accuracy suite of the validation subjects {', '.join(subjects)} "
-                        f"(seed {config.seed})")
-                    built = Path(tmp) / f"suite-{len(manifests)}"
-                    suite_mod.generate_suite(data_dir, built, config)
-                manifests[subjects] = suite_mod.load_manifest(built)
-            manifest = manifests[subjects]
-            if tuple(manifest["subjects"]) != subjects:  # never the test subjects: they would be calibrated on
-                raise NaturalnessError(f"{path}: expected a suite of its validation subjects {', '.join(subjects)}, "
-                                       f"found one of {', '.join(manifest['subjects'])} ({manifest['_root']})")
-            records = benchmark.score_suite(manifest, {name: lambda sk, mo, m=method: score_motion(m, sk, mo)},
-                                            progress=progress)[name]
-            kinds = {c["id"]: c for c in manifest["clips"]}
-            compared = [(r["against"]["drop"], kinds[r["id"]]) for r in records if r.get("against")]
-            harmless = [d for d, c in compared if c["natural"]]
-            defects = [d for d, c in compared if not c["natural"]]
-            if not harmless or not defects:
-                raise NaturalnessError(f"{name}: expected harmless edits and defects compared with their sources, "
-                                       f"found {len(harmless)} and {len(defects)}")
-            counts = {}
-            for _, c in compared:
-                if c["natural"]:
-                    counts[c["kind"]] = counts.get(c["kind"], 0) + 1
-            suite_info = {"subjects": list(subjects), "seed": manifest["config"]["seed"], "harmless": counts,
-                          "defects": len(defects)}
-            method.info.setdefault("validation", {})["comparison"] = operating_point.recorded_comparison(
-                harmless, defects, suite_info)
-            method.save(path)
-            out[name] = method.info["validation"]["comparison"]
-            log(f"{name}: comparison threshold {out[name]['threshold']:.3f} ({len(defects)} defects against "
-                f"{len(harmless)} harmless edits, accuracy {out[name]['eer_accuracy']:.3f})")
+        record_comparison(models_dir, data_dir, compared, comparison_config, log, None)
     return out
 
 

@@ -1,4 +1,4 @@
-"""The comparison's threshold recorded in a method file (`train --comparison-only`, ``training.calibrate_comparison``)
+"""The comparison's threshold recorded in a method file (`train --comparison-only`, ``comparison_calibration``)
 and read back at the file's operating point or a chosen share of false alarms (``operating_point.drop_threshold``)."""
 import dataclasses
 import json
@@ -6,7 +6,7 @@ import json
 import numpy as np
 import pytest
 
-from naturalness_addon import ensemble, operating_point, scoring, training
+from naturalness_addon import comparison_calibration, ensemble, operating_point, scoring, training
 from naturalness_addon.core.errors import NaturalnessError
 from naturalness_addon.evaluation import suite as suite_mod
 
@@ -57,7 +57,7 @@ def test_the_comparison_is_calibrated_on_a_suite_of_the_files_validation_subject
     before = _arrays(path)
     config = suite_mod.SuiteConfig.quick(kinds=("pops", "frozen_joint"), n_sources=4)
     said = []
-    out = training.calibrate_comparison(models, cmu_dir, ["ens-hmm"], suite_config=config, log=said.append)
+    out = comparison_calibration.calibrate_comparison(models, cmu_dir, ["ens-hmm"], suite_config=config, log=said.append)
     loaded = ensemble.load(path)
     recorded = loaded.info["validation"]["comparison"]
     assert recorded == json.loads(json.dumps(out["ens-hmm"]))
@@ -80,7 +80,7 @@ def test_the_comparison_is_calibrated_on_a_suite_of_the_files_validation_subject
     suite_mod.generate_suite(cmu_dir, other, suite_mod.SuiteConfig.quick(subjects=("49",), kinds=("pops",), n_sources=2))
     written = path.read_bytes()
     with pytest.raises(NaturalnessError, match="expected a suite of its validation subjects 02, found one of 49"):
-        training.calibrate_comparison(models, cmu_dir, ["ens-hmm"], suite_dir=other, log=said.append)
+        comparison_calibration.calibrate_comparison(models, cmu_dir, ["ens-hmm"], suite_dir=other, log=said.append)
     assert path.read_bytes() == written
 
 
@@ -114,7 +114,7 @@ def test_thresholds_recomputed_record_the_comparison_again_on_the_new_scores(tmp
     method.info["split"] = {"train": ["08", "09"], "validation": ["49"], "test": ["02"]}
     method.save(path)
     config = suite_mod.SuiteConfig.quick(subjects=("49",), kinds=("pops",), n_sources=2)
-    training.calibrate_comparison(models, cmu_dir, ["ens-hmm"], suite_config=config, log=lambda m: None)
+    comparison_calibration.calibrate_comparison(models, cmu_dir, ["ens-hmm"], suite_config=config, log=lambda m: None)
     said = []
     training.rethreshold(models, cmu_dir, ["ens-hmm"], log=said.append, comparison_config=config)
     again = ensemble.load(path)

@@ -46,7 +46,9 @@ def run(args) -> int:
         if args.thresholds_only:
             training.rethreshold(args.out, args.data, args.methods, seed=args.seed)
         elif args.comparison_only:
-            training.calibrate_comparison(args.out, args.data, args.methods, suite_dir=args.suite)
+            from ..comparison_calibration import calibrate_comparison
+
+            calibrate_comparison(args.out, args.data, args.methods, suite_dir=args.suite)
         else:
             training.train(args.data, args.methods, args.out, jobs=args.jobs, profile=profile,
                            seed=training.DEFAULT_SEED if args.seed is None else args.seed,
