@@ -63,7 +63,7 @@ def calibrate_comparison(models_dir, data_dir, methods, *, suite_config=None, su
                     log(f"building the accuracy suite of the validation subjects {', '.join(subjects)} "
                         f"(seed {config.seed})")
                     built = Path(tmp) / f"suite-{len(manifests)}"
-                    suite_mod.generate_suite(data_dir, built, config)
+                    suite_mod.generate_suite(data_dir, built, config, progress=progress)
                 manifests[subjects] = suite_mod.load_manifest(built)
             manifest = manifests[subjects]
             if tuple(manifest["subjects"]) != subjects:  # never the test subjects: they would be calibrated on
