@@ -56,8 +56,10 @@ def test_the_comparison_is_calibrated_on_a_suite_of_the_files_validation_subject
     method.save(path)
     before = _arrays(path)
     config = suite_mod.SuiteConfig.quick(kinds=("pops", "frozen_joint"), n_sources=4)
-    said = []
-    out = comparison_calibration.calibrate_comparison(models, cmu_dir, ["ens-hmm"], suite_config=config, log=said.append)
+    said, stages = [], set()
+    out = comparison_calibration.calibrate_comparison(models, cmu_dir, ["ens-hmm"], suite_config=config, log=said.append,
+                                                      progress=lambda done, total, label: stages.add(label))
+    assert stages == {"writing the suite", "scoring the suite"}  # a progress bar moves while the suite is built too
     loaded = ensemble.load(path)
     recorded = loaded.info["validation"]["comparison"]
     assert recorded == json.loads(json.dumps(out["ens-hmm"]))
