@@ -450,12 +450,13 @@ def set_thresholds(method: ensemble.Method, items: list[ValidationItem], progres
 
 # --------------------------------------------------------------------------------------------- train
 def train(data_dir, methods, out_dir, *, jobs: int = -1, profile: str = "default", seed: int = DEFAULT_SEED,
-          max_clips_per_subject: int | None = None, progress=stderr_progress, log=None, comparison: bool = True,
-          comparison_config=None) -> dict[str, Path]:
+          max_clips_per_subject: int | None = None, progress=stderr_progress, log=None,
+          comparison: bool | None = None, comparison_config=None) -> dict[str, Path]:
     """Train ``methods`` on the clips under ``data_dir``; write ``<out_dir>/<method>.npz``; return the paths.
-    With ``comparison``, the files of ``COMPARISON_METHODS`` trained also record the comparison's threshold
-    (``comparison_calibration``, on a suite of ``comparison_config``) where the data lets a suite be built
-    (the CMU layout); where it does not, the log says why and the files are kept without it."""
+    With ``comparison`` (None: unless the profile is "quick"), the files of
+    ``comparison_calibration.COMPARISON_METHODS`` trained also record the comparison's threshold (on a suite
+    of ``comparison_config``) where the data lets a suite be built (the CMU layout); where it does not, the
+    log says why and the files are kept without it."""
     log = log or (lambda message: print(message, file=sys.stderr, flush=True))
     unknown = [m for m in methods if m not in ensemble.METHODS]
     if unknown:
@@ -516,7 +517,7 @@ def train(data_dir, methods, out_dir, *, jobs: int = -1, profile: str = "default
     from .comparison_calibration import COMPARISON_METHODS, record_comparison
 
     compared = [n for n in methods if n in COMPARISON_METHODS]
-    if comparison and compared:
+    if (profile != "quick" if comparison is None else comparison) and compared:
         record_comparison(out_dir, data_dir, compared, comparison_config, log, progress)
     log(f"done in {time.time() - started:.0f} s")
     return written

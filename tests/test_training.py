@@ -158,7 +158,7 @@ def test_training_the_default_records_its_comparison_threshold_where_a_suite_can
             (flat_folder / path.name).symlink_to(path)
     options = dict(profile="quick", jobs=1, progress=None, comparison_config=SuiteConfig.quick(kinds=("pops",), n_sources=2))
     messages = []
-    written = training.train(layout.parent, ["hybrid"], tmp_path / "out", log=messages.append, **options)
+    written = training.train(layout.parent, ["hybrid"], tmp_path / "out", log=messages.append, comparison=True, **options)
     method = ensemble.load(written["hybrid"])
     recorded = method.info["validation"]["comparison"]
     assert recorded["suite"]["subjects"] == method.info["split"]["validation"] and len(recorded["defect_drops"]) == 2
@@ -166,9 +166,9 @@ def test_training_the_default_records_its_comparison_threshold_where_a_suite_can
     assert any(m.startswith("hybrid: comparison threshold") for m in messages)
     # a flat folder of the user's own clips holds no suite: the file is kept without one, and the log says why
     messages.clear()
-    flat = training.train(flat_folder, ["hybrid"], tmp_path / "flat", log=messages.append, **options)
+    flat = training.train(flat_folder, ["hybrid"], tmp_path / "flat", log=messages.append, comparison=True, **options)
     assert "comparison" not in ensemble.load(flat["hybrid"]).info["validation"]
     assert any("comparison's threshold is not recorded" in m and "subjects" in m for m in messages)
     messages.clear()
-    training.train(layout.parent, ["hybrid"], tmp_path / "off", log=messages.append, comparison=False, **options)
+    training.train(layout.parent, ["hybrid"], tmp_path / "off", log=messages.append, **options)  # quick: none
     assert not any("comparison" in m for m in messages)

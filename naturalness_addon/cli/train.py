@@ -52,7 +52,7 @@ def run(args) -> int:
         else:
             training.train(args.data, args.methods, args.out, jobs=args.jobs, profile=profile,
                            seed=training.DEFAULT_SEED if args.seed is None else args.seed,
-                           max_clips_per_subject=2 if args.quick else None, comparison=not args.quick)
+                           max_clips_per_subject=2 if args.quick else None)
         if args.model_card:
             training.write_model_card(args.out)
     except NaturalnessError as exc:
