@@ -107,6 +107,11 @@ def test_train_comparison_only_takes_a_built_suite_and_refuses_one_of_other_subj
     assert main(argv + ["--suite", str(built)]) == 2
     assert "expected a suite of its validation subjects 02, found one of 49" in capsys.readouterr().err
     assert path.read_bytes() == written
+    assert main(["train", "--suite", str(built), "--out", str(models)]) == 2  # nothing trained over the files
+    assert "expected --suite with --comparison-only" in capsys.readouterr().err
+    assert main(argv + ["--thresholds-only"]) == 2
+    assert "expected one of --thresholds-only and --comparison-only, found both" in capsys.readouterr().err
+    assert path.read_bytes() == written
 
 
 def test_thresholds_recomputed_record_the_comparison_again_on_the_new_scores(tmp_path, cmu_dir):

@@ -42,6 +42,14 @@ def run(args) -> int:
     from .. import training
 
     profile = args.profile or ("quick" if args.quick else "default")
+    if args.suite and not args.comparison_only:
+        print(f"error: expected --suite with --comparison-only (the suite it records the comparison on), found it "
+              f"without: {args.suite}", file=sys.stderr)
+        return 2
+    if args.comparison_only and args.thresholds_only:
+        print("error: expected one of --thresholds-only and --comparison-only, found both (run them one after the "
+              "other; --thresholds-only records the comparison again where a file had one)", file=sys.stderr)
+        return 2
     try:
         if args.thresholds_only:
             training.rethreshold(args.out, args.data, args.methods, seed=args.seed)
