@@ -29,7 +29,7 @@ from .training import method_file
 COMPARISON_METHODS = ("hybrid", "hybrid120")
 
 
-def record_comparison(models_dir, data_dir, methods, config, log, progress) -> None:
+def record_comparison(models_dir, data_dir, methods, *, config=None, log, progress=None) -> None:
     """``calibrate_comparison`` where the data lets a suite be built; else the log says why (the files are
     complete without it: their comparisons use the shipped hybrid's threshold, and say so)."""
     try:

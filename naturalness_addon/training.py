@@ -518,7 +518,7 @@ def train(data_dir, methods, out_dir, *, jobs: int = -1, profile: str = "default
 
     compared = [n for n in methods if n in COMPARISON_METHODS]
     if (profile != "quick" if comparison is None else comparison) and compared:
-        record_comparison(out_dir, data_dir, compared, comparison_config, log, progress)
+        record_comparison(out_dir, data_dir, compared, config=comparison_config, log=log, progress=progress)
     log(f"done in {time.time() - started:.0f} s")
     return written
 
@@ -579,7 +579,7 @@ def rethreshold(models_dir, data_dir, methods, *, seed: int | None = None, log=N
     if compared:
         from .comparison_calibration import record_comparison
 
-        record_comparison(models_dir, data_dir, compared, comparison_config, log, None)
+        record_comparison(models_dir, data_dir, compared, config=comparison_config, log=log)
     return out
 
 
