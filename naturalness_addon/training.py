@@ -730,19 +730,20 @@ def model_card(models_dir) -> str:
     if compared:
         lines += ["## The comparison with an original (`score --against`, `validate --originals`, Compare)", "",
                   "An edit is worse than its original where a member's score fell by more than the comparison's",
-                  "threshold (`naturalness_addon/compare.py`). Each file below records it: the equal error rate of",
-                  "its validation subjects' accuracy suite (`bench accuracy --subjects ...`), defects against harmless",
-                  "edits (invisible noise, good transitions), each against its own source clip, with the drops behind",
-                  "it, so that `--false-alarms` moves it too: to where that share of the harmless edits is called",
-                  "worse (`train` records it for hybrid and hybrid120, `train --comparison-only` for any file; files",
-                  "without one are compared at the shipped hybrid's).", "",
-                  "| method | threshold | defects | harmless edits | EER accuracy | suite (subjects, seed) |",
+                  "threshold (`naturalness_addon/compare.py`). Each file below records it: the equal error rate, on",
+                  "three accuracy suites of its validation subjects (`bench accuracy --subjects ... --seed N`), of",
+                  "defects against harmless edits (invisible noise, good transitions), each against its own source",
+                  "clip, with the drops behind it, so that `--false-alarms` moves it too: to where that share of",
+                  "the harmless edits is called worse (`train` records it for hybrid and hybrid120, `train",
+                  "--comparison-only` for any file; files without one are compared at the shipped hybrid's).", "",
+                  "| method | threshold | defects | harmless edits | EER accuracy | suites (subjects; seeds) |",
                   "|---|---|---|---|---|---|"]
         for m, c in compared:
             suite = c.get("suite", {})
             harmless = ", ".join(f"{n} {k.replace('_', ' ')}" for k, n in sorted(suite.get("harmless", {}).items()))
             lines.append(f"| {m.name} | {c['threshold']:.3f} | {len(c['defect_drops'])} | {harmless} | "
-                         f"{c['eer_accuracy']:.3f} | {', '.join(suite.get('subjects', []))}, {suite.get('seed')} |")
+                         f"{c['eer_accuracy']:.3f} | {', '.join(suite.get('subjects', []))}; "
+                         f"{', '.join(map(str, suite.get('seeds', [])))} |")
         lines.append("")
     lines += ["## Limitations", "",
               "- These corruptions are hard for the thesis's recipe: a limb stuck at another real pose looks natural",

@@ -161,7 +161,7 @@ def test_training_the_default_records_its_comparison_threshold_where_a_suite_can
     written = training.train(layout.parent, ["hybrid"], tmp_path / "out", log=messages.append, comparison=True, **options)
     method = ensemble.load(written["hybrid"])
     recorded = method.info["validation"]["comparison"]
-    assert recorded["suite"]["subjects"] == method.info["split"]["validation"] and len(recorded["defect_drops"]) == 2
+    assert recorded["suite"]["subjects"] == method.info["split"]["validation"] and len(recorded["defect_drops"]) == 2 * 3
     assert operating_point.drop_threshold(method) == recorded["threshold"]
     assert any(m.startswith("hybrid: comparison threshold") for m in messages)
     # a flat folder of the user's own clips holds no suite: the file is kept without one, and the log says why

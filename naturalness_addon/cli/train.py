@@ -29,10 +29,10 @@ def add_arguments(parser) -> None:
                         help="do not fit: recompute the thresholds of the method files already in --out")
     parser.add_argument("--comparison-only", action="store_true",
                         help="do not fit: record the comparison's threshold (score --against) in the method files "
-                             "already in --out, on an accuracy suite of their validation subjects")
-    parser.add_argument("--suite", default=None, metavar="DIR",
-                        help="with --comparison-only: a suite of the validation subjects already built "
-                             "(bench accuracy --subjects ... --out), instead of building one")
+                             "already in --out, on three accuracy suites of their validation subjects")
+    parser.add_argument("--suite", nargs="+", default=None, metavar="DIR",
+                        help="with --comparison-only: suites of the validation subjects already built (bench "
+                             "accuracy --subjects ... --seed N --out) to record it on, instead of building three")
 
 
 def run(args) -> int:
@@ -43,8 +43,8 @@ def run(args) -> int:
 
     profile = args.profile or ("quick" if args.quick else "default")
     if args.suite and not args.comparison_only:
-        print(f"error: expected --suite with --comparison-only (the suite it records the comparison on), found it "
-              f"without: {args.suite}", file=sys.stderr)
+        print(f"error: expected --suite with --comparison-only (the suites it records the comparison on), found it "
+              f"without: {' '.join(args.suite)}", file=sys.stderr)
         return 2
     if args.comparison_only and args.thresholds_only:
         print("error: expected one of --thresholds-only and --comparison-only, found both (run them one after the "
@@ -56,7 +56,8 @@ def run(args) -> int:
         elif args.comparison_only:
             from ..comparison_calibration import calibrate_comparison
 
-            calibrate_comparison(args.out, args.data, args.methods, suite_dir=args.suite)
+            calibrate_comparison(args.out, args.data, args.methods, suite_dirs=args.suite or (),
+                                 **({"seeds": ()} if args.suite else {}))
         else:
             training.train(args.data, args.methods, args.out, jobs=args.jobs, profile=profile,
                            seed=training.DEFAULT_SEED if args.seed is None else args.seed,
