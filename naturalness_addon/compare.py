@@ -12,7 +12,7 @@ where the edit's own ranges are), and the members' joints which bones.
 The threshold is the method file's (``ScoreResult.drop_threshold``, ``operating_point.drop_threshold``): the
 equal error rate, on its validation subjects' accuracy suite, of the suite's defects against its harmless
 edits (invisible noise and good transitions), each against its own source clip (`train --comparison-only`
-records it with the drops behind it; the hybrid's is -1.27, hybrid120's -2.05: its members fall further
+records it with the drops behind it; the hybrid's is -1.26, hybrid120's -1.79: its members fall further
 for a natural change). At a share of false alarms (``--false-alarms``) it moves to where that share of the
 harmless edits fall. A file without one is compared at ``DROP_THRESHOLD``, the shipped hybrid's, and the
 comparison says so. On the test subjects' suite at the hybrid's: invisible noise never flagged, 13.6% of
