@@ -455,8 +455,9 @@ def train(data_dir, methods, out_dir, *, jobs: int = -1, profile: str = "default
     """Train ``methods`` on the clips under ``data_dir``; write ``<out_dir>/<method>.npz``; return the paths.
     With ``comparison`` (None: unless the profile is "quick"), the files of
     ``comparison_calibration.COMPARISON_METHODS`` trained also record the comparison's threshold (on a suite
-    of ``comparison_config``) where the data lets a suite be built (the CMU layout); where it does not, the
-    log says why and the files are kept without it."""
+    of ``comparison_config``) where the data lets a suite be built (the corpus's layout, or a folder holding
+    each validation subject's ``NN.asf`` and trials); where it does not, the log says why and the files are
+    kept without it."""
     log = log or (lambda message: print(message, file=sys.stderr, flush=True))
     unknown = [m for m in methods if m not in ensemble.METHODS]
     if unknown:

@@ -190,3 +190,17 @@ def test_windows_with_lost_markers_are_not_cut_and_other_trials_keep_their_clips
         assert not any(a <= src.last and b >= src.first for _, a, b in held[src.amc])
     assert [x for x in plain if x.trial != "14_10"] == [x for x in checked if x.trial != "14_10"]
     assert any(x.trial == "14_10" for x in checked)  # the trial's clean windows are still used
+
+
+def test_a_subjects_clips_are_found_in_the_corpus_layout_or_in_a_users_own_folder(cmu_dir, tmp_path):
+    flat = tmp_path / "mine"
+    flat.mkdir()
+    for name in ("16.asf", "16_15.amc.xz", "16_16.amc.xz"):
+        (flat / name).symlink_to(cmu_dir / "subjects" / "16" / name)
+    assert s.subject_folder(cmu_dir, "16") == cmu_dir / "subjects" / "16"
+    assert s.subject_folder(flat, "16") == flat
+    assert [p.name for p in s.trials_of(flat, "16")] == ["16_15.amc.xz", "16_16.amc.xz"]
+    (flat / "copy").mkdir()
+    (flat / "copy" / "16.asf").symlink_to(cmu_dir / "subjects" / "16" / "16.asf")  # two skeletons: which one?
+    with pytest.raises(s.SuiteError, match=r"expected 16.asf and 16_NN.amc\[.xz\] trials in .*subjects/16 \(the corpus"):
+        s.trials_of(flat, "16")

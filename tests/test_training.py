@@ -164,11 +164,17 @@ def test_training_the_default_records_its_comparison_threshold_where_a_suite_can
     assert recorded["suite"]["subjects"] == method.info["split"]["validation"] and len(recorded["defect_drops"]) == 2 * 3
     assert operating_point.drop_threshold(method) == recorded["threshold"]
     assert any(m.startswith("hybrid: comparison threshold") for m in messages)
-    # a flat folder of the user's own clips holds no suite: the file is kept without one, and the log says why
-    messages.clear()
+    # a flat folder of the user's own clips (NN.asf beside NN_TT.amc.xz) holds its suites too
     flat = training.train(flat_folder, ["hybrid"], tmp_path / "flat", log=messages.append, comparison=True, **options)
-    assert "comparison" not in ensemble.load(flat["hybrid"]).info["validation"]
-    assert any("comparison's threshold is not recorded" in m and "subjects" in m for m in messages)
+    assert ensemble.load(flat["hybrid"]).info["validation"]["comparison"]["suite"]["subjects"] == ["127"]
+    # where no suite can be built (the validation subject's skeleton in two folders: which one?), the file is
+    # kept without one, and the log says why
+    (flat_folder / "elsewhere").mkdir()
+    (flat_folder / "elsewhere" / "127.asf").symlink_to(cmu_dir / "subjects" / "127" / "127.asf")
+    messages.clear()
+    unsure = training.train(flat_folder, ["hybrid"], tmp_path / "unsure", log=messages.append, comparison=True, **options)
+    assert "comparison" not in ensemble.load(unsure["hybrid"]).info["validation"]
+    assert any("comparison's threshold is not recorded" in m and "expected 127.asf" in m for m in messages)
     messages.clear()
     training.train(layout.parent, ["hybrid"], tmp_path / "off", log=messages.append, **options)  # quick: none
     assert not any("comparison" in m for m in messages)

@@ -124,11 +124,23 @@ def _recorded_split(path: Path) -> list[str] | None:
     return [str(s) for s in test] if test else None
 
 
+def subject_folder(data_dir, subject: str) -> Path:
+    """Where ``subject``'s ASF and trials are: the corpus's ``subjects/NN/``, else the one folder under
+    ``data_dir`` holding ``NN.asf`` (a user's own folder, flat or not); the corpus's path when neither (or two
+    such folders) is found, so that ``trials_of`` says what was expected."""
+    corpus = Path(data_dir) / "subjects" / subject
+    if corpus.is_dir():
+        return corpus
+    found = sorted({p.parent for p in Path(data_dir).rglob(f"{subject}.asf")})
+    return found[0] if len(found) == 1 else corpus
+
+
 def trials_of(data_dir: Path, subject: str) -> list[Path]:
-    folder = Path(data_dir) / "subjects" / subject
+    folder = subject_folder(data_dir, subject)
     trials = sorted(p for p in folder.glob(f"{subject}_*.amc*") if p.name.split(".")[0].count("_") == 1)
     if not (folder / f"{subject}.asf").is_file() or not trials:
-        raise SuiteError(f"expected {subject}.asf and {subject}_NN.amc[.xz] trials in {folder}, found "
+        raise SuiteError(f"expected {subject}.asf and {subject}_NN.amc[.xz] trials in {folder} (the corpus's "
+                         f"subjects/{subject}/, or one folder holding {subject}.asf), found "
                          f"{'no ASF' if not (folder / f'{subject}.asf').is_file() else 'no trials'}")
     return trials
 
@@ -249,7 +261,7 @@ def _check_replaceable(out_dir: Path) -> None:
 
 
 def _generate(data_dir: Path, out_dir: Path, config: SuiteConfig, subjects, provenance, started, progress) -> dict:
-    skeletons = {s: parse_asf(data_dir / "subjects" / s / f"{s}.asf") for s in subjects}
+    skeletons = {s: parse_asf(subject_folder(data_dir, s) / f"{s}.asf") for s in subjects}
     trials: dict[Path, Motion] = {}
     for s in subjects:
         for amc in trials_of(data_dir, s):
@@ -261,7 +273,7 @@ def _generate(data_dir: Path, out_dir: Path, config: SuiteConfig, subjects, prov
     clips_dir = out_dir / "clips"
     for s in {src.subject for src in sources}:
         (clips_dir / s).mkdir(parents=True, exist_ok=True)
-        shutil.copyfile(data_dir / "subjects" / s / f"{s}.asf", clips_dir / s / f"{s}.asf")
+        shutil.copyfile(subject_folder(data_dir, s) / f"{s}.asf", clips_dir / s / f"{s}.asf")
 
     def cut(src: Source) -> Motion:
         m = trials[src.amc].take(slice(src.first, src.last + 1))
