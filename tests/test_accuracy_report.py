@@ -117,6 +117,35 @@ def test_summary_matches_sklearn_and_its_own_threshold(scored):
         assert v["auc"] == pytest.approx(roc_auc_score([1] * len(pos) + [0] * len(neg), pos + neg))
 
 
+def test_defects_are_banded_by_how_far_they_move_a_joint(scored):
+    _, manifest, results, summary, paths = scored
+    clip = {c["id"]: c for c in manifest["clips"]}
+    recs = results["ens-hmm"]
+    pos = [r["score"] for r in recs if clip[r["id"]]["natural"]]
+    by_size = summary["ens-hmm"]["by_size"]
+    assert by_size  # every negative of a new suite records its largest displacement
+    counted = 0
+    for band, v in by_size.items():
+        neg = [r["score"] for r in recs if not clip[r["id"]]["natural"]
+               and benchmark.size_band(clip[r["id"]]["truth"]["params"]["largest_displacement_m"]) == band]
+        assert v["n"] == len(neg) > 0
+        assert v["auc"] == pytest.approx(roc_auc_score([1] * len(pos) + [0] * len(neg), pos + neg))
+        counted += v["n"]
+    assert counted == sum(1 for r in recs if not clip[r["id"]]["natural"])
+    assert all(clip[r["id"]]["truth"]["params"]["largest_displacement_m"] > d.INVISIBLE_DISPLACEMENT_M
+               for r in recs if not clip[r["id"]]["natural"])
+    md = paths["markdown"].read_text()
+    band, v = next(iter(by_size.items()))
+    assert f"| {band} | {v['n']} | {v['auc']:.2f}" in md
+
+
+def test_size_bands():
+    assert benchmark.size_band(0.015) == "1-3 cm"
+    assert benchmark.size_band(0.03) == "3-10 cm"
+    assert benchmark.size_band(0.29) == "10-30 cm"
+    assert benchmark.size_band(1.5) == "30 cm and more"
+
+
 def test_errors_are_counted_not_scored(scored):
     _, manifest, results, summary, _ = scored
     odd = sum(1 for c in manifest["clips"] if c["frames"] % 2)

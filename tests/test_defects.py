@@ -267,3 +267,33 @@ def test_good_transitions_are_gentler_than_bad_ones():
             peaks[kind].append(_pose_speed(result.motion)[a - 2:b].max())
             assert result.truth.natural == (kind == "good_transition")
     assert np.mean(peaks["good_transition"]) < 0.75 * np.mean(peaks["bad_transition"])
+
+
+def test_largest_displacement_is_the_farthest_joint_moves():
+    skeleton, motion = _clip("02_06")
+    assert d.largest_displacement(skeleton, motion, motion.copy()) == 0.0
+    moved = motion.copy()
+    ix = moved.dofs["root"].index("tx")
+    moved.channels["root"][100:110, ix] += 5.0 / skeleton.units.to_metres * 0.01  # 5 cm, in file units
+    assert d.largest_displacement(skeleton, motion, moved) == pytest.approx(0.05, rel=1e-6)
+
+
+def test_an_invisible_defect_is_refused_with_what_was_expected():
+    skeleton, motion = _clip("02_06")
+    # a knee held at 21 degrees: the swing-out grows with flexion beyond 20, so the twist is a quarter
+    # degree and the foot moves by millimetres
+    still = motion.copy()
+    still.channels["rtibia"][:] = 21.0
+    still.channels["ltibia"][:] = 21.0
+    made = d.knee_swing_out(skeleton, still, 1, np.random.default_rng(0))
+    assert 0.0 < d.largest_displacement(skeleton, still, made.motion) <= d.INVISIBLE_DISPLACEMENT_M
+    with pytest.raises(d.DefectError, match=r"more than 1 cm \(the visibility threshold\), found at most 0\.\d\d cm"):
+        d.make_defect("knee_swing_out", skeleton, still, 1, np.random.default_rng(0))
+    # the same knees bent far enough swing out visibly
+    bent = motion.copy()
+    bent.channels["rtibia"][:] = 90.0
+    bent.channels["ltibia"][:] = 90.0
+    visible = d.make_defect("knee_swing_out", skeleton, bent, 1, np.random.default_rng(0))
+    moved = d.largest_displacement(skeleton, bent, visible.motion)
+    assert moved > d.INVISIBLE_DISPLACEMENT_M
+    assert visible.truth.params["largest_displacement_m"] == pytest.approx(moved, abs=1e-4)  # for the report

@@ -52,6 +52,9 @@ def available_methods(models_dir=None) -> list[str]:
 #: The shares of natural validation clips failed at which the report also measures each method (None: the
 #: file's own thresholds, at the validation's equal error rate); ``operating_point``.
 REPORTED_FALSE_ALARMS = (None, 0.01, 0.02, 0.05, 0.1, 0.2)
+#: Bands of how far a defect moves a joint (its ground truth's ``largest_displacement_m``, in cm): how
+#: visible it is. The lowest starts at the suite's visibility threshold (``defects.INVISIBLE_DISPLACEMENT_M``).
+SIZE_BANDS_CM = (1.0, 3.0, 10.0, 30.0)
 
 
 def operating_points(method) -> list[dict]:
@@ -255,6 +258,7 @@ def summarise(manifest: dict, results: dict[str, list[dict]], *, infos: dict | N
             str(s): {"n": int((defective & (sev == s)).sum()), "auc": _auc(positives, scores[defective & (sev == s)]),
                      "accuracy_at_eer": _share(correct[defective & (sev == s)])}
             for s in dfx.SEVERITIES if (defective & (sev == s)).any()}
+        summary["by_size"] = _by_size(ok, entries, labels, positives, scores, correct)
         subjects = np.array([entries[r["id"]]["subject"] for r in ok])
         summary["by_subject"] = {
             subj: {"n_natural": int(((subjects == subj) & (labels == 1)).sum()),
@@ -276,6 +280,26 @@ def summarise(manifest: dict, results: dict[str, list[dict]], *, infos: dict | N
         summary["members"] = _member_rocs(ok, labels)
         out[name] = summary
     return out
+
+
+def size_band(moved_m: float) -> str:
+    """The ``SIZE_BANDS_CM`` label of a defect that moves a joint by at most ``moved_m`` metres."""
+    cm = 100.0 * moved_m
+    edges = SIZE_BANDS_CM
+    for lo, hi in zip(edges, edges[1:]):
+        if cm < hi:
+            return f"{lo:g}-{hi:g} cm"
+    return f"{edges[-1]:g} cm and more"
+
+
+def _by_size(ok, entries, labels, positives, scores, correct) -> dict:
+    """Every defect whose ground truth records how far it moves a joint, banded by that, against all
+    natural clips (suites written before the record have none: an empty dict)."""
+    moved = [entries[r["id"]].get("truth", {}).get("params", {}).get("largest_displacement_m") for r in ok]
+    bands = np.array([size_band(m) if m is not None and y == 0 else "" for m, y in zip(moved, labels)])
+    order = [size_band(e / 100.0) for e in SIZE_BANDS_CM]
+    return {b: {"n": int((bands == b).sum()), "auc": _auc(positives, scores[bands == b]),
+                "accuracy_at_eer": _share(correct[bands == b])} for b in order if (bands == b).any()}
 
 
 def _auc(positives: np.ndarray, negatives: np.ndarray) -> float | None:

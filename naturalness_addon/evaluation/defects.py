@@ -14,6 +14,11 @@ defect is, and are exactly the channel values it changed, except the documented 
 a transition). The models see motion decimated to 30 Hz (every fourth frame), so short defects last at
 least four 120 Hz frames, i.e. one frame at 30 Hz.
 
+A defect must be visible: ``make_defect`` refuses (``DefectError``) one that moves no joint by more than
+``INVISIBLE_DISPLACEMENT_M`` on any frame, the bound the invisible-noise positives stay under. A 10-degree
+pop on a wrist moves the hand by millimetres; a stretch played backwards while the body stands still
+changes nothing; a knee that barely bends barely swings out. The suite then takes the next source clip.
+
 Categories follow Table 3.1 (Bad Motion Capture, Edited, Keyframed, Noise, Transition) plus two the
 thesis names but did not measure: "Slowed" (§3.4) and "Other edits" (defects animators meet in edited
 clips: frozen joints, foot skating, limb transplants, jitter, mirrored limb phase, time reversal).
@@ -878,4 +883,24 @@ def make_defect(kind: str, skeleton: Skeleton, motion: Motion, severity: int, rn
         raise DefectError(f"expected a defect kind among {', '.join(DEFECTS)}, found {kind!r}")
     if motion.angle_unit != "deg":
         raise DefectError(f"expected a motion in degrees, found {motion.angle_unit!r}")
-    return DEFECTS[kind].generate(skeleton, motion, severity, rng, donors)
+    spec = DEFECTS[kind]
+    defect = spec.generate(skeleton, motion, severity, rng, donors)
+    if not spec.natural:
+        moved = largest_displacement(skeleton, motion, defect.motion)
+        if moved <= INVISIBLE_DISPLACEMENT_M:
+            # a 10-degree pop on a wrist, a reversed stretch where the body stood still, a knee that
+            # barely bends: by the standard of the invisible-noise positives, no defect at all
+            raise DefectError(f"expected the {kind} defect to move some joint by more than "
+                              f"{INVISIBLE_DISPLACEMENT_M * 100:g} cm (the visibility threshold), found at most "
+                              f"{moved * 100:.2f} cm on this clip")
+        defect.truth.params["largest_displacement_m"] = round(moved, 4)  # how visible: the report bands it
+    return defect
+
+
+def largest_displacement(skeleton: Skeleton, before: Motion, after: Motion) -> float:
+    """The farthest any joint (or the root) of ``after`` lies from where it is in ``before`` on the same
+    frame, in metres, over the frames both have."""
+    n = min(before.n_frames, after.n_frames)
+    a = forward_kinematics(skeleton, before.take(slice(0, n))).ends
+    b = forward_kinematics(skeleton, after.take(slice(0, n))).ends
+    return float(np.sqrt(np.max(np.sum((a - b) ** 2, axis=-1))))

@@ -276,6 +276,18 @@ def render_markdown(manifest: dict, summary: dict, meta: dict, figures: dict) ->
             if n:
                 lines.append(f"| {sv} | {n} | " + " | ".join(
                     f"{_num(it['auc'])} ({_pct(it['accuracy_at_eer'])})" if it else "—" for it in items) + " |")
+        bands = list(dict.fromkeys(b for m in names for b in scored[m].get("by_size", {})))
+        if bands:
+            lines += ["", "Every defect by how far it moves a joint on some frame (forward kinematics against its "
+                      "natural source; a defect that moves none by more than 1 cm, the invisible noise's bound, is "
+                      "not made): AUC (accuracy at the EER threshold in parentheses).", "",
+                      "| Largest displacement | n | " + " | ".join(method_label(m) for m in names) + " |",
+                      "|" + "---|" * (len(names) + 2)]
+            for b in bands:
+                items = [scored[m].get("by_size", {}).get(b) for m in names]
+                n = max((it["n"] for it in items if it), default=0)
+                lines.append(f"| {b} | {n} | " + " | ".join(
+                    f"{_num(it['auc'])} ({_pct(it['accuracy_at_eer'])})" if it else "—" for it in items) + " |")
         lines += ["", "Defects (the generators of `naturalness_addon/evaluation/defects.py`):", ""]
         for kind, spec in dfx.DEFECTS.items():
             lines.append(f"- `{kind}` ({spec.category}): {spec.description}")
