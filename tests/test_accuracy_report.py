@@ -140,6 +140,7 @@ def test_defects_are_banded_by_how_far_they_move_a_joint(scored):
 
 
 def test_size_bands():
+    assert benchmark.size_band(0.004) == "under 1 cm"
     assert benchmark.size_band(0.015) == "1-3 cm"
     assert benchmark.size_band(0.03) == "3-10 cm"
     assert benchmark.size_band(0.29) == "10-30 cm"

@@ -283,9 +283,11 @@ def summarise(manifest: dict, results: dict[str, list[dict]], *, infos: dict | N
 
 
 def size_band(moved_m: float) -> str:
-    """The ``SIZE_BANDS_CM`` label of a defect that moves a joint by at most ``moved_m`` metres."""
+    """The ``SIZE_BANDS_CM`` label of a defect whose largest displacement is ``moved_m`` metres."""
     cm = 100.0 * moved_m
     edges = SIZE_BANDS_CM
+    if cm < edges[0]:
+        return f"under {edges[0]:g} cm"  # not in a suite (``make_defect`` refuses it); other callers
     for lo, hi in zip(edges, edges[1:]):
         if cm < hi:
             return f"{lo:g}-{hi:g} cm"
@@ -297,7 +299,7 @@ def _by_size(ok, entries, labels, positives, scores, correct) -> dict:
     natural clips (suites written before the record have none: an empty dict)."""
     moved = [entries[r["id"]].get("truth", {}).get("params", {}).get("largest_displacement_m") for r in ok]
     bands = np.array([size_band(m) if m is not None and y == 0 else "" for m, y in zip(moved, labels)])
-    order = [size_band(e / 100.0) for e in SIZE_BANDS_CM]
+    order = [size_band(0.0)] + [size_band(e / 100.0) for e in SIZE_BANDS_CM]
     return {b: {"n": int((bands == b).sum()), "auc": _auc(positives, scores[bands == b]),
                 "accuracy_at_eer": _share(correct[bands == b])} for b in order if (bands == b).any()}
 

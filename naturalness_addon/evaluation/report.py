@@ -185,6 +185,18 @@ def _json_default(value):
     raise TypeError(f"not JSON serialisable: {type(value).__name__}")
 
 
+def _group_rows(scored: dict, names: list[str], key: str, groups: list[str]) -> list[str]:
+    """Table rows "| group | n | AUC (accuracy at the EER) | ..." of each method's ``summary[key][group]``."""
+    rows = []
+    for g in groups:
+        items = [scored[m].get(key, {}).get(g) for m in names]
+        n = max((it["n"] for it in items if it), default=0)
+        if n:
+            rows.append(f"| {g} | {n} | " + " | ".join(
+                f"{_num(it['auc'])} ({_pct(it['accuracy_at_eer'])})" if it else "—" for it in items) + " |")
+    return rows
+
+
 def render_markdown(manifest: dict, summary: dict, meta: dict, figures: dict) -> str:
     clips = manifest["clips"]
     n_pos = sum(1 for c in clips if c["natural"])
@@ -270,24 +282,16 @@ def render_markdown(manifest: dict, summary: dict, meta: dict, figures: dict) ->
                   "(accuracy at the EER threshold in parentheses).", "",
                   "| Severity | n | " + " | ".join(method_label(m) for m in names) + " |",
                   "|" + "---|" * (len(names) + 2)]
-        for sv in dfx.SEVERITIES:
-            items = [scored[m].get("by_severity", {}).get(str(sv)) for m in names]
-            n = max((it["n"] for it in items if it), default=0)
-            if n:
-                lines.append(f"| {sv} | {n} | " + " | ".join(
-                    f"{_num(it['auc'])} ({_pct(it['accuracy_at_eer'])})" if it else "—" for it in items) + " |")
+        lines += _group_rows(scored, names, "by_severity", [str(sv) for sv in dfx.SEVERITIES])
         bands = list(dict.fromkeys(b for m in names for b in scored[m].get("by_size", {})))
         if bands:
             lines += ["", "Every defect by how far it moves a joint on some frame (forward kinematics against its "
-                      "natural source; a defect that moves none by more than 1 cm, the invisible noise's bound, is "
-                      "not made): AUC (accuracy at the EER threshold in parentheses).", "",
+                      f"natural source; a defect that moves none by more than {100 * dfx.INVISIBLE_DISPLACEMENT_M:g} "
+                      "cm, the invisible noise's bound, is not made): AUC (accuracy at the EER threshold in "
+                      "parentheses).", "",
                       "| Largest displacement | n | " + " | ".join(method_label(m) for m in names) + " |",
                       "|" + "---|" * (len(names) + 2)]
-            for b in bands:
-                items = [scored[m].get("by_size", {}).get(b) for m in names]
-                n = max((it["n"] for it in items if it), default=0)
-                lines.append(f"| {b} | {n} | " + " | ".join(
-                    f"{_num(it['auc'])} ({_pct(it['accuracy_at_eer'])})" if it else "—" for it in items) + " |")
+            lines += _group_rows(scored, names, "by_size", bands)
         lines += ["", "Defects (the generators of `naturalness_addon/evaluation/defects.py`):", ""]
         for kind, spec in dfx.DEFECTS.items():
             lines.append(f"- `{kind}` ({spec.category}): {spec.description}")
