@@ -274,7 +274,7 @@ def test_largest_displacement_is_the_farthest_joint_moves():
     assert d.largest_displacement(skeleton, motion, motion.copy()) == 0.0
     moved = motion.copy()
     ix = moved.dofs["root"].index("tx")
-    moved.channels["root"][100:110, ix] += 5.0 / skeleton.units.to_metres * 0.01  # 5 cm, in file units
+    moved.channels["root"][100:110, ix] += 0.05 / skeleton.units.to_metres  # 5 cm, in file units
     assert d.largest_displacement(skeleton, motion, moved) == pytest.approx(0.05, rel=1e-6)
 
 
