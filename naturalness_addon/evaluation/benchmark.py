@@ -232,6 +232,10 @@ def summarise(manifest: dict, results: dict[str, list[dict]], *, infos: dict | N
             "seconds_per_clip": float(np.mean([r["seconds"] for r in ok])),
         })
         positives = scores[labels == 1]
+
+        def against_natural(m):  # the clips of mask ``m`` against all natural clips
+            return {"n": int(m.sum()), "auc": _auc(positives, scores[m]), "accuracy_at_eer": _share(correct[m])}
+
         for cat in dfx.CATEGORIES:
             m = cats == cat
             if m.any():
@@ -248,17 +252,14 @@ def summarise(manifest: dict, results: dict[str, list[dict]], *, infos: dict | N
                     "auc": None if natural else _auc(positives, scores[m]), "by_severity": {}}
             if not natural:
                 for s in sorted(set(sev[m].tolist())):
-                    ms = m & (sev == s)
-                    item["by_severity"][str(s)] = {"n": int(ms.sum()), "auc": _auc(positives, scores[ms]),
-                                                   "accuracy_at_eer": _share(correct[ms])}
+                    item["by_severity"][str(s)] = against_natural(m & (sev == s))
             summary["by_kind"][kind] = item
         # every kind of defect at one severity against all natural clips: how the AUC grows with the dose
         defective = labels == 0
-        summary["by_severity"] = {
-            str(s): {"n": int((defective & (sev == s)).sum()), "auc": _auc(positives, scores[defective & (sev == s)]),
-                     "accuracy_at_eer": _share(correct[defective & (sev == s)])}
-            for s in dfx.SEVERITIES if (defective & (sev == s)).any()}
-        summary["by_size"] = _by_size(ok, entries, labels, positives, scores, correct)
+        summary["by_severity"] = {str(s): against_natural(defective & (sev == s))
+                                  for s in dfx.SEVERITIES if (defective & (sev == s)).any()}
+        bands = _size_bands(ok, entries, labels)
+        summary["by_size"] = {b: against_natural(bands == b) for b in SIZE_BAND_ORDER if (bands == b).any()}
         subjects = np.array([entries[r["id"]]["subject"] for r in ok])
         summary["by_subject"] = {
             subj: {"n_natural": int(((subjects == subj) & (labels == 1)).sum()),
@@ -294,14 +295,15 @@ def size_band(moved_m: float) -> str:
     return f"{edges[-1]:g} cm and more"
 
 
-def _by_size(ok, entries, labels, positives, scores, correct) -> dict:
-    """Every defect whose ground truth records how far it moves a joint, banded by that, against all
-    natural clips (suites written before the record have none: an empty dict)."""
+#: The bands' labels, smallest first.
+SIZE_BAND_ORDER = tuple([size_band(0.0)] + [size_band(e / 100.0) for e in SIZE_BANDS_CM])
+
+
+def _size_bands(ok, entries, labels) -> np.ndarray:
+    """Each scored clip's ``size_band``: "" for a natural clip, or a defect whose ground truth does not
+    record how far it moves a joint (suites written before the record)."""
     moved = [entries[r["id"]].get("truth", {}).get("params", {}).get("largest_displacement_m") for r in ok]
-    bands = np.array([size_band(m) if m is not None and y == 0 else "" for m, y in zip(moved, labels)])
-    order = [size_band(0.0)] + [size_band(e / 100.0) for e in SIZE_BANDS_CM]
-    return {b: {"n": int((bands == b).sum()), "auc": _auc(positives, scores[bands == b]),
-                "accuracy_at_eer": _share(correct[bands == b])} for b in order if (bands == b).any()}
+    return np.array([size_band(m) if m is not None and y == 0 else "" for m, y in zip(moved, labels)])
 
 
 def _auc(positives: np.ndarray, negatives: np.ndarray) -> float | None:
