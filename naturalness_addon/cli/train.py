@@ -54,10 +54,11 @@ def run(args) -> int:
         if args.thresholds_only:
             training.rethreshold(args.out, args.data, args.methods, seed=args.seed)
         elif args.comparison_only:
-            from ..comparison_calibration import calibrate_comparison
+            from ..comparison_calibration import SUITE_SEEDS, calibrate_comparison
 
+            # given suites stand for the seeds: none is built beside them
             calibrate_comparison(args.out, args.data, args.methods, suite_dirs=args.suite or (),
-                                 **({"seeds": ()} if args.suite else {}))
+                                 seeds=() if args.suite else SUITE_SEEDS)
         else:
             training.train(args.data, args.methods, args.out, jobs=args.jobs, profile=profile,
                            seed=training.DEFAULT_SEED if args.seed is None else args.seed,
