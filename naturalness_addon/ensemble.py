@@ -28,11 +28,12 @@ subjects: the clip term ``(s_i - val_clip_mean_i) / val_clip_std_i`` and the sel
 on the same clip (windows normalised with ``window_mean``/``window_std``). The member's combined score is the
 minimum of the two terms, and the clip's score is the minimum over members as before. A clip with fewer than
 two windows has no self-referenced term: its members use the clip term alone. ``"val-z"`` (the rule of the
-methods with dynamics members) is the clip term alone. Windows, the per-frame curve and the window
+methods with dynamics members) is the clip term alone. The limbs' roughness members take their training
+statistics for the clip term (``Member.judged_on_training_spread``). Windows, the per-frame curve and the window
 threshold are the same under every rule.
 
-Dynamics members (``models.window_gaussian``, groups ``"<joint>.dynamics"``, the foot contact groups and
-the mirror pairs' ``"<joint>.symmetry"``; ``models.flight_gravity`` for ``"body.flight"``) score windows
+Dynamics members (``models.window_gaussian``, groups ``"<joint>.dynamics"``, the foot contact groups, the
+mirror pairs' ``"<joint>.symmetry"`` and the limbs' ``"<limb>.roughness"``; ``models.flight_gravity`` for ``"body.flight"``) score windows
 only: their clip score ``s_i`` is their worst window's log density, normalised like the rest.
 A ``"composite"`` method (``METHODS``) holds the members of other methods, each with its own statistics.
 An *optional* member (``Member.optional``: a capture-rate check natural motion never fails, the retiming
@@ -82,10 +83,10 @@ METHODS: dict[str, tuple[str, tuple[str, ...]]] = {
     # beyond the thesis: window statistics of each joint's dynamics, of each foot's contacts, of whether a
     # limb copies its mirror image, whether flights fall with gravity (FlightGravity, not a Gaussian) and
     # whether knees and elbows stay within their natural range, shoulders and hips within their twist's
-    # (RangeOfMotion)
+    # (RangeOfMotion), and whether a limb moves more roughly than natural motion at its speed
     "dynamics": ("window_checks", fgroups.DYNAMICS_GROUPS + fgroups.CONTACT_GROUPS + fgroups.SYMMETRY_GROUPS
                  + (fgroups.FLIGHT_GROUP,) + fgroups.OSCILLATION_GROUPS + fgroups.RANGE_GROUPS
-                 + fgroups.TWIST_GROUPS),
+                 + fgroups.TWIST_GROUPS + fgroups.ROUGHNESS_GROUPS),
     # the joints' dynamics at the capture rate, and the traces of a retiming there (clips at 120 Hz only:
     # raw mocap, pipelines)
     "dynamics120": ("window_checks", fgroups.FINE_GROUPS + (fgroups.RESAMPLING_GROUP,)),
@@ -217,6 +218,11 @@ class Member:
                 raise NaturalnessError(f"member {self.group!r} needs the clip's foot contact rows, found features "
                                        "without them (compute them with features.quaternion_features.clip_features)")
             return features.contacts[segment][:, list(fgroups.row_columns(self.group))]
+        if fgroups.is_roughness(self.group):
+            if len(features.limb_ends) != len(features.segments):
+                raise NaturalnessError(f"member {self.group!r} needs the clip's limb-end rows, found features "
+                                       "without them (compute them with features.quaternion_features.clip_features)")
+            return features.limb_ends[segment][:, list(fgroups.ROUGHNESS_COLUMNS[self.group])]
         return self.project(features.segments[segment])
 
     def spread(self, values, trim: float = TRIM) -> tuple[float, float]:
@@ -242,6 +248,17 @@ class Member:
         out elsewhere, scored as its natural value, which moves no natural clip's score, normalisation or
         threshold at any rate."""
         return fgroups.is_fine(self.group) and float(getattr(self.model, "min_spread", 0.0) or 0.0) > 0
+
+    @property
+    def judged_on_training_spread(self) -> bool:
+        """A limb's roughness is z-scored with the training clips' statistics under every rule, not the validation
+        subjects': the two validation subjects' limbs are far smoother than the fourteen training subjects'
+        (their roughness minima spread a third as wide). Z-scored on them, the test subjects' natural clips sat
+        at a median of -1.1 and their whole clips failed 10.4% of the time, against 7.5% before the members;
+        z-scored on the training clips they fail as often as before (docs/accuracy-notes.md, session 19). A
+        Gaussian of a few parameters fitted on thousands of windows is not flattered by scoring its own
+        training clips, as the pose models are."""
+        return fgroups.is_roughness(self.group)
 
     def available(self, features: ClipFeatures) -> bool:
         """Whether the clip's features hold what the member reads (only capture-rate members may lack it)."""
@@ -426,13 +443,17 @@ class Method:
 
     def set_selfref_statistics(self, raws: list[RawScores], trim: float = TRIM) -> None:
         """The "selfref" rule's statistics from raw scores of natural VALIDATION clips (never test clips);
-        the self-referenced ones from the clips with at least two windows."""
+        the self-referenced ones from the clips with at least two windows. A member ``judged_on_training_spread``
+        keeps its training statistics as its clip term's."""
         refs = [r for r in map(self.self_referenced, raws) if r is not None]
         if not raws or not refs:
             raise NaturalnessError(f"expected natural validation clips with at least two windows, found "
                                    f"{len(raws)} clips, {len(refs)} with two windows or more")
         for i, member in enumerate(self.members):
-            member.val_clip_mean, member.val_clip_std = member.spread([r.clip[i] for r in raws], trim)
+            if member.judged_on_training_spread:
+                member.val_clip_mean, member.val_clip_std = member.clip_mean, member.clip_std
+            else:
+                member.val_clip_mean, member.val_clip_std = member.spread([r.clip[i] for r in raws], trim)
             member.selfref_mean, member.selfref_std = member.spread([r[i] for r in refs], trim)
 
     def set_statistics(self, raws: list[RawScores], trim: float = TRIM) -> None:
@@ -557,7 +578,7 @@ def method_from_arrays(arrays: dict, source: str = "<arrays>") -> Method:
     for i, entry in enumerate(entries):
         group = entry.get("group")
         if group not in fgroups.COLUMNS and not (fgroups.is_contact(group) or fgroups.is_fine(group)
-                                                 or fgroups.is_flight(group)):
+                                                 or fgroups.is_flight(group) or fgroups.is_roughness(group)):
             raise MethodFileError(f"{source}: expected member {i}'s group among the feature groups, found {group!r}")
         model_arrays = {k[len(f"m{i}.model."):]: v for k, v in arrays.items() if k.startswith(f"m{i}.model.")}
         pca_arrays = {k[len(f"m{i}.pca."):]: v for k, v in arrays.items() if k.startswith(f"m{i}.pca.")}

@@ -3,10 +3,11 @@
 A flagged range is made of the windows some member scores below the window threshold; the worst of those
 members is what gives the frames away, and each kind of member judges one thing: a joint's or limb's poses
 (the thesis's models), the texture of its motion for its speed, a planted foot sliding, a flight that does
-not fall, two limbs copying each other, a procedural oscillation, traces of a retiming, a hinge or a twist
-beyond its natural range. A range that jumps alone explain (``pinpoint``) rests on the jumps, and a range a
-range-of-motion member reports beyond every window (``scoring``) on that member. The same worst-member rule
-narrows a range to a range member's frames (``scoring._narrowed_to_range_findings``).
+not fall, two limbs copying each other, a procedural oscillation, a limb moving too roughly for its speed,
+traces of a retiming, a hinge or a twist beyond its natural range. A range that jumps alone explain
+(``pinpoint``) rests on the jumps, and a range a range-of-motion member reports beyond every window
+(``scoring``) on that member. The same worst-member rule narrows a range to a range member's frames
+(``scoring._narrowed_to_range_findings``).
 
 Every flagged range of a ``scoring.ScoreResult`` carries ``member`` (the group whose evidence it is, or
 ``JUMP``) and ``why`` (``what_fails`` of it); the CLI prints it beside the frames and Blender lists it with
@@ -46,6 +47,8 @@ def what_fails(member: str) -> str:
         return f"left and right {joint} copy each other"
     if fgroups.is_oscillation(member):
         return f"{_name(joint)} oscillates"
+    if fgroups.is_roughness(member):
+        return f"{_name(joint)} too rough for its speed"
     if fgroups.is_fine(member):
         return f"{joint} texture at 120 Hz"
     if member.endswith(fgroups.DYNAMICS_SUFFIX):

@@ -11,10 +11,10 @@ finds those windows natural again, the range *is* those jumps: it is reported as
 of its own, the repaired joint its bone). Otherwise the range stays as it was: the defect is in the motion
 itself (a knee that never straightens, a limb pasted from another clip, a blend), not in a few frames of it.
 
-Members that read the clip's feature rows or the capture-rate rows behind them can be asked (pose, texture
-at 30 and 120 Hz, symmetry, range and retiming members: a repair interpolates both); a range that a
-foot-contact or flight member also flags is left whole, since repairing rows would not change what those
-members see.
+Members that read the clip's feature rows, the capture-rate rows behind them or the limbs' ends can be asked
+(pose, texture at 30 and 120 Hz, symmetry, range, retiming and roughness members: a repair interpolates all
+three, the limbs' ends linearly over the repaired rows); a range that a foot-contact or flight member also
+flags is left whole, since repairing rows would not change what those members see.
 
 A jump can also be too small for any window to be flagged (a pop of 30 degrees on a walking hip), or fall
 between the rows (a glitch of one to three capture frames: the rows keep every fourth frame of a 120 Hz
@@ -57,10 +57,12 @@ SCAN_RATIO = 5.0
 
 def _repairable(member, features) -> bool:
     """Whether a repair of the clip's rows changes what the member sees: it reads the feature rows, or the
-    capture-rate rows behind them where the clip has them; not the feet's contact rows."""
+    capture-rate rows behind them or the limbs' ends where the clip has them; not the feet's contact rows."""
     g = member.group
     if fgroups.is_contact(g) or fgroups.is_flight(g):
         return False
+    if fgroups.is_roughness(g):
+        return len(features.limb_ends) == len(features.segments)
     return not fgroups.is_fine(g) or len(features.fine) == len(features.segments)
 
 
@@ -74,9 +76,12 @@ def _texture_joint(member) -> str | None:
     return None
 
 
-def _inputs(member, rows: np.ndarray, fine: np.ndarray | None) -> np.ndarray:
-    """The member's input rows from a segment's feature rows and capture-rate rows (``Member.inputs``)."""
+def _inputs(member, rows: np.ndarray, fine: np.ndarray | None, ends: np.ndarray | None = None) -> np.ndarray:
+    """The member's input rows from a segment's feature rows, capture-rate rows and limb-end rows
+    (``Member.inputs``)."""
     g = member.group
+    if fgroups.is_roughness(g):
+        return ends[:, list(fgroups.ROUGHNESS_COLUMNS[g])]
     if fgroups.is_fine(g):
         return fine.reshape(len(fine), -1) if g == fgroups.RESAMPLING_GROUP else fine[:, fgroups.fine_joint(g)]
     return member.project(rows)
@@ -101,6 +106,15 @@ def _repaired_fine(fine: np.ndarray, joint: str, first: int, last: int) -> np.nd
     t = (np.arange(a + 1, b) - a) / (b - a)
     frames[a + 1:b] = rot.quat_normalize((1 - t)[:, None] * q0 + t[:, None] * q1)
     out[:, j] = frames.reshape(len(out), 16)
+    return out
+
+
+def _repaired_ends(ends: np.ndarray, first: int, last: int) -> np.ndarray:
+    """A copy of a segment's limb-end rows with rows first..last interpolated linearly between rows first-1
+    and last+1 (``_repaired`` keeps clear of the segment's edges)."""
+    out = np.array(ends, dtype=np.float64)
+    t = (np.arange(first, last + 1) - (first - 1)) / (last + 2 - first)
+    out[first:last + 1] = (1 - t)[:, None] * out[first - 1] + t[:, None] * out[last + 1]
     return out
 
 
@@ -195,6 +209,8 @@ def jumps_in(method, features, layout, z_windows: np.ndarray, window_range: dict
     rows = np.asarray(features.segments[s], dtype=np.float64)
     fine = np.asarray(features.fine[s], dtype=np.float64) if any(fgroups.is_fine(method.members[i].group)
                                                                   for i in flaggers) else None
+    ends = np.asarray(features.limb_ends[s], dtype=np.float64) if any(
+        fgroups.is_roughness(method.members[i].group) for i in flaggers) else None
     jumps: list[tuple[str, int, int]] = []
     # the scores before any repair are the method's own; after one, only the windows that read the repaired
     # rows (and the velocities beside them) are scored again
@@ -218,10 +234,13 @@ def jumps_in(method, features, layout, z_windows: np.ndarray, window_range: dict
         first, last, rows = repair
         if fine is not None:
             fine = _repaired_fine(fine, joint, first, last)
+        if ends is not None:
+            ends = _repaired_ends(ends, first, last)
         jumps.append((joint, first, last))
         for i, w in z:
             if layout[w][1] <= last + 1 and layout[w][1] + length > first - 1:
-                z[(i, w)] = _window_z(method.members[i], _inputs(method.members[i], rows, fine), layout[w][1], length)
+                z[(i, w)] = _window_z(method.members[i], _inputs(method.members[i], rows, fine, ends), layout[w][1],
+                                      length)
 
 
 def pinpointed(method, features, z_windows: np.ndarray, windows: list[dict]):
@@ -261,16 +280,20 @@ def pinpointed(method, features, z_windows: np.ndarray, windows: list[dict]):
 
 def repaired_features(features, jumps):
     """A copy of a clip's features with every jump ((joint, segment, first row, last row), ``pinpointed``)
-    interpolated away, in its feature rows and in the capture-rate rows behind them where there are any."""
+    interpolated away, in its feature rows and in the capture-rate rows and limb-end rows beside them where
+    there are any (as ``jumps_in`` repaired them)."""
     from dataclasses import replace
 
     segments = [np.array(seg, dtype=np.float64) for seg in features.segments]
     fine = [np.array(f, dtype=np.float64) for f in features.fine]
+    ends = [np.array(e, dtype=np.float64) for e in features.limb_ends]
     for joint, s, first, last in jumps:
         segments[s] = _repaired(segments[s], joint, first, last)
         if fine:
             fine[s] = _repaired_fine(fine[s], joint, first, last)
-    return replace(features, segments=segments, fine=fine)
+        if ends:
+            ends[s] = _repaired_ends(ends[s], first, last)
+    return replace(features, segments=segments, fine=fine, limb_ends=ends)
 
 
 def _aligned(q: np.ndarray, to: np.ndarray) -> np.ndarray:

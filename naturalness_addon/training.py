@@ -29,7 +29,7 @@ import numpy as np
 from . import ensemble, operating_point
 from .core.cmu import LIMBS
 from .core.errors import NaturalnessError
-from .features import dynamics, oscillation, resampling
+from .features import dynamics, oscillation, resampling, roughness
 from .features import groups as fgroups
 from .features import quaternion_features as qf
 from .features.pca import FULL_BODY_VARIANCE, GROUP_VARIANCE, PCA
@@ -236,6 +236,9 @@ def make_estimator(kind: str, n_components: int, seed: int, group: str = "", win
         if group == fgroups.RESAMPLING_GROUP:  # the traces need longer spans than a window (features.resampling)
             return WindowGaussian(statistic="resampling", window_length=window[0], window_step=window[1],
                                   dead_zone=resampling.RESAMPLING_DEAD_ZONE, context=resampling.CONTEXT_ROWS)
+        if fgroups.is_roughness(group):  # judged given the limb's speed, as a joint is (features.roughness)
+            return WindowGaussian(statistic="roughness", window_length=window[0], window_step=window[1],
+                                  given=(roughness.ROUGHNESS_STATISTICS.index("log_speed"),), given_squared=True)
         statistic = ("contact" if fgroups.is_contact(group) else "joint_fine" if fgroups.is_fine(group)
                      else "symmetry" if fgroups.is_symmetry(group) else "joint")
         # a joint is judged on its motion's texture given how fast it moves (models.window_gaussian)
@@ -665,7 +668,10 @@ def model_card(models_dir) -> str:
         "a dead zone of Mahalanobis distance 4.5), and one per knee and elbow that fails when its hinge angle goes",
         "more than 5 degrees beyond the range at least two training clips reach (a knee bent backwards;",
         "`models.range_of_motion`), and one per shoulder and hip that fails when its twist about the upper arm",
-        "or thigh goes more than 5 degrees beyond the range three training clips reach (a limb turned over);",
+        "or thigh goes more than 5 degrees beyond the range three training clips reach (a limb turned over),",
+        "and one per arm and leg over how roughly its three segment ends accelerate in the pelvis's frame, judged",
+        "given the limb's speed and counted only when rougher than natural motion at that speed (a limb pasted",
+        "from another clip, noise laid on it; `features.roughness`);",
         "`hybrid` holds the members of `ens-slds` and `dynamics` (each with its own normalisation) and the retiming",
         "check of `retiming120` (below), judged only where a clip has 120 Hz rows: the default.",
         "`dynamics120` holds the same joint statistics at the capture rate (clips at 120 Hz only) and a check for",

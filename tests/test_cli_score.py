@@ -69,7 +69,7 @@ def test_natural_clip_exits_0_with_every_field(clips):
     assert result["clip"] == str(clips["natural"]) and result["method"] == "hybrid"  # the default
     assert result["natural"] is True and result["score"] >= result["threshold"]
     # the 26 ens-slds members, 27 dynamics members (joints, feet, mirror pairs, flights), the retiming check
-    assert len(result["models"]) == len(HYBRID_GROUPS) == 68 and min(result["models"].values()) == pytest.approx(result["score"])
+    assert len(result["models"]) == len(HYBRID_GROUPS) == 72 and min(result["models"].values()) == pytest.approx(result["score"])
     assert isinstance(result["flagged_bones"], list) and isinstance(result["windows"], list)
 
 

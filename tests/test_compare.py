@@ -8,6 +8,7 @@ import pytest
 
 from naturalness_addon import compare, scoring
 from naturalness_addon.core.amc import write_amc
+from naturalness_addon.features import groups as fgroups
 
 from .conftest import REPO, load_trial
 from .tiny_method import corrupt_limb
@@ -44,8 +45,9 @@ def test_an_edit_that_passes_alone_is_worse_than_its_original_where_it_was_made(
         alone = scoring.score_motion(hybrid, skeleton, edited)
         assert alone.natural  # the edit alone passes: subtler than the clip's own threshold sees
         c = compare.compare(alone, original)
-        assert c.worse and c.drop < compare.DROP_THRESHOLD and c.member.startswith(bone)
-        assert c.bones[0]["bone"] == bone and c.bones[0]["drop"] == pytest.approx(c.drop)
+        assert c.worse and c.drop < compare.DROP_THRESHOLD and bone in fgroups.BONES[c.member]
+        # the bone heads the list, worse by its own members (a limb's member names it only beside them)
+        assert c.bones[0]["bone"] == bone and c.drop <= c.bones[0]["drop"] < c.threshold
         assert c.windows and all(w["start"] <= frames[1] and w["end"] >= frames[0] for w in c.windows)
         assert any(bone in w["bones"] for w in c.windows)
         assert json.loads(json.dumps(c.to_json()))["worse"] is True

@@ -366,7 +366,8 @@ def test_dynamics_groups_name_their_bones():
     assert fgroups.BONES["left_foot.contact"] == ("lfemur", "ltibia", "lfoot")
     assert fgroups.group_level("left_foot.contact") == 1 and fgroups.width("left_foot.contact") == 2
     kind, groups = ensemble.METHODS["dynamics"]
-    assert kind == "window_checks" and len(groups) == 41  # 18 joints, 2 feet, 6 pairs, flights, 6 limbs, 4 hinges, 4 twists
+    # 18 joints, 2 feet, 6 pairs, flights, 6 limbs, 4 hinges, 4 twists, 4 limbs' roughness
+    assert kind == "window_checks" and len(groups) == 45
     assert fgroups.BONES["left_arm.oscillation"] == ("lhumerus", "lradius", "lwrist")
     assert fgroups.group_level("left_arm.oscillation") == 1 and fgroups.width("left_arm.oscillation") == 12
     assert fgroups.mirror_group("left_arm.oscillation") == "right_arm.oscillation"
@@ -475,7 +476,7 @@ def test_capture_rate_members_refuse_clips_at_other_rates_clearly(held_out_walk)
                              + list(fgroups.FINE_GROUPS) + [fgroups.RESAMPLING_GROUP])
     assert method.combination == "val-z"
     result = scoring.score_motion(method, skeleton, motion)
-    assert result.natural and len(result.models) == len(method.groups) == 26 + 41 + 19  # ens-slds, dynamics, 120 Hz
+    assert result.natural and len(result.models) == len(method.groups) == 26 + 45 + 19  # ens-slds, dynamics, 120 Hz
     low = motion.take(slice(None, None, 4), frame_rate=30.0)
     with pytest.raises(Exception, match=r"expected a clip at 120 Hz \(or a multiple\) .* found one at 30 Hz"):
         scoring.score_motion(method, skeleton, low)
@@ -587,7 +588,8 @@ def test_window_members_score_their_worst_window_or_their_frame_terms_without_a_
     pieces = [(a, min(a + cut, f.n_rows)) for a in range(0, f.n_rows, cut)]
     split = qf.ClipFeatures(segments=[f.segments[0][a:b] for a, b in pieces],
                             spans=[f.spans[0][a:b] for a, b in pieces], clip_frames=f.clip_frames,
-                            factor=f.factor, contacts=[f.contacts[0][a:b] for a, b in pieces])
+                            factor=f.factor, contacts=[f.contacts[0][a:b] for a, b in pieces],
+                            limb_ends=[f.limb_ends[0][a:b] for a, b in pieces])
     assert len(f.segments) == 1 and all(len(s) < length for s in split.segments)
     raw = method.raw_scores(split)
     assert raw.windows.shape[1] == 0

@@ -34,7 +34,8 @@ def test_every_shipped_member_says_what_it_found_in_its_own_words(name):
     ("right_foot.contact", "right foot slides while planted"), ("rtibia.dynamics", "rtibia texture for its speed"),
     ("rhumerus.dynamics120", "rhumerus texture at 120 Hz"), ("lfemur.twist", "lfemur turned over"),
     ("ltibia.range", "ltibia beyond its range"), ("femur.symmetry", "left and right femur copy each other"),
-    ("left_arm.oscillation", "left arm oscillates"), ("body.flight", "a flight that defies gravity"),
+    ("left_arm.oscillation", "left arm oscillates"), ("right_leg.roughness", "right leg too rough for its speed"),
+    ("body.flight", "a flight that defies gravity"),
     ("body.resampling120", "traces of a retiming"), ("thorax", "thorax pose"), ("right_leg", "right leg pose"),
     ("full_body", "whole-body pose"), (evidence.JUMP, "a jump")])
 def test_what_each_kind_of_member_found(group, phrase):

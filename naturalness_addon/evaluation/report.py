@@ -79,10 +79,11 @@ def _params(x) -> str:
 
 def member_columns(groups) -> tuple[list[str], list[tuple[str, int, int]]]:
     """Members in Fig. 3.4's order (A joints and root, B limbs, C full body), then ours (D: joint dynamics,
-    foot contacts, mirror-copy checks, gravity in flight, oscillation, hinge ranges and twists), and the bands."""
+    foot contacts, mirror-copy checks, gravity in flight, oscillation, hinge ranges and twists, limb roughness),
+    and the bands."""
     d = [g for g in groups if g.endswith(fgroups.DYNAMICS_SUFFIX) or fgroups.is_contact(g) or fgroups.is_fine(g)
          or fgroups.is_symmetry(g) or fgroups.is_flight(g) or fgroups.is_oscillation(g)
-         or fgroups.is_range_of_motion(g)]
+         or fgroups.is_range_of_motion(g) or fgroups.is_roughness(g)]
     a = [g for g in groups if g in JOINTS or g == "root"]
     b = [g for g in groups if g in LIMBS]
     c = [g for g in groups if g not in a and g not in b and g not in d]

@@ -20,7 +20,9 @@ joint's orientation quaternion, judged by whether its hinge angle stays within t
 (``models.range_of_motion``), and ``"<joint>.twist"`` (shoulders and hips), the same about the bone's own
 axis; and ``"body.resampling120"``, every joint's 16
 capture-rate columns at once, judged by whether the whole body's acceleration floor carries the periodic
-traces of a retiming (``features.resampling``; clips at 120 Hz only).
+traces of a retiming (``features.resampling``; clips at 120 Hz only); and ``"<limb>.roughness"`` (arms and
+legs), where the limb's three segments end in the pelvis's frame (``ClipFeatures.limb_ends``), judged by
+whether the limb moves more roughly than natural motion at its speed (``features.roughness``).
 """
 from __future__ import annotations
 
@@ -28,6 +30,8 @@ import numpy as np
 
 from ..core.cmu import GROUPS, HINGE_PARENTS, JOINTS, LIMBS
 from ..core.errors import NaturalnessError
+from .roughness import COLUMNS_PER_LIMB as ROUGHNESS_WIDTH
+from .roughness import ROUGHNESS_LIMBS
 
 N_FEATURES = 151
 ROOT_COLUMNS = tuple(range(144, 151))
@@ -92,6 +96,13 @@ COLUMNS.update({joint + TWIST_SUFFIX: joint_columns(joint, velocity=False) for j
 #: The gravity check's group: columns of the contact rows (``features.ballistics.ground_rows`` after the toes').
 FLIGHT_GROUP = "body.flight"
 FLIGHT_COLUMNS = (4, 5)
+#: Limb-roughness groups (``features.roughness``) -> columns of the limb-end rows (``ClipFeatures.limb_ends``):
+#: how roughly a limb's elbow, wrist and hand (or knee, ankle and ball) move for their speed.
+ROUGHNESS_SUFFIX = ".roughness"
+ROUGHNESS_COLUMNS: dict[str, tuple[int, ...]] = {
+    limb + ROUGHNESS_SUFFIX: tuple(range(i * ROUGHNESS_WIDTH, (i + 1) * ROUGHNESS_WIDTH))
+    for i, limb in enumerate(ROUGHNESS_LIMBS)}
+ROUGHNESS_GROUPS: tuple[str, ...] = tuple(ROUGHNESS_COLUMNS)
 #: The leg whose bones a contact group describes.
 CONTACT_LIMBS = {"left_foot.contact": "left_leg", "right_foot.contact": "right_leg"}
 
@@ -115,6 +126,8 @@ def _bones() -> dict[str, tuple[str, ...]]:
     bones.update(SYMMETRY_PAIRS)  # either side may be the copy: both are named
     for limb, joints in LIMBS.items():
         bones[limb + OSCILLATION_SUFFIX] = tuple(joints)
+    for limb, joints in ROUGHNESS_LIMBS.items():
+        bones[limb + ROUGHNESS_SUFFIX] = tuple(joints)
     bones[FLIGHT_GROUP] = JOINTS + ("root",)  # a clip's timing: the whole body
     bones[RESAMPLING_GROUP] = JOINTS + ("root",)
     return bones
@@ -130,7 +143,7 @@ def group_level(group: str) -> int:
     if group in JOINTS or group == "root" or group in DYNAMICS_GROUPS or group in FINE_GROUPS \
             or group in SYMMETRY_PAIRS or group in RANGE_GROUPS or group in TWIST_GROUPS:
         return 0
-    if group in LIMBS or group in CONTACT_COLUMNS or group in OSCILLATION_GROUPS:
+    if group in LIMBS or group in CONTACT_COLUMNS or group in OSCILLATION_GROUPS or group in ROUGHNESS_COLUMNS:
         return 1
     return 2
 
@@ -142,7 +155,7 @@ def mirror_group(group: str) -> str | None:
     for a, b in (("left_", "right_"), ("right_", "left_"), ("l", "r"), ("r", "l")):
         if joint.startswith(a):
             other = b + joint[len(a):] + dot + suffix
-            if other in COLUMNS or other in CONTACT_COLUMNS or other in FINE_GROUPS:
+            if other in COLUMNS or other in CONTACT_COLUMNS or other in FINE_GROUPS or other in ROUGHNESS_COLUMNS:
                 return other
     return None
 
@@ -153,6 +166,11 @@ def is_oscillation(group: str) -> bool:
 
 def is_contact(group: str) -> bool:
     return group in CONTACT_COLUMNS
+
+
+def is_roughness(group: str) -> bool:
+    """A limb's roughness (its inputs are ``ClipFeatures.limb_ends``, columns ``ROUGHNESS_COLUMNS``)."""
+    return group in ROUGHNESS_COLUMNS
 
 
 def is_flight(group: str) -> bool:
@@ -195,6 +213,8 @@ def width(group: str) -> int:
     """How many input columns the group's members see."""
     if group in CONTACT_COLUMNS or group == FLIGHT_GROUP:
         return len(row_columns(group))
+    if group in ROUGHNESS_COLUMNS:
+        return ROUGHNESS_WIDTH
     if group == RESAMPLING_GROUP:
         return 16 * len(JOINTS)
     return 16 if group in FINE_GROUPS else len(columns(group))

@@ -30,7 +30,7 @@ from ..core import kinematics, resample
 from ..core import rotations as rot
 from ..core.cmu import JOINTS
 from ..core.errors import SkeletonMismatchError
-from . import ballistics, dynamics
+from . import ballistics, dynamics, roughness
 from .groups import FINE_RATE, N_FEATURES
 
 FEATURE_RATE = 30.0
@@ -58,6 +58,9 @@ class ClipFeatures:
     # per segment (rows, 18, 16): the joints' 120 Hz quaternions behind each row; empty unless the clip is at
     # 120 Hz or a multiple (``capture_rate_rows``; the "dynamics120" members need them)
     fine: list[np.ndarray] = field(default_factory=list)
+    #: each (T_i, 36), aligned with ``segments``: where the limbs' segments end in the pelvis's frame
+    #: (``features.roughness.limb_end_rows``); empty when not computed (synthetic features)
+    limb_ends: list[np.ndarray] = field(default_factory=list)
 
     @property
     def n_rows(self) -> int:
@@ -160,13 +163,15 @@ def clip_features(skeleton, motion, reference, *, capture_rate: bool = True) -> 
     bounds = [0, *cuts.tolist(), len(rows)]
     segments = [rows[a:b] for a, b in zip(bounds[:-1], bounds[1:])]
     seg_spans = [spans[a:b] for a, b in zip(bounds[:-1], bounds[1:])]
-    contact, on_floor = ground_contact_rows(skeleton, low)
+    fk = kinematics.forward_kinematics(skeleton, low, units="m")
+    contact, on_floor = ground_contact_rows(skeleton, low, fk=fk)
     contact = contact[1:-1]
     contacts = [contact[a:b] for a, b in zip(bounds[:-1], bounds[1:])]
+    ends = roughness.limb_end_rows(fk)[1:-1]
     fine = capture_rate_rows(skeleton, motion, len(rows)) if capture_rate else None
     return ClipFeatures(segments=segments, spans=seg_spans, clip_frames=clip_frames,
                         split_frames=[int(spans[c, 0]) for c in cuts], factor=factor, contacts=contacts,
-                        on_floor=on_floor,
+                        on_floor=on_floor, limb_ends=[ends[a:b] for a, b in zip(bounds[:-1], bounds[1:])],
                         fine=[] if fine is None else [fine[a:b] for a, b in zip(bounds[:-1], bounds[1:])])
 
 
@@ -185,11 +190,13 @@ def capture_rate_rows(skeleton, motion, n_rows: int) -> np.ndarray | None:
     return fine.reshape(n_rows, 4, q.shape[1], 4).transpose(0, 2, 1, 3).reshape(n_rows, q.shape[1], 16)
 
 
-def ground_contact_rows(skeleton, motion) -> tuple[np.ndarray, bool]:
+def ground_contact_rows(skeleton, motion, *, fk=None) -> tuple[np.ndarray, bool]:
     """(frames, 6) of ``motion``: toe heights and horizontal speeds (``features.dynamics.contact_rows``),
     then the heights of the centre of mass and of the lowest foot point (``features.ballistics.ground_rows``),
-    from one forward kinematics; and whether the clip stands on the floor (``dynamics.clip_ground``)."""
-    fk = kinematics.forward_kinematics(skeleton, motion, units="m")
+    from one forward kinematics (``fk``, in metres, when the caller has it); and whether the clip stands on
+    the floor (``dynamics.clip_ground``)."""
+    if fk is None:
+        fk = kinematics.forward_kinematics(skeleton, motion, units="m")
     # a skeleton without toe bones (a mapped foreign rig) is judged by the ends of its feet
     ends = dynamics.TOES if all(t in fk.names for t in dynamics.TOES) else ("lfoot", "rfoot")
     toes = fk.ends[:, [fk.index(t) for t in ends]]

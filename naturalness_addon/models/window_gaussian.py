@@ -10,10 +10,12 @@ capture rate (``features.resampling``), from every joint's 16 such columns, each
 ``"symmetry"``: one, from the quaternions of a joint and its mirror image in columns 0-3 and 4-7;
 ``"oscillation"``: one, whether two of a limb's channels swing at unrelated frequencies
 (``features.oscillation``), from its three joints' quaternions in columns 0-11, each window judged on the
-``context`` rows about its centre) and
+``context`` rows about its centre; ``"roughness"``: three, how roughly a limb's three segment ends move in the
+pelvis's frame for their speed (``features.roughness``), from their positions in columns 0-8) and
 scored by their log density under one full-covariance Gaussian (one-sided for contacts, where only a foot
 sliding faster than usual counts against a window, for symmetry, where only two sides more alike than
-usual do, for resampling, where only a floor more periodic than usual does, and for oscillation). A
+usual do, for resampling, where only a floor more periodic than usual does, for oscillation, and for
+roughness, where only a limb rougher than usual does). A
 statistic that never varies over the training windows is refused (its Gaussian would be singular).
 
 A two-sided model may be judged ``given`` some of its statistics: a window then scores the log density of
@@ -25,7 +27,9 @@ what the person is doing (a seated knee hardly moves), the texture of its accele
 speed is what makes the motion look captured, and near the capture's noise floor that texture stops
 falling with the speed (``docs/accuracy-notes.md``, session 11). The capture-rate members are not: at 120 Hz
 jitter raises the mean speed itself, and judged given it they would see jitter barely better than the
-30 Hz members do, which is what they are for.
+30 Hz members do, which is what they are for. Roughness is one-sided and judged given its speed and its square
+too: a window's accelerations are compared with what the Gaussian conditioned on the speed expects, and only
+the excess counts (``_one_sided_given``).
 
 A one-sided model may have a ``dead_zone``: a window whose one-sided deviation lies within that Mahalanobis
 distance of the mean is not judged, so that the model becomes a check natural motion never fails
@@ -52,13 +56,15 @@ from __future__ import annotations
 import numpy as np
 
 from ..core.cmu import JOINTS
-from ..features import dynamics, oscillation, resampling
+from ..features import dynamics, oscillation, resampling, roughness
 from . import serialization as ser
 from .base import ModelInputError, WindowStatisticModel, check_sequences
 
-STATISTICS = ("joint", "joint_fine", "resampling", "contact", "symmetry", "oscillation")
+STATISTICS = ("joint", "joint_fine", "resampling", "contact", "symmetry", "oscillation", "roughness")
 #: Statistics whose deviations count on one side only: +1 above the mean, -1 below it.
-ONE_SIDED = {"contact": 1.0, "symmetry": -1.0, "resampling": 1.0, "oscillation": 1.0}
+ONE_SIDED = {"contact": 1.0, "symmetry": -1.0, "resampling": 1.0, "oscillation": 1.0, "roughness": 1.0}
+#: One-sided statistics that may be judged given some of their statistics (the side applies to the others').
+ONE_SIDED_GIVEN = ("roughness",)
 #: Statistics that judge each window on ``context`` rows about its centre.
 CONTEXT_STATISTICS = ("resampling", "oscillation")
 #: How a dead zone scores the windows beyond it (module docstring): "edge" since it was recorded, "shift" before.
@@ -66,11 +72,12 @@ DEAD_ZONE_RULES = ("edge", "shift")
 FINE_PER_ROW = 4  # capture frames per 30 Hz row for "joint_fine" and "resampling" (120 Hz)
 #: Input columns of each statistic's rows (the rest read the first columns of wider rows, see ``_min_width``).
 WIDTHS = {"joint": 4, "joint_fine": 4 * FINE_PER_ROW, "resampling": len(JOINTS) * 4 * FINE_PER_ROW, "symmetry": 8,
-          "oscillation": 12}
+          "oscillation": 12, "roughness": roughness.COLUMNS_PER_LIMB}
 #: Output statistics of each.
 N_STATISTICS = {"contact": len(dynamics.CONTACT_STATISTICS), "symmetry": len(dynamics.SYMMETRY_STATISTICS),
                 "resampling": len(resampling.RESAMPLING_STATISTICS),
-                "oscillation": len(oscillation.OSCILLATION_STATISTICS)}
+                "oscillation": len(oscillation.OSCILLATION_STATISTICS),
+                "roughness": len(roughness.ROUGHNESS_STATISTICS)}
 
 
 def window_statistics(X: np.ndarray, starts, length: int, statistic: str,
@@ -95,6 +102,8 @@ def window_statistics(X: np.ndarray, starts, length: int, statistic: str,
     if statistic == "oscillation":  # a limb's three joints, each window judged on the context about its centre
         starts, length = _with_context(len(X), starts, length, context)
         return oscillation.oscillation_statistics(np.asarray(X)[:, : WIDTHS["oscillation"]], starts, length)
+    if statistic == "roughness":  # a limb's three segment ends in the pelvis's frame
+        return roughness.roughness_statistics(X, starts, length)
     raise ModelInputError(f"expected a statistic among {', '.join(STATISTICS)}, found {statistic!r}")
 
 
@@ -189,6 +198,8 @@ class WindowGaussian(WindowStatisticModel):
         stats = np.where(np.isfinite(stats), stats, self.mean_)
         d = stats - self.mean_
         side = ONE_SIDED.get(self.statistic)
+        if side is not None and self.given:
+            return self._one_sided_given(d, side)
         edge = 0.0
         if side is not None:  # a stiller planted foot, two sides less alike than usual: no defect
             if self.dead_zone_rule == "shift":  # files from before the edge rule
@@ -201,12 +212,26 @@ class WindowGaussian(WindowStatisticModel):
         full = 0.5 * (logdet - d.shape[1] * np.log(2 * np.pi)) - 0.5 * np.maximum(squared - edge, 0.0)
         if not self.given:
             return full
-        g = self._conditioned()  # two-sided only (fit): the conditional is the full density less the marginal
+        g = self._conditioned()  # two-sided: the conditional is the full density less the marginal
         cov = np.linalg.inv(self.precision_)[np.ix_(g, g)]
         dg = d[:, g]
         marginal = -0.5 * (len(g) * np.log(2 * np.pi) + np.linalg.slogdet(cov)[1]
                            + np.einsum("wi,ij,wj->w", dg, np.linalg.inv(cov), dg))
         return full - marginal
+
+    def _one_sided_given(self, d: np.ndarray, side: float) -> np.ndarray:
+        """(W,) log density of the judged statistics under the Gaussian conditioned on the given ones, their
+        deviation from the conditional mean counted on the statistic's side only (a limb smoother than its
+        speed leads to expect is no defect)."""
+        g = self._conditioned()
+        o = [i for i in range(d.shape[1]) if i not in g]
+        p_oo = self.precision_[np.ix_(o, o)]  # the conditional's precision
+        p_og = self.precision_[np.ix_(o, g)]
+        r = d[:, o] + np.linalg.solve(p_oo, p_og @ d[:, g].T).T  # deviation from the conditional mean
+        r = np.maximum(r * side, 0.0)
+        squared = np.einsum("wi,ij,wj->w", r, p_oo, r)
+        return (0.5 * (np.linalg.slogdet(p_oo)[1] - len(o) * np.log(2 * np.pi))
+                - 0.5 * np.maximum(squared - self.dead_zone ** 2, 0.0))
 
     def window_log_density(self, X, starts, length: int) -> np.ndarray:
         """(W,) the log density of each window's statistics."""
@@ -296,10 +321,12 @@ def _given_problem(given: tuple[int, ...], squared: bool, statistic: str) -> str
     """What is wrong with judging ``statistic``'s windows given the statistics ``given`` (and their squares
     when ``squared``), or None."""
     width = N_STATISTICS.get(statistic, len(dynamics.JOINT_STATISTICS))
-    if given and (statistic in ONE_SIDED or len(set(given)) != len(given) or len(given) >= width
+    if given and ((statistic in ONE_SIDED and statistic not in ONE_SIDED_GIVEN) or len(set(given)) != len(given)
+                  or len(given) >= width
                   or not all(0 <= i < width for i in given)):
         return (f"expected the statistics a window is judged given to be distinct indices below {width}, leaving "
-                f"some judged, of a two-sided statistic; found {given} for {statistic!r}")
+                f"some judged, of a two-sided statistic or one of {', '.join(ONE_SIDED_GIVEN)}; found {given} "
+                f"for {statistic!r}")
     if squared and not given:
         return "expected the squares of given statistics only where some are given, found none given"
     return None
