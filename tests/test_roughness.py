@@ -197,3 +197,18 @@ def test_roughness_members_keep_their_training_statistics_where_others_take_the_
     shipped = scoring.load_method("hybrid")
     rough = [m for m in shipped.members if fgroups.is_roughness(m.group)]
     assert len(rough) == 4 and all((m.val_clip_mean, m.val_clip_std) == (m.clip_mean, m.clip_std) for m in rough)
+
+
+def test_a_bigger_or_smaller_body_is_judged_alike_since_roughness_is_judged_given_speed():
+    import dataclasses
+
+    skeleton, motion = load_trial("02_05")  # mapped rigs come in every size: 0.6 to 1.6 times a CMU subject
+    motion = motion.take(np.arange(0, 1440))
+    method = scoring.load_method("dynamics")
+    z = {}
+    for factor in (0.6, 1.0, 1.6):
+        units = dataclasses.replace(skeleton.units, length=skeleton.units.length / factor)
+        models = scoring.score_motion(method, dataclasses.replace(skeleton, units=units), motion).models
+        z[factor] = np.array([models[g] for g in fgroups.ROUGHNESS_GROUPS])
+    assert np.abs(z[0.6] - z[1.0]).max() < 1.0 and np.abs(z[1.6] - z[1.0]).max() < 1.0
+    assert min(z[0.6].min(), z[1.6].min()) > method.threshold
