@@ -135,8 +135,9 @@ def subject_folder(data_dir, subject: str) -> Path:
     return found[0] if len(found) == 1 else corpus
 
 
-def trials_of(data_dir: Path, subject: str) -> list[Path]:
-    folder = subject_folder(data_dir, subject)
+def trials_of(data_dir: Path, subject: str, *, folder: Path | None = None) -> list[Path]:
+    """The subject's trials in ``folder`` (default: ``subject_folder``, which may search ``data_dir``)."""
+    folder = subject_folder(data_dir, subject) if folder is None else Path(folder)
     trials = sorted(p for p in folder.glob(f"{subject}_*.amc*") if p.name.split(".")[0].count("_") == 1)
     if not (folder / f"{subject}.asf").is_file() or not trials:
         raise SuiteError(f"expected {subject}.asf and {subject}_NN.amc[.xz] trials in {folder} (the corpus's "
@@ -261,10 +262,11 @@ def _check_replaceable(out_dir: Path) -> None:
 
 
 def _generate(data_dir: Path, out_dir: Path, config: SuiteConfig, subjects, provenance, started, progress) -> dict:
-    skeletons = {s: parse_asf(subject_folder(data_dir, s) / f"{s}.asf") for s in subjects}
+    folders = {s: subject_folder(data_dir, s) for s in subjects}  # once: a user's folder is searched for NN.asf
+    skeletons = {s: parse_asf(folders[s] / f"{s}.asf") for s in subjects}
     trials: dict[Path, Motion] = {}
     for s in subjects:
-        for amc in trials_of(data_dir, s):
+        for amc in trials_of(data_dir, s, folder=folders[s]):
             trials[amc] = parse_amc(amc, skeletons[s])
     left_out: list[dict] = []
     sources = choose_sources(data_dir, subjects, config, {p: m.n_frames for p, m in trials.items()},
@@ -273,7 +275,7 @@ def _generate(data_dir: Path, out_dir: Path, config: SuiteConfig, subjects, prov
     clips_dir = out_dir / "clips"
     for s in {src.subject for src in sources}:
         (clips_dir / s).mkdir(parents=True, exist_ok=True)
-        shutil.copyfile(subject_folder(data_dir, s) / f"{s}.asf", clips_dir / s / f"{s}.asf")
+        shutil.copyfile(folders[s] / f"{s}.asf", clips_dir / s / f"{s}.asf")
 
     def cut(src: Source) -> Motion:
         m = trials[src.amc].take(slice(src.first, src.last + 1))
