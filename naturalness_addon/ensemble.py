@@ -213,17 +213,17 @@ class Member:
             if self.group == fgroups.RESAMPLING_GROUP:  # every joint's capture frames, side by side
                 return fine.reshape(len(fine), -1)
             return fine[:, fgroups.fine_joint(self.group)]
+        # rows computed beside the feature rows from the clip's forward kinematics: the feet's, the limbs' ends
         if fgroups.is_contact(self.group) or fgroups.is_flight(self.group):
-            if len(features.contacts) != len(features.segments):
-                raise NaturalnessError(f"member {self.group!r} needs the clip's foot contact rows, found features "
-                                       "without them (compute them with features.quaternion_features.clip_features)")
-            return features.contacts[segment][:, list(fgroups.row_columns(self.group))]
-        if fgroups.is_roughness(self.group):
-            if len(features.limb_ends) != len(features.segments):
-                raise NaturalnessError(f"member {self.group!r} needs the clip's limb-end rows, found features "
-                                       "without them (compute them with features.quaternion_features.clip_features)")
-            return features.limb_ends[segment][:, list(fgroups.ROUGHNESS_COLUMNS[self.group])]
-        return self.project(features.segments[segment])
+            what, rows, columns = "foot contact", features.contacts, fgroups.row_columns(self.group)
+        elif fgroups.is_roughness(self.group):
+            what, rows, columns = "limb-end", features.limb_ends, fgroups.ROUGHNESS_COLUMNS[self.group]
+        else:
+            return self.project(features.segments[segment])
+        if len(rows) != len(features.segments):
+            raise NaturalnessError(f"member {self.group!r} needs the clip's {what} rows, found features without them "
+                                   "(compute them with features.quaternion_features.clip_features)")
+        return rows[segment][:, list(columns)]
 
     def spread(self, values, trim: float = TRIM) -> tuple[float, float]:
         """Trimmed mean and standard deviation of natural scores of this member, the deviation at least the
