@@ -17,6 +17,7 @@ Which bones a result names (``flag_bones``): every member scoring below the thre
 - a joint model (or the root model) names its joint;
 - a limb model names its joints (the torso limb also the root) only when none of that limb's own joint
   models (nor, for the torso, the root model) is already below the threshold: otherwise those explain it;
+  a limb's roughness names only the limb's joint whose own models score lowest;
 - the full-body model (and the single 151-D model of the non-ensemble methods) names all its joints only
   when no smaller model is below the threshold.
 A bone's score is the lowest score among the members that name it; bones are listed worst first.
@@ -633,16 +634,27 @@ def flag_bones(z_by_group: dict[str, float], threshold: float) -> list[tuple[str
     for g, s in below.items():
         if fgroups.group_level(g) == 0:
             name(fgroups.BONES[g], s)
-    small_below = {g for g in below if fgroups.group_level(g) == 0}
+    # the bones the joint-level members below name (a joint's dynamics, range or twist as well as its pose)
+    small_below = {b for g in below if fgroups.group_level(g) == 0 for b in fgroups.BONES[g]}
     for g, s in below.items():
         if fgroups.group_level(g) == 1 and not (set(fgroups.BONES[g]) & small_below):
-            name(fgroups.BONES[g], s)
+            name(_worst_joint(z_by_group, fgroups.BONES[g]) if fgroups.is_roughness(g) else fgroups.BONES[g], s)
     if not any(fgroups.group_level(g) < 2 for g in below):
         for g, s in below.items():
             if fgroups.group_level(g) == 2:
                 name(fgroups.BONES[g], s)
     order = {b: i for i, b in enumerate(("root",) + JOINTS)}
     return sorted(named.items(), key=lambda item: (item[1], order.get(item[0], 99)))
+
+
+def _worst_joint(z_by_group: dict[str, float], bones) -> tuple[str]:
+    """Of a limb's ``bones``, the one whose own (joint-level) members score lowest: a rough limb shakes from
+    one joint, and naming all three halves the precision (docs/accuracy-notes.md, Session 20). The first
+    bone when none of them has a member of its own."""
+    def floor(bone):
+        own = [s for g, s in z_by_group.items() if fgroups.group_level(g) == 0 and bone in fgroups.BONES.get(g, ())]
+        return min(own, default=np.inf)
+    return (min(bones, key=floor),)
 
 
 #: Within a stretch of flagged windows, a frame is reported when its evidence (how far below the window

@@ -164,6 +164,28 @@ def test_flagging_rule_joint_limb_full_body():
     assert ensemble.flag_bones(ok, threshold) == []
 
 
+def test_a_rough_limb_names_its_worst_joint():
+    threshold = -1.0
+    ok = {g: 0.0 for g in groups.COLUMNS if g != groups.ALL}
+    ok.update({g: 0.0 for g in groups.DYNAMICS_GROUPS})
+    # the limb's joint whose own members (pose or dynamics) score lowest, even above the threshold
+    z = dict(ok, **{"left_arm.roughness": -3.0, "lradius.dynamics": -0.8, "lhumerus": -0.3})
+    assert ensemble.flag_bones(z, threshold) == [("lradius", -3.0)]
+    z = dict(ok, **{"right_leg.roughness": -2.0, "rfemur": -0.9, "rfoot.dynamics": -0.2})
+    assert ensemble.flag_bones(z, threshold) == [("rfemur", -2.0)]
+    # a joint of that limb below the threshold explains it, as for any limb member
+    z = dict(ok, **{"left_arm.roughness": -3.0, "lwrist.dynamics": -1.5, "lradius": -0.9})
+    assert ensemble.flag_bones(z, threshold) == [("lwrist", -1.5)]
+    # ... and so does a joint's dynamics member below, for the limb's pose member too
+    z = dict(ok, **{"left_arm": -2.5, "lradius.dynamics": -1.5})
+    assert ensemble.flag_bones(z, threshold) == [("lradius", -1.5)]
+    # the limb's pose member still names all its joints beside it
+    z = dict(ok, **{"left_arm.roughness": -3.0, "left_arm": -2.0, "lhumerus.dynamics": -0.5})
+    assert ensemble.flag_bones(z, threshold) == [("lhumerus", -3.0), ("lradius", -2.0), ("lwrist", -2.0)]
+    # with no joint member at all (a method of roughness alone): the limb's first joint
+    assert ensemble.flag_bones({"left_leg.roughness": -2.0}, threshold) == [("lfemur", -2.0)]
+
+
 def test_auc_and_equal_error_threshold():
     rng = np.random.default_rng(3)
     pos, neg = rng.normal(1.0, 1.0, 300), rng.normal(-1.0, 1.0, 200)
