@@ -38,9 +38,10 @@ mirror pairs' ``"<joint>.symmetry"`` and the limbs' ``"<limb>.roughness"``; ``mo
 only: their clip score ``s_i`` is their worst window's log density, normalised like the rest.
 A ``"composite"`` method (``METHODS``) holds the members of other methods, each with its own statistics.
 An *optional* member (``Member.optional``: a capture-rate check natural motion never fails, the retiming
-check ``"body.resampling120"``) is judged only where a clip has what it reads (120 Hz rows) and otherwise scores its natural
-value, z = 0, and is named in ``RawScores.left_out``: so the default method carries it without moving any
-natural score, normalisation or threshold at other rates.
+check ``"body.resampling120"``, and the kink check ``"body.kinks120"``) is judged only where a clip has what it reads
+(120 Hz rows) and otherwise scores its natural value, z = 0, and is named in ``RawScores.left_out``: so the default
+method carries it without moving any natural score or normalisation at other rates (nor, for the retiming check,
+the threshold; the kink check is rarely a natural clip's lowest member, see ``Member.optional``).
 
 A method file is one ``.npz`` written atomically and read with ``allow_pickle=False``: a ``header`` array
 holding UTF-8 JSON (schema name and version, method, members and their statistics, thresholds, windows,
@@ -93,9 +94,11 @@ METHODS: dict[str, tuple[str, tuple[str, ...]]] = {
     "dynamics120": ("window_checks", fgroups.FINE_GROUPS + (fgroups.RESAMPLING_GROUP,)),
     # the retiming check alone, at the capture rate: part of the default, judged where a clip has 120 Hz rows
     "retiming120": ("window_checks", (fgroups.RESAMPLING_GROUP,)),
+    # whether the whole body's velocities step at a frame (a splice, a reversal): judged likewise
+    "kinks120": ("window_checks", (fgroups.KINK_GROUP,)),
     # the members of other methods together ("composite": the groups name those methods)
-    "hybrid": ("composite", ("ens-slds", "dynamics", "retiming120")),
-    "hybrid120": ("composite", ("ens-slds", "dynamics", "dynamics120")),
+    "hybrid": ("composite", ("ens-slds", "dynamics", "retiming120", "kinks120")),
+    "hybrid120": ("composite", ("ens-slds", "dynamics", "dynamics120", "kinks120")),
 }
 #: Model kinds whose groups are reduced with PCA first (thesis §3.2).
 PCA_KINDS = ("hmm", "slds")
@@ -111,11 +114,12 @@ SELFREF_FIELDS = ("val_clip_mean", "val_clip_std", "selfref_mean", "selfref_std"
 
 
 def uses_capture_rate(name: str) -> bool:
-    """Whether the method ``name`` (of ``METHODS``) has members on the 120 Hz rows (``ClipFeatures.fine``)."""
+    """Whether the method ``name`` (of ``METHODS``) has members on the 120 Hz rows (``ClipFeatures.fine``
+    or ``kinks``)."""
     kind, groups = METHODS[name]
     if kind == "composite":
         return any(uses_capture_rate(part) for part in groups)
-    return any(fgroups.is_fine(g) for g in groups)
+    return any(fgroups.is_capture_rate(g) for g in groups)
 
 
 class MethodFileError(NaturalnessError, ValueError):
@@ -205,11 +209,13 @@ class Member:
 
     def inputs(self, features: ClipFeatures, segment: int) -> np.ndarray:
         """The member's input rows for one segment of a clip's features."""
-        if fgroups.is_fine(self.group):
+        if fgroups.is_capture_rate(self.group):
             if not self.available(features):
                 raise NaturalnessError(
                     f"expected a clip at {fgroups.FINE_RATE:g} Hz (or a multiple) for the capture-rate member "
                     f"{self.group!r}, found one at {30 * features.factor:g} Hz (methods without '120' score any rate)")
+            if fgroups.is_kink(self.group):
+                return features.kinks[segment]
             fine = features.fine[segment]
             if self.group == fgroups.RESAMPLING_GROUP:  # every joint's capture frames, side by side
                 return fine.reshape(len(fine), -1)
@@ -247,7 +253,12 @@ class Member:
         """A check natural motion never fails (its model has a ``min_spread``: every natural clip scores it
         alike) that reads the 120 Hz rows, as the retiming check does: judged where a clip has them and left
         out elsewhere, scored as its natural value, which moves no natural clip's score, normalisation or
-        threshold at any rate."""
+        threshold at any rate. The kink check is left out likewise though natural motion can fail it: it is
+        rarely a natural clip's lowest member (natural clips failed at the threshold are the same with it and
+        without, docs/accuracy-notes.md, session 20), so a clip at another rate is judged by the threshold
+        as before, by the other members."""
+        if fgroups.is_kink(self.group):
+            return True
         return fgroups.is_fine(self.group) and float(getattr(self.model, "min_spread", 0.0) or 0.0) > 0
 
     @property
@@ -263,6 +274,8 @@ class Member:
 
     def available(self, features: ClipFeatures) -> bool:
         """Whether the clip's features hold what the member reads (only capture-rate members may lack it)."""
+        if fgroups.is_kink(self.group):
+            return len(features.kinks) == len(features.segments)
         return not fgroups.is_fine(self.group) or len(features.fine) == len(features.segments)
 
 
@@ -315,7 +328,7 @@ class Method:
     @property
     def uses_capture_rate(self) -> bool:
         """Whether some member reads the 120 Hz rows, which ``clip_features`` then has to compute."""
-        return any(fgroups.is_fine(g) for g in self.groups)
+        return any(fgroups.is_capture_rate(g) for g in self.groups)
 
     @property
     def n_parameters(self) -> int:
@@ -578,7 +591,7 @@ def method_from_arrays(arrays: dict, source: str = "<arrays>") -> Method:
         raise MethodFileError(f"{source}: expected a non-empty list of members in the header, found {entries!r}")
     for i, entry in enumerate(entries):
         group = entry.get("group")
-        if group not in fgroups.COLUMNS and not (fgroups.is_contact(group) or fgroups.is_fine(group)
+        if group not in fgroups.COLUMNS and not (fgroups.is_contact(group) or fgroups.is_capture_rate(group)
                                                  or fgroups.is_flight(group) or fgroups.is_roughness(group)):
             raise MethodFileError(f"{source}: expected member {i}'s group among the feature groups, found {group!r}")
         model_arrays = {k[len(f"m{i}.model."):]: v for k, v in arrays.items() if k.startswith(f"m{i}.model.")}

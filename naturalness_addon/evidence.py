@@ -4,7 +4,8 @@ A flagged range is made of the windows some member scores below the window thres
 members is what gives the frames away, and each kind of member judges one thing: a joint's or limb's poses
 (the thesis's models), the texture of its motion for its speed, a planted foot sliding, a flight that does
 not fall, two limbs copying each other, a procedural oscillation, a limb moving too roughly for its speed,
-traces of a retiming, a hinge or a twist beyond its natural range. A range that jumps alone explain
+traces of a retiming, the whole body's velocities stepping at one frame, a hinge or a twist beyond its
+natural range. A range that jumps alone explain
 (``pinpoint``) rests on the jumps, and a range a range-of-motion member reports beyond every window
 (``scoring``) on that member. The same worst-member rule narrows a range to a range member's frames
 (``scoring._narrowed_to_range_findings``).
@@ -39,6 +40,8 @@ def what_fails(member: str) -> str:
         return "a flight that defies gravity"
     if member == fgroups.RESAMPLING_GROUP:
         return "traces of a retiming"
+    if fgroups.is_kink(member):
+        return "velocities step across the body (a splice, a reversal, linear keys)"
     if fgroups.is_twist(member):
         return f"{joint} turned over"
     if fgroups.is_range(member):

@@ -57,9 +57,10 @@ SCAN_RATIO = 5.0
 
 def _repairable(member, features) -> bool:
     """Whether a repair of the clip's rows changes what the member sees: it reads the feature rows, or the
-    capture-rate rows behind them or the limbs' ends where the clip has them; not the feet's contact rows."""
+    capture-rate rows behind them or the limbs' ends where the clip has them; not the feet's contact rows, nor
+    the kinks (a jump is a spike in velocity, not the step they judge: they barely see one)."""
     g = member.group
-    if fgroups.is_contact(g) or fgroups.is_flight(g):
+    if fgroups.is_contact(g) or fgroups.is_flight(g) or fgroups.is_kink(g):  # kinks: computed from the 120 Hz FK
         return False
     if fgroups.is_roughness(g):
         return len(features.limb_ends) == len(features.segments)

@@ -213,7 +213,8 @@ def score_motion(method: ensemble.Method | str, skeleton, motion, *, clip: str |
         notes.append(f"shorter than the method's {method.window_length / 30.0:g} s window: scored as one window "
                      f"of {seconds:.2f} s, a less reliable verdict")
     if raw.left_out:
-        notes.append(f"not judged by {', '.join(raw.left_out)}: it reads the capture-rate rows, and the clip is at "
+        notes.append(f"not judged by {', '.join(raw.left_out)}: {'they read' if len(raw.left_out) > 1 else 'it reads'} "
+                     f"the capture-rate rows, and the clip is at "
                      f"{motion.frame_rate:g} fps, not 120 Hz or a multiple (scored as natural)")
     if not features.on_floor and any(fgroups.is_contact(g) for g in method.groups):
         notes.append(f"foot contacts not judged: no toe comes within {dynamics.GROUND_TOLERANCE_M * 100:g} cm of the "

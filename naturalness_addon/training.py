@@ -236,6 +236,8 @@ def make_estimator(kind: str, n_components: int, seed: int, group: str = "", win
         if group == fgroups.RESAMPLING_GROUP:  # the traces need longer spans than a window (features.resampling)
             return WindowGaussian(statistic="resampling", window_length=window[0], window_step=window[1],
                                   dead_zone=resampling.RESAMPLING_DEAD_ZONE, context=resampling.CONTEXT_ROWS)
+        if fgroups.is_kink(group):  # one statistic, one-sided (features.kinks)
+            return WindowGaussian(statistic="kink", window_length=window[0], window_step=window[1])
         if fgroups.is_roughness(group):  # judged given the limb's speed, as a joint is (features.roughness)
             return WindowGaussian(statistic="roughness", window_length=window[0], window_step=window[1],
                                   given=(roughness.ROUGHNESS_STATISTICS.index("log_speed"),), given_squared=True)
@@ -672,8 +674,12 @@ def model_card(models_dir) -> str:
         "and one per arm and leg over how roughly its three segment ends accelerate in the pelvis's frame, judged",
         "given the limb's speed and counted only when rougher than natural motion at that speed (a limb pasted",
         "from another clip, noise laid on it; `features.roughness`);",
-        "`hybrid` holds the members of `ens-slds` and `dynamics` (each with its own normalisation) and the retiming",
-        "check of `retiming120` (below), judged only where a clip has 120 Hz rows: the default.",
+        "`hybrid` holds the members of `ens-slds` and `dynamics` (each with its own normalisation), the retiming",
+        "check of `retiming120` (below) and the kink check of `kinks120`, both judged only where a clip has 120 Hz",
+        "rows: the default. `kinks120` is one Gaussian over a window's sharpest step of the whole body's velocities",
+        "at 120 Hz (how much better a velocity step explains the 67 ms either side of a frame than a constant",
+        "acceleration, pooled over the root and the 18 joints' ends in the world frame), counted only when sharper",
+        "than natural motion's (a segment played backwards, a splice without a blend; `features.kinks`).",
         "`dynamics120` holds the same joint statistics at the capture rate (clips at 120 Hz only) and a check for",
         "the periodic trace a clip slowed by interpolation leaves there (`body.resampling120`, `features.resampling`:",
         "in-betweens carry no capture noise; a dead zone of Mahalanobis distance 4.5), and `hybrid120`",

@@ -15,7 +15,8 @@ from naturalness_addon.core.amc import format_amc, write_amc
 from .conftest import REPO, load_trial
 
 #: The default method's members: the 26 of ens-slds and the 27 of dynamics (18 joints, 2 feet, 6 mirror pairs, flights).
-HYBRID_GROUPS = ensemble.METHODS["ens-slds"][1] + ensemble.METHODS["dynamics"][1] + ensemble.METHODS["retiming120"][1]
+HYBRID_GROUPS = (ensemble.METHODS["ens-slds"][1] + ensemble.METHODS["dynamics"][1] + ensemble.METHODS["retiming120"][1]
+                 + ensemble.METHODS["kinks120"][1])
 
 NATURAL = "02_01"  # a walk of test subject 02
 FIELDS = {"clip", "method", "score", "threshold", "natural", "models", "flagged_bones", "windows"}
@@ -68,8 +69,9 @@ def test_natural_clip_exits_0_with_every_field(clips):
     assert FIELDS <= set(result)
     assert result["clip"] == str(clips["natural"]) and result["method"] == "hybrid"  # the default
     assert result["natural"] is True and result["score"] >= result["threshold"]
-    # the 26 ens-slds members, 27 dynamics members (joints, feet, mirror pairs, flights), the retiming check
-    assert len(result["models"]) == len(HYBRID_GROUPS) == 72 and min(result["models"].values()) == pytest.approx(result["score"])
+    # the 26 ens-slds members, 45 dynamics members (joints, feet, mirror pairs, flights, oscillations, ranges,
+    # twists, roughness), the retiming check and the kink check
+    assert len(result["models"]) == len(HYBRID_GROUPS) == 73 and min(result["models"].values()) == pytest.approx(result["score"])
     assert isinstance(result["flagged_bones"], list) and isinstance(result["windows"], list)
 
 

@@ -372,7 +372,7 @@ def test_dynamics_groups_name_their_bones():
     assert fgroups.group_level("left_arm.oscillation") == 1 and fgroups.width("left_arm.oscillation") == 12
     assert fgroups.mirror_group("left_arm.oscillation") == "right_arm.oscillation"
     assert fgroups.mirror_group("head_neck.oscillation") is None
-    assert ensemble.METHODS["hybrid"] == ("composite", ("ens-slds", "dynamics", "retiming120"))
+    assert ensemble.METHODS["hybrid"] == ("composite", ("ens-slds", "dynamics", "retiming120", "kinks120"))
     assert training.default_combination("hybrid") == "val-z"
 
 
@@ -432,7 +432,8 @@ def test_shipped_dynamics_flag_real_defects_where_they_are(held_out_walk, kind, 
 def test_shipped_hybrid_holds_both_parts_and_passes_a_natural_held_out_clip(held_out_walk):
     method = scoring.load_method("hybrid")
     slds, dyn = scoring.load_method("ens-slds"), scoring.load_method("dynamics")
-    assert method.groups == slds.groups + dyn.groups + [fgroups.RESAMPLING_GROUP] and method.combination == "val-z"
+    assert method.groups == slds.groups + dyn.groups + [fgroups.RESAMPLING_GROUP, fgroups.KINK_GROUP]
+    assert method.combination == "val-z"
     assert scoring.DEFAULT_METHOD == "hybrid"
     result = scoring.score_motion(method, *held_out_walk)
     assert result.natural and np.isfinite(result.score)
@@ -473,10 +474,10 @@ def test_capture_rate_members_refuse_clips_at_other_rates_clearly(held_out_walk)
     skeleton, motion = held_out_walk
     method = scoring.load_method("hybrid120")
     assert method.groups == (scoring.load_method("ens-slds").groups + scoring.load_method("dynamics").groups
-                             + list(fgroups.FINE_GROUPS) + [fgroups.RESAMPLING_GROUP])
+                             + list(fgroups.FINE_GROUPS) + [fgroups.RESAMPLING_GROUP, fgroups.KINK_GROUP])
     assert method.combination == "val-z"
     result = scoring.score_motion(method, skeleton, motion)
-    assert result.natural and len(result.models) == len(method.groups) == 26 + 45 + 19  # ens-slds, dynamics, 120 Hz
+    assert result.natural and len(result.models) == len(method.groups) == 26 + 45 + 19 + 1  # ens-slds, dynamics, 120 Hz, kinks
     low = motion.take(slice(None, None, 4), frame_rate=30.0)
     with pytest.raises(Exception, match=r"expected a clip at 120 Hz \(or a multiple\) .* found one at 30 Hz"):
         scoring.score_motion(method, skeleton, low)
@@ -500,7 +501,7 @@ def test_shipped_capture_rate_members_see_jitter_more_sharply_than_the_30_hz_one
 
 def test_only_methods_with_capture_rate_members_compute_the_120_hz_rows(held_out_walk, monkeypatch):
     assert [n for n in ensemble.METHODS if ensemble.uses_capture_rate(n)] == [
-        "dynamics120", "retiming120", "hybrid", "hybrid120"]  # the default for its optional retiming check
+        "dynamics120", "retiming120", "kinks120", "hybrid", "hybrid120"]  # the default for its optional checks
     assert scoring.load_method("hybrid").uses_capture_rate and not scoring.load_method("dynamics").uses_capture_rate
     skeleton, motion = held_out_walk
     reference = scoring.load_method("hybrid").reference
@@ -521,7 +522,9 @@ def test_the_default_judges_the_retiming_check_where_a_clip_has_120_hz_rows_and_
     skeleton, motion = load_trial("02_05")  # 15 s of a test subject
     method = scoring.load_method("hybrid")
     member = method.members[method.groups.index(fgroups.RESAMPLING_GROUP)]
-    assert member.optional and not any(m.optional for m in method.members if m is not member)
+    kink = method.members[method.groups.index(fgroups.KINK_GROUP)]
+    assert member.optional and kink.optional
+    assert not any(m.optional for m in method.members if m is not member and m is not kink)
     slowed = dfx.make_defect("slowed", skeleton, motion, 2, np.random.default_rng(0)).motion
     at_120 = scoring.score_motion(method, skeleton, slowed)
     assert not at_120.natural and min(at_120.models, key=at_120.models.get) == fgroups.RESAMPLING_GROUP
@@ -532,9 +535,9 @@ def test_the_default_judges_the_retiming_check_where_a_clip_has_120_hz_rows_and_
     # members score exactly as the method without it would
     low = slowed.take(slice(None, None, 4), frame_rate=30.0)
     at_30 = scoring.score_motion(method, skeleton, low)
-    assert at_30.models[fgroups.RESAMPLING_GROUP] == 0.0
-    assert any("not judged by body.resampling120" in n and "30 fps" in n for n in at_30.notes)
-    without = ensemble.Method(name="hybrid", members=[m for m in method.members if m is not member],
+    assert at_30.models[fgroups.RESAMPLING_GROUP] == 0.0 and at_30.models[fgroups.KINK_GROUP] == 0.0
+    assert any("not judged by body.resampling120, body.kinks120: they read" in n and "30 fps" in n for n in at_30.notes)
+    without = ensemble.Method(name="hybrid", members=[m for m in method.members if not m.optional],
                               reference=method.reference, threshold=method.threshold,
                               window_threshold=method.window_threshold, combination=method.combination)
     alone = scoring.score_motion(without, skeleton, low)

@@ -30,7 +30,9 @@ def _popped(motion, bone: str, frames, degrees: float = 30.0):
 def test_a_pop_is_reported_at_its_own_frames_and_bone(hybrid, cmu_dir):
     skeleton, motion = load_trial("02_01")
     assert scoring.score_motion(hybrid, skeleton, motion).windows == []
-    result = scoring.score_motion(hybrid, skeleton, _popped(motion, "rhumerus", [200]))
+    # 35 degrees: the windows about it are flagged (since the kink check, 30 degrees is found by the scan of
+    # jumps no window flags, at the same frames)
+    result = scoring.score_motion(hybrid, skeleton, _popped(motion, "rhumerus", [200], 35.0))
     # indices 200-203 are the clip's frames 201-204 (AMC frames count from 1)
     assert [(w["start"], w["end"], w["bones"]) for w in result.windows] == [(201, 204, ["rhumerus"])]
     assert any(n.startswith("a jump at rhumerus frames 201-204 (a pop") for n in result.notes)

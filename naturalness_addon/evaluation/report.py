@@ -79,9 +79,9 @@ def _params(x) -> str:
 
 def member_columns(groups) -> tuple[list[str], list[tuple[str, int, int]]]:
     """Members in Fig. 3.4's order (A joints and root, B limbs, C full body), then ours (D: joint dynamics,
-    foot contacts, mirror-copy checks, gravity in flight, oscillation, hinge ranges and twists, limb roughness),
-    and the bands."""
-    d = [g for g in groups if g.endswith(fgroups.DYNAMICS_SUFFIX) or fgroups.is_contact(g) or fgroups.is_fine(g)
+    foot contacts, mirror-copy checks, gravity in flight, oscillation, hinge ranges and twists, limb roughness,
+    kinks), and the bands."""
+    d = [g for g in groups if g.endswith(fgroups.DYNAMICS_SUFFIX) or fgroups.is_contact(g) or fgroups.is_capture_rate(g)
          or fgroups.is_symmetry(g) or fgroups.is_flight(g) or fgroups.is_oscillation(g)
          or fgroups.is_range_of_motion(g) or fgroups.is_roughness(g)]
     a = [g for g in groups if g in JOINTS or g == "root"]

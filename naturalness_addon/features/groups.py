@@ -22,7 +22,9 @@ axis; and ``"body.resampling120"``, every joint's 16
 capture-rate columns at once, judged by whether the whole body's acceleration floor carries the periodic
 traces of a retiming (``features.resampling``; clips at 120 Hz only); and ``"<limb>.roughness"`` (arms and
 legs), where the limb's three segments end in the pelvis's frame (``ClipFeatures.limb_ends``), judged by
-whether the limb moves more roughly than natural motion at its speed (``features.roughness``).
+whether the limb moves more roughly than natural motion at its speed (``features.roughness``); and
+``"body.kinks120"``, how sharply the whole body's velocities step at each 120 Hz frame (``ClipFeatures.kinks``),
+judged by whether they step more sharply than captured motion's do (``features.kinks``; clips at 120 Hz only).
 """
 from __future__ import annotations
 
@@ -30,6 +32,7 @@ import numpy as np
 
 from ..core.cmu import GROUPS, HINGE_PARENTS, JOINTS, LIMBS
 from ..core.errors import NaturalnessError
+from .kinks import PER_ROW as KINK_WIDTH
 from .roughness import COLUMNS_PER_LIMB as ROUGHNESS_WIDTH
 from .roughness import ROUGHNESS_LIMBS
 
@@ -64,6 +67,8 @@ FINE_RATE = 120.0  # Hz: the capture rate the fine groups see (4 capture frames 
 FINE_GROUPS: tuple[str, ...] = tuple(joint + FINE_SUFFIX for joint in JOINTS)
 #: The retiming check's group (``features.resampling``): the whole body at the capture rate.
 RESAMPLING_GROUP = "body.resampling120"
+#: The kink check's group (``features.kinks``): velocity steps of the whole body at the capture rate.
+KINK_GROUP = "body.kinks120"
 #: Foot contact groups -> columns of the contact rows (see ``features.dynamics.contact_rows``).
 CONTACT_COLUMNS: dict[str, tuple[int, ...]] = {"left_foot.contact": (0, 1), "right_foot.contact": (2, 3)}
 CONTACT_GROUPS: tuple[str, ...] = tuple(CONTACT_COLUMNS)
@@ -130,6 +135,7 @@ def _bones() -> dict[str, tuple[str, ...]]:
         bones[limb + ROUGHNESS_SUFFIX] = tuple(joints)
     bones[FLIGHT_GROUP] = JOINTS + ("root",)  # a clip's timing: the whole body
     bones[RESAMPLING_GROUP] = JOINTS + ("root",)
+    bones[KINK_GROUP] = JOINTS + ("root",)
     return bones
 
 
@@ -204,6 +210,16 @@ def is_fine(group: str) -> bool:
     return group in FINE_GROUPS or group == RESAMPLING_GROUP
 
 
+def is_kink(group: str) -> bool:
+    """The kink check (its inputs are ``ClipFeatures.kinks``)."""
+    return group == KINK_GROUP
+
+
+def is_capture_rate(group: str) -> bool:
+    """A group read from the 120 Hz frames, which clips at other rates lack: the fine groups and the kinks."""
+    return is_fine(group) or is_kink(group)
+
+
 def fine_joint(group: str) -> int:
     """The index into ``core.cmu.JOINTS`` of a capture-rate group's joint (not for ``RESAMPLING_GROUP``)."""
     return JOINTS.index(group[: -len(FINE_SUFFIX)])
@@ -217,6 +233,8 @@ def width(group: str) -> int:
         return ROUGHNESS_WIDTH
     if group == RESAMPLING_GROUP:
         return 16 * len(JOINTS)
+    if group == KINK_GROUP:
+        return KINK_WIDTH
     return 16 if group in FINE_GROUPS else len(columns(group))
 
 

@@ -30,7 +30,7 @@ from ..core import kinematics, resample
 from ..core import rotations as rot
 from ..core.cmu import JOINTS
 from ..core.errors import SkeletonMismatchError
-from . import ballistics, dynamics, roughness
+from . import ballistics, dynamics, kinks, roughness
 from .groups import FINE_RATE, N_FEATURES
 
 FEATURE_RATE = 30.0
@@ -61,6 +61,9 @@ class ClipFeatures:
     #: each (T_i, 36), aligned with ``segments``: where the limbs' segments end in the pelvis's frame
     #: (``features.roughness.limb_end_rows``); empty when not computed (synthetic features)
     limb_ends: list[np.ndarray] = field(default_factory=list)
+    #: each (T_i, 4), aligned with ``segments``: how sharply the whole body's velocities step at each row's
+    #: four 120 Hz frames (``features.kinks.kink_rows``); empty unless the clip is at 120 Hz or a multiple
+    kinks: list[np.ndarray] = field(default_factory=list)
 
     @property
     def n_rows(self) -> int:
@@ -169,10 +172,11 @@ def clip_features(skeleton, motion, reference, *, capture_rate: bool = True) -> 
     contacts = [contact[a:b] for a, b in zip(bounds[:-1], bounds[1:])]
     ends = roughness.limb_end_rows(fk)[1:-1]
     fine = capture_rate_rows(skeleton, motion, len(rows)) if capture_rate else None
+    bent = kink_rows_of(skeleton, motion, len(rows)) if fine is not None else None
+    cut = lambda r: [] if r is None else [r[a:b] for a, b in zip(bounds[:-1], bounds[1:])]  # noqa: E731
     return ClipFeatures(segments=segments, spans=seg_spans, clip_frames=clip_frames,
                         split_frames=[int(spans[c, 0]) for c in cuts], factor=factor, contacts=contacts,
-                        on_floor=on_floor, limb_ends=[ends[a:b] for a, b in zip(bounds[:-1], bounds[1:])],
-                        fine=[] if fine is None else [fine[a:b] for a, b in zip(bounds[:-1], bounds[1:])])
+                        on_floor=on_floor, limb_ends=cut(ends), fine=cut(fine), kinks=cut(bent))
 
 
 def capture_rate_rows(skeleton, motion, n_rows: int) -> np.ndarray | None:
@@ -188,6 +192,16 @@ def capture_rate_rows(skeleton, motion, n_rows: int) -> np.ndarray | None:
     if len(fine) != 4 * n_rows:
         raise FeatureError(f"expected {4 * n_rows} capture frames behind {n_rows} feature rows, found {len(fine)}")
     return fine.reshape(n_rows, 4, q.shape[1], 4).transpose(0, 2, 1, 3).reshape(n_rows, q.shape[1], 16)
+
+
+def kink_rows_of(skeleton, motion, n_rows: int) -> np.ndarray | None:
+    """(n_rows, 4) ``features.kinks.kink_rows`` of the clip brought to 120 Hz, or None unless it is at 120 Hz
+    or a multiple (as ``capture_rate_rows``)."""
+    try:
+        capture = resample.resample(motion, FINE_RATE)
+    except resample.ResampleError:
+        return None
+    return kinks.kink_rows(kinematics.forward_kinematics(skeleton, capture, units="m"), n_rows)
 
 
 def ground_contact_rows(skeleton, motion, *, fk=None) -> tuple[np.ndarray, bool]:

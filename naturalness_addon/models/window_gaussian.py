@@ -11,11 +11,13 @@ capture rate (``features.resampling``), from every joint's 16 such columns, each
 ``"oscillation"``: one, whether two of a limb's channels swing at unrelated frequencies
 (``features.oscillation``), from its three joints' quaternions in columns 0-11, each window judged on the
 ``context`` rows about its centre; ``"roughness"``: three, how roughly a limb's three segment ends move in the
-pelvis's frame for their speed (``features.roughness``), from their positions in columns 0-8) and
+pelvis's frame for their speed (``features.roughness``), from their positions in columns 0-8; ``"kink"``: one,
+the sharpest step of the whole body's velocities at the capture rate (``features.kinks``), from the four
+``log F`` in each row) and
 scored by their log density under one full-covariance Gaussian (one-sided for contacts, where only a foot
 sliding faster than usual counts against a window, for symmetry, where only two sides more alike than
-usual do, for resampling, where only a floor more periodic than usual does, for oscillation, and for
-roughness, where only a limb rougher than usual does). A
+usual do, for resampling, where only a floor more periodic than usual does, for oscillation, for
+roughness, where only a limb rougher than usual does, and for kinks, where only a sharper step does). A
 statistic that never varies over the training windows is refused (its Gaussian would be singular).
 
 A two-sided model may be judged ``given`` some of its statistics: a window then scores the log density of
@@ -56,13 +58,13 @@ from __future__ import annotations
 import numpy as np
 
 from ..core.cmu import JOINTS
-from ..features import dynamics, oscillation, resampling, roughness
+from ..features import dynamics, kinks, oscillation, resampling, roughness
 from . import serialization as ser
 from .base import ModelInputError, WindowStatisticModel, check_sequences
 
-STATISTICS = ("joint", "joint_fine", "resampling", "contact", "symmetry", "oscillation", "roughness")
+STATISTICS = ("joint", "joint_fine", "resampling", "contact", "symmetry", "oscillation", "roughness", "kink")
 #: Statistics whose deviations count on one side only: +1 above the mean, -1 below it.
-ONE_SIDED = {"contact": 1.0, "symmetry": -1.0, "resampling": 1.0, "oscillation": 1.0, "roughness": 1.0}
+ONE_SIDED = {"contact": 1.0, "symmetry": -1.0, "resampling": 1.0, "oscillation": 1.0, "roughness": 1.0, "kink": 1.0}
 #: One-sided statistics that may be judged given some of their statistics (the side applies to the others').
 ONE_SIDED_GIVEN = ("roughness",)
 #: Statistics that judge each window on ``context`` rows about its centre.
@@ -72,12 +74,12 @@ DEAD_ZONE_RULES = ("edge", "shift")
 FINE_PER_ROW = 4  # capture frames per 30 Hz row for "joint_fine" and "resampling" (120 Hz)
 #: Input columns of each statistic's rows (the rest read the first columns of wider rows, see ``_min_width``).
 WIDTHS = {"joint": 4, "joint_fine": 4 * FINE_PER_ROW, "resampling": len(JOINTS) * 4 * FINE_PER_ROW, "symmetry": 8,
-          "oscillation": 12, "roughness": roughness.COLUMNS_PER_LIMB}
+          "oscillation": 12, "roughness": roughness.COLUMNS_PER_LIMB, "kink": kinks.PER_ROW}
 #: Output statistics of each.
 N_STATISTICS = {"contact": len(dynamics.CONTACT_STATISTICS), "symmetry": len(dynamics.SYMMETRY_STATISTICS),
                 "resampling": len(resampling.RESAMPLING_STATISTICS),
                 "oscillation": len(oscillation.OSCILLATION_STATISTICS),
-                "roughness": len(roughness.ROUGHNESS_STATISTICS)}
+                "roughness": len(roughness.ROUGHNESS_STATISTICS), "kink": len(kinks.KINK_STATISTICS)}
 
 
 def window_statistics(X: np.ndarray, starts, length: int, statistic: str,
@@ -104,6 +106,8 @@ def window_statistics(X: np.ndarray, starts, length: int, statistic: str,
         return oscillation.oscillation_statistics(np.asarray(X)[:, : WIDTHS["oscillation"]], starts, length)
     if statistic == "roughness":  # a limb's three segment ends in the pelvis's frame
         return roughness.roughness_statistics(X, starts, length)
+    if statistic == "kink":  # log F at each row's four capture frames
+        return kinks.kink_statistics(X, starts, length)
     raise ModelInputError(f"expected a statistic among {', '.join(STATISTICS)}, found {statistic!r}")
 
 
