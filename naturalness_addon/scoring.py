@@ -20,7 +20,7 @@ from .core.amc import CMU_FRAME_RATE
 from .core.errors import NaturalnessError
 from .core.fileio import without_compression
 from .core.runs import true_runs
-from .features import dynamics, holds
+from .features import dynamics, holds, kinks
 from .features import groups as fgroups
 from .features.quaternion_features import check_cmu_motion, clip_features, joint_quaternions
 
@@ -186,6 +186,43 @@ def _narrowed_to_range_findings(windows: list[dict], findings, groups: list[str]
     return sorted(out, key=lambda w: w["start"])
 
 
+#: A frame counts as a kink when its log F lies this many standard deviations of the kink check's natural
+#: windows above their mean (their sharpest frame's): the frames a kinked range is narrowed to.
+KINK_FRAME_SD = 2.0
+
+
+def _narrowed_to_kinks(windows: list[dict], method: ensemble.Method, features, z_windows: np.ndarray,
+                       spans: np.ndarray) -> list[dict]:
+    """The flagged ranges, each one whose worst window member is the kink check narrowed to its kinks: from
+    its first kinked frame to its last (a segment played backwards steps at both ends), or the half-width
+    either side of a lone one (a splice)."""
+    groups = method.groups
+    if fgroups.KINK_GROUP not in groups or not features.kinks:
+        return windows
+    model = method.members[groups.index(fgroups.KINK_GROUP)].model
+    level = float(model.mean_[0] + KINK_FRAME_SD / np.sqrt(model.precision_[0, 0]))
+    frames = kinks.kink_frames(features.kinks, features.spans, level)
+    half = int(round(kinks.KINK_HALF_WIDTH * features.factor / kinks.PER_ROW))  # clip frames
+    spans = np.asarray(spans).reshape(-1, 2)
+    out = []
+    for w in windows:
+        # the kinks inside the windows behind the range: a range keeps the frames where their evidence
+        # concentrates, and a segment's other end may lie beyond them
+        over = spans[(spans[:, 0] <= w["end"]) & (spans[:, 1] >= w["start"])]
+        first, last = (int(over[:, 0].min()), int(over[:, 1].max())) if len(over) else (w["start"], w["end"])
+        inside = frames[(frames >= first) & (frames <= last)]
+        if evidence.worst_member(w, groups, z_windows, spans) != fgroups.KINK_GROUP or not inside.size:
+            out.append(w)
+            continue
+        lo, hi = int(inside.min()), int(inside.max())
+        if hi - lo <= 2 * half:  # one kink (or a few frames of one)
+            lo, hi = lo - half, hi + half
+        narrowed = {**w, "start": max(lo, first), "end": min(hi, last), "member": fgroups.KINK_GROUP}
+        if not any((o["start"], o["end"]) == (narrowed["start"], narrowed["end"]) for o in out):  # two ranges, one pair
+            out.append(narrowed)
+    return sorted(out, key=lambda w: w["start"])
+
+
 def _with_range_findings(windows: list[dict], findings, models: dict, threshold: float) -> list[dict]:
     """The flagged ranges plus, for a range member that fails the clip where no flagged range lies (a limb
     turned over for a second is a segment too short for any window), the frames beyond its range."""
@@ -250,6 +287,7 @@ def score_motion(method: ensemble.Method | str, skeleton, motion, *, clip: str |
                 notes.append(f"with its {len(jumps)} jump{'s' if len(jumps) > 1 else ''} interpolated the clip scores "
                              f"natural ({without:.2f}, threshold {method.threshold:.2f}): fix those frames and it passes")
     windows = _narrowed_to_range_findings(windows, findings, groups, z_windows, raw.window_spans)
+    windows = _narrowed_to_kinks(windows, method, features, z_windows, raw.window_spans)
     windows = _with_range_findings(windows, findings, models, method.threshold)
     if not raw.short:  # a jump no window flags is still worth a look (the verdict is the models')
         # at a multiple of 30 Hz the rows keep every k-th frame: the frames between are scanned too

@@ -152,5 +152,20 @@ def test_the_default_finds_a_second_played_backwards_in_a_held_out_walk_by_its_k
         result = scoring.score_motion(method, skeleton, defect.motion)
         assert not result.natural and min(result.models, key=result.models.get) == fgroups.KINK_GROUP
         (a, b), = defect.truth.frames
-        assert any(w["member"] == fgroups.KINK_GROUP and w["start"] <= b and w["end"] >= a for w in result.windows)
-        assert any("velocities step" in w["why"] for w in result.windows)
+        kinked, = [w for w in result.windows if w["member"] == fgroups.KINK_GROUP]
+        assert "velocities step" in kinked["why"]
+        # narrowed from its 2 s windows to the two frames that step, either side of the frames played backwards
+        assert abs(kinked["start"] - (a - 1)) <= 2 and abs(kinked["end"] - (b + 1)) <= 2, (kinked, a, b)
+
+
+def test_kink_frames_are_the_capture_frames_above_the_level_in_clip_frame_numbers():
+    rows = [np.zeros((3, 4)), np.zeros((2, 4))]
+    rows[0][1, 2] = 5.0  # segment 0, row 1, capture frame 2
+    rows[1][0, 0] = 7.0
+    spans = [np.array([[5, 8], [9, 12], [13, 16]]), np.array([[21, 24], [25, 28]])]
+    assert kinks.kink_frames(rows, spans, 1.0).tolist() == [11, 21]
+    assert kinks.kink_frames(rows, spans, 6.0).tolist() == [21]
+    # a 240 Hz clip: each row stands for 8 clip frames, capture frame j for the 2 j-th
+    assert kinks.kink_frames([rows[0]], [np.array([[1, 8], [9, 16], [17, 24]])], 1.0).tolist() == [13]
+    with pytest.raises(DynamicsError, match="a span for each of the 3 kink rows"):
+        kinks.kink_frames([rows[0]], [spans[1]], 1.0)

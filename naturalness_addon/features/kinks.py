@@ -104,3 +104,18 @@ def kink_statistics(X: np.ndarray, starts, length: int) -> np.ndarray:
                             f"{starts.min(initial=0)} to {starts.max(initial=0)}")
     per_row = x[:, :PER_ROW].max(axis=1)
     return per_row[starts[:, None] + np.arange(length)].max(axis=1)[:, None]
+
+
+def kink_frames(rows, spans, level: float) -> np.ndarray:
+    """Clip frame numbers whose ``log F`` exceeds ``level``, from a clip's kink rows and the clip frames each
+    row stands for (``ClipFeatures.kinks`` and ``spans``, segment by segment): capture frame ``j`` of a row is
+    the ``j``-th of the four equal parts of its span (at 120 Hz, the row's first frame plus ``j``)."""
+    found = []
+    for k, s in zip(rows, spans):
+        k, s = np.asarray(k, dtype=np.float64), np.asarray(s, dtype=np.int64)
+        if len(k) != len(s):
+            raise DynamicsError(f"expected a span for each of the {len(k)} kink rows, found {len(s)}")
+        r, j = np.nonzero(k[:, :PER_ROW] > level)
+        width = s[r, 1] - s[r, 0] + 1
+        found.append(s[r, 0] + (j * width) // PER_ROW)
+    return np.unique(np.concatenate(found)) if found else np.zeros(0, dtype=np.int64)
