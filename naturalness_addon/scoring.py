@@ -200,7 +200,7 @@ def _narrowed_to_kinks(windows: list[dict], method: ensemble.Method, features, z
     if fgroups.KINK_GROUP not in groups or not features.kinks:
         return windows
     model = method.members[groups.index(fgroups.KINK_GROUP)].model
-    level = float(model.mean_[0] + KINK_FRAME_SD / np.sqrt(model.precision_[0, 0]))
+    level = float(model.upper_level(KINK_FRAME_SD)[0])
     frames = kinks.kink_frames(features.kinks, features.spans, level)
     half = int(round(kinks.KINK_HALF_WIDTH * features.factor / kinks.PER_ROW))  # clip frames
     spans = np.asarray(spans).reshape(-1, 2)

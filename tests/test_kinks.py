@@ -135,6 +135,9 @@ def test_the_kink_model_is_one_sided_and_round_trips_through_its_file():
     again = load_model(saved_arrays(model))
     assert again.statistic == "kink"
     assert float(again.window_log_density(sharp, [0], 60)[0]) == pytest.approx(d(sharp))
+    # the level a kinked range is narrowed by: the fitted statistic's mean plus so many deviations
+    window_max = np.array([r[s: s + 60].max() for r in rows for s in range(0, 141, 15)])
+    assert float(model.upper_level(2.0)[0]) == pytest.approx(window_max.mean() + 2 * window_max.std(), rel=0.05)
     assert fgroups.width(fgroups.KINK_GROUP) == kinks.PER_ROW
     assert fgroups.is_capture_rate(fgroups.KINK_GROUP) and not fgroups.is_fine(fgroups.KINK_GROUP)
 

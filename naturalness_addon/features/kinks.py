@@ -17,7 +17,7 @@ of the test suite 0.86 alone from world ends, 0.57 from the joints' quaternions)
 
 Rows (``kink_rows``): for each 30 Hz feature row, ``log F`` at its four capture frames (the frames
 ``ClipFeatures.fine`` stands for). Window statistic (``kink_statistics``): the largest over the window, judged
-one-sided (``models.window_gaussian``): only a kink sharper than natural motion has counts. Clips not at
+one-sided (``models.window_gaussian``): only a kink sharper than natural motion's counts. Clips not at
 120 Hz (or a multiple) have no rows, and the member is left out for them (``ensemble.Member.optional``).
 """
 from __future__ import annotations

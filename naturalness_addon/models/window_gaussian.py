@@ -237,6 +237,11 @@ class WindowGaussian(WindowStatisticModel):
         return (0.5 * (np.linalg.slogdet(p_oo)[1] - len(o) * np.log(2 * np.pi))
                 - 0.5 * np.maximum(squared - self.dead_zone ** 2, 0.0))
 
+    def upper_level(self, sds: float) -> np.ndarray:
+        """Each statistic's value ``sds`` of its (marginal) standard deviations above its mean, under the fitted
+        Gaussian."""
+        return self.mean_ + sds * np.sqrt(np.diag(np.linalg.inv(self.precision_)))
+
     def window_log_density(self, X, starts, length: int) -> np.ndarray:
         """(W,) the log density of each window's statistics."""
         return self._log_density(self._statistics(X, starts, length))
