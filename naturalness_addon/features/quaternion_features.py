@@ -179,13 +179,20 @@ def clip_features(skeleton, motion, reference, *, capture_rate: bool = True) -> 
                         on_floor=on_floor, limb_ends=cut(ends), fine=cut(fine), kinks=cut(bent))
 
 
+def _at_capture_rate(motion):
+    """The clip brought to 120 Hz by decimation, or None unless it is at 120 Hz or a multiple."""
+    try:
+        return resample.resample(motion, FINE_RATE)
+    except resample.ResampleError:  # 120 Hz does not divide the clip's rate
+        return None
+
+
 def capture_rate_rows(skeleton, motion, n_rows: int) -> np.ndarray | None:
     """(n_rows, 18, 16): for each feature row, each joint's four 120 Hz orientation quaternions behind it
     (row k is 30 Hz frame k+1, capture frames 4(k+1) to 4(k+1)+3), sign-continuous; None unless the clip
     is at 120 Hz or a multiple (then brought to 120 Hz by decimation)."""
-    try:
-        capture = resample.resample(motion, FINE_RATE)
-    except resample.ResampleError:  # 120 Hz does not divide the clip's rate
+    capture = _at_capture_rate(motion)
+    if capture is None:
         return None
     q = joint_quaternions(skeleton, capture)  # (T, 18, 4)
     fine = q[4: 4 + 4 * n_rows]
@@ -197,9 +204,8 @@ def capture_rate_rows(skeleton, motion, n_rows: int) -> np.ndarray | None:
 def kink_rows_of(skeleton, motion, n_rows: int) -> np.ndarray | None:
     """(n_rows, 4) ``features.kinks.kink_rows`` of the clip brought to 120 Hz, or None unless it is at 120 Hz
     or a multiple (as ``capture_rate_rows``)."""
-    try:
-        capture = resample.resample(motion, FINE_RATE)
-    except resample.ResampleError:
+    capture = _at_capture_rate(motion)
+    if capture is None:
         return None
     return kinks.kink_rows(kinematics.forward_kinematics(skeleton, capture, units="m"), n_rows)
 
